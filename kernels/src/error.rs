@@ -1,0 +1,45 @@
+//! Error type of the kernel crate.
+
+use thiserror::Error;
+
+/// Errors raised when building, configuring or evaluating a kernel.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum KernelError {
+    /// A hyperparameter (raw or unconstrained) is not a positive finite number.
+    #[error("kernel field `{field}` must be positive and finite, got {value}")]
+    InvalidValue {
+        /// Name of the offending field, e.g. `lengthscales[1]`.
+        field: String,
+        /// The value that was refused.
+        value: f64,
+    },
+    /// A kernel was given no lengthscale at all.
+    #[error("kernel field `lengthscales` must hold at least one value")]
+    EmptyLengthscales,
+    /// `set_params` got the wrong number of parameters.
+    #[error("kernel expects {expected} parameters, got {found}")]
+    ParamCount {
+        /// Number of unconstrained parameters of the kernel.
+        expected: usize,
+        /// Number given.
+        found: usize,
+    },
+    /// An input or gradient array does not have the expected size.
+    #[error("kernel shape mismatch in {what}: expected {expected}, found {found}")]
+    DimensionMismatch {
+        /// What was being checked (e.g. "x1 columns").
+        what: &'static str,
+        /// Expected size.
+        expected: usize,
+        /// Found size.
+        found: usize,
+    },
+    /// `resize` cannot broadcast the lengthscales to the requested dimension.
+    #[error("cannot resize a kernel with {from} lengthscales to input dimension {to} (only 1 -> d broadcasts)")]
+    Resize {
+        /// Current number of lengthscales.
+        from: usize,
+        /// Requested input dimension.
+        to: usize,
+    },
+}

@@ -1,0 +1,386 @@
+//! Shared machinery of stationary ARD kernels `k(x, x') = v g(s)`, with the scaled squared
+//! distance `s = sum_d (x_d - x'_d)^2 / l_d^2`.
+//!
+//! A kernel only supplies its radial profile `g` and `dg/ds` (see [`Profile`]); values and all
+//! vector-Jacobian products are computed here once for every stationary kernel.
+
+use crate::error::KernelError;
+use ndarray::{Array1, Array2, ArrayView1, ArrayView2, ArrayViewMut2};
+use serde::{Deserialize, Serialize};
+
+/// Radial profile of a stationary kernel, as a function of the scaled squared distance `s`.
+pub(crate) trait Profile {
+    /// `g(s)` (unit variance).
+    fn value(s: f64) -> f64;
+    /// `(g(s), dg/ds)` (unit variance).
+    fn value_and_deriv(s: f64) -> (f64, f64);
+}
+
+/// Serialised form of every stationary ARD kernel: raw (positive) values.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct StationaryRaw {
+    /// Signal variance `v`.
+    pub variance: f64,
+    /// Lengthscales `l_d` (one, to be broadcast, or one per input dimension).
+    pub lengthscales: Vec<f64>,
+}
+
+/// Hyperparameters of a stationary ARD kernel, held unconstrained (logs) with cached raw values.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Stationary {
+    log_variance: f64,
+    log_lengthscales: Vec<f64>,
+    variance: f64,
+    lengthscales: Vec<f64>,
+    inv_l2: Vec<f64>,
+}
+
+fn check_positive(field: String, value: f64) -> Result<f64, KernelError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(KernelError::InvalidValue { field, value })
+    }
+}
+
+/// `exp(theta)`, refused if `theta` is not finite or the result is 0 or infinite.
+fn checked_exp(field: String, theta: f64) -> Result<f64, KernelError> {
+    if !theta.is_finite() {
+        return Err(KernelError::InvalidValue { field, value: theta });
+    }
+    let v = theta.exp();
+    if v.is_finite() && v > 0.0 && (1.0 / (v * v)).is_finite() {
+        Ok(v)
+    } else {
+        Err(KernelError::InvalidValue { field, value: theta })
+    }
+}
+
+fn check_dim(what: &'static str, expected: usize, found: usize) -> Result<(), KernelError> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(KernelError::DimensionMismatch { what, expected, found })
+    }
+}
+
+impl Stationary {
+    /// Builds from raw positive values.
+    pub fn new(variance: f64, lengthscales: &[f64]) -> Result<Self, KernelError> {
+        let variance = check_positive("variance".into(), variance)?;
+        if lengthscales.is_empty() {
+            return Err(KernelError::EmptyLengthscales);
+        }
+        for (d, &l) in lengthscales.iter().enumerate() {
+            check_positive(format!("lengthscales[{d}]"), l)?;
+            if !(1.0 / (l * l)).is_finite() {
+                return Err(KernelError::InvalidValue {
+                    field: format!("lengthscales[{d}]"),
+                    value: l,
+                });
+            }
+        }
+        Ok(Self {
+            log_variance: variance.ln(),
+            log_lengthscales: lengthscales.iter().map(|l| l.ln()).collect(),
+            variance,
+            lengthscales: lengthscales.to_vec(),
+            inv_l2: lengthscales.iter().map(|l| 1.0 / (l * l)).collect(),
+        })
+    }
+
+    pub fn to_raw(&self) -> StationaryRaw {
+        StationaryRaw {
+            variance: self.variance,
+            lengthscales: self.lengthscales.clone(),
+        }
+    }
+
+    pub fn input_dim(&self) -> usize {
+        self.lengthscales.len()
+    }
+
+    pub fn n_params(&self) -> usize {
+        1 + self.lengthscales.len()
+    }
+
+    pub fn params(&self) -> Vec<f64> {
+        let mut p = Vec::with_capacity(self.n_params());
+        p.push(self.log_variance);
+        p.extend_from_slice(&self.log_lengthscales);
+        p
+    }
+
+    pub fn set_params(&mut self, p: &[f64]) -> Result<(), KernelError> {
+        check_dim_params(self.n_params(), p.len())?;
+        let variance = checked_exp("log_variance".into(), p[0])?;
+        let mut ls = Vec::with_capacity(p.len() - 1);
+        for (d, &t) in p[1..].iter().enumerate() {
+            ls.push(checked_exp(format!("log_lengthscales[{d}]"), t)?);
+        }
+        self.log_variance = p[0];
+        self.log_lengthscales.copy_from_slice(&p[1..]);
+        self.variance = variance;
+        self.inv_l2 = ls.iter().map(|l| 1.0 / (l * l)).collect();
+        self.lengthscales = ls;
+        Ok(())
+    }
+
+    pub fn param_names(&self) -> Vec<String> {
+        let mut names = Vec::with_capacity(self.n_params());
+        names.push("log_variance".to_string());
+        names.extend((0..self.input_dim()).map(|d| format!("log_lengthscales[{d}]")));
+        names
+    }
+
+    pub fn variance(&self) -> f64 {
+        self.variance
+    }
+
+    pub fn lengthscales(&self) -> &[f64] {
+        &self.lengthscales
+    }
+
+    pub fn resize(&mut self, d: usize) -> Result<(), KernelError> {
+        let from = self.input_dim();
+        if d == from {
+            return Ok(());
+        }
+        if from != 1 || d == 0 {
+            return Err(KernelError::Resize { from, to: d });
+        }
+        let l = self.lengthscales[0];
+        *self = Self::new(self.variance, &vec![l; d])?;
+        Ok(())
+    }
+
+    #[inline]
+    fn sq_dist(&self, a: ArrayView1<f64>, b: ArrayView1<f64>) -> f64 {
+        let mut s = 0.0;
+        for ((&ai, &bi), &il) in a.iter().zip(b.iter()).zip(self.inv_l2.iter()) {
+            let d = ai - bi;
+            s += d * d * il;
+        }
+        s
+    }
+
+    fn check_inputs(
+        &self,
+        x1: &ArrayView2<f64>,
+        x2: &ArrayView2<f64>,
+    ) -> Result<(), KernelError> {
+        check_dim("x1 columns", self.input_dim(), x1.ncols())?;
+        check_dim("x2 columns", self.input_dim(), x2.ncols())
+    }
+
+    pub fn eval<P: Profile>(&self, a: &[f64], b: &[f64]) -> Result<f64, KernelError> {
+        check_dim("first point length", self.input_dim(), a.len())?;
+        check_dim("second point length", self.input_dim(), b.len())?;
+        let s = self.sq_dist(ArrayView1::from(a), ArrayView1::from(b));
+        Ok(self.variance * P::value(s))
+    }
+
+    pub fn matrix_into<P: Profile>(
+        &self,
+        x1: ArrayView2<f64>,
+        x2: ArrayView2<f64>,
+        mut out: ArrayViewMut2<f64>,
+    ) -> Result<(), KernelError> {
+        self.check_inputs(&x1, &x2)?;
+        check_dim("output rows", x1.nrows(), out.nrows())?;
+        check_dim("output columns", x2.nrows(), out.ncols())?;
+        for (i, a) in x1.rows().into_iter().enumerate() {
+            for (j, b) in x2.rows().into_iter().enumerate() {
+                out[[i, j]] = self.variance * P::value(self.sq_dist(a, b));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn diag(&self, x: ArrayView2<f64>) -> Result<Array1<f64>, KernelError> {
+        check_dim("x columns", self.input_dim(), x.ncols())?;
+        Ok(Array1::from_elem(x.nrows(), self.variance * P0))
+    }
+
+    pub fn param_vjp<P: Profile>(
+        &self,
+        x1: ArrayView2<f64>,
+        x2: ArrayView2<f64>,
+        dk: ArrayView2<f64>,
+    ) -> Result<Vec<f64>, KernelError> {
+        self.check_inputs(&x1, &x2)?;
+        check_dim("dk rows", x1.nrows(), dk.nrows())?;
+        check_dim("dk columns", x2.nrows(), dk.ncols())?;
+        let dim = self.input_dim();
+        let mut g = vec![0.0; 1 + dim];
+        let v = self.variance;
+        for (i, a) in x1.rows().into_iter().enumerate() {
+            for (j, b) in x2.rows().into_iter().enumerate() {
+                let w = dk[[i, j]];
+                if w == 0.0 {
+                    continue;
+                }
+                let (val, dval) = P::value_and_deriv(self.sq_dist(a, b));
+                g[0] += w * v * val;
+                // dk/dlog l_d = v g'(s) ds/dlog l_d, ds/dlog l_d = -2 (a_d - b_d)^2 / l_d^2.
+                let c = -2.0 * w * v * dval;
+                for d in 0..dim {
+                    let diff = a[d] - b[d];
+                    g[1 + d] += c * diff * diff * self.inv_l2[d];
+                }
+            }
+        }
+        Ok(g)
+    }
+
+    pub fn diag_param_vjp(
+        &self,
+        x: ArrayView2<f64>,
+        ddiag: ArrayView1<f64>,
+    ) -> Result<Vec<f64>, KernelError> {
+        check_dim("x columns", self.input_dim(), x.ncols())?;
+        check_dim("ddiag length", x.nrows(), ddiag.len())?;
+        let mut g = vec![0.0; self.n_params()];
+        g[0] = self.variance * P0 * ddiag.sum();
+        Ok(g)
+    }
+
+    pub fn input_vjp<P: Profile>(
+        &self,
+        x1: ArrayView2<f64>,
+        x2: ArrayView2<f64>,
+        dk: ArrayView2<f64>,
+    ) -> Result<Array2<f64>, KernelError> {
+        self.check_inputs(&x1, &x2)?;
+        check_dim("dk rows", x1.nrows(), dk.nrows())?;
+        check_dim("dk columns", x2.nrows(), dk.ncols())?;
+        let dim = self.input_dim();
+        let mut out = Array2::zeros((x1.nrows(), dim));
+        let v = self.variance;
+        for (i, a) in x1.rows().into_iter().enumerate() {
+            let mut row = out.row_mut(i);
+            for (j, b) in x2.rows().into_iter().enumerate() {
+                let w = dk[[i, j]];
+                if w == 0.0 {
+                    continue;
+                }
+                let (_, dval) = P::value_and_deriv(self.sq_dist(a, b));
+                // dk/da_d = v g'(s) 2 (a_d - b_d) / l_d^2.
+                let c = 2.0 * w * v * dval;
+                for d in 0..dim {
+                    row[d] += c * (a[d] - b[d]) * self.inv_l2[d];
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// `g(0)`: every profile here is normalised so that `k(x, x) = v`.
+const P0: f64 = 1.0;
+
+fn check_dim_params(expected: usize, found: usize) -> Result<(), KernelError> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(KernelError::ParamCount { expected, found })
+    }
+}
+
+/// Implements [`crate::Kernel`] for a stationary kernel struct `$ty { core: Stationary }` with
+/// radial profile `$profile`, registered under the serde tag `$name`.
+macro_rules! impl_stationary_kernel {
+    ($ty:ident, $profile:ty, $name:literal) => {
+        impl TryFrom<crate::stationary::StationaryRaw> for $ty {
+            type Error = crate::KernelError;
+            fn try_from(raw: crate::stationary::StationaryRaw) -> Result<Self, Self::Error> {
+                Self::new(raw.variance, raw.lengthscales)
+            }
+        }
+
+        impl From<$ty> for crate::stationary::StationaryRaw {
+            fn from(k: $ty) -> Self {
+                k.core.to_raw()
+            }
+        }
+
+        #[typetag::serde(name = $name)]
+        impl crate::Kernel for $ty {
+            fn input_dim(&self) -> usize {
+                self.core.input_dim()
+            }
+            fn n_params(&self) -> usize {
+                self.core.n_params()
+            }
+            fn params(&self) -> Vec<f64> {
+                self.core.params()
+            }
+            fn set_params(&mut self, params: &[f64]) -> Result<(), crate::KernelError> {
+                self.core.set_params(params)
+            }
+            fn param_names(&self) -> Vec<String> {
+                self.core.param_names()
+            }
+            fn variance(&self) -> f64 {
+                self.core.variance()
+            }
+            fn lengthscales(&self) -> &[f64] {
+                self.core.lengthscales()
+            }
+            fn log_variance_index(&self) -> Option<usize> {
+                Some(0)
+            }
+            fn log_lengthscale_indices(&self) -> Vec<usize> {
+                (1..=self.core.input_dim()).collect()
+            }
+            fn resize(&mut self, input_dim: usize) -> Result<(), crate::KernelError> {
+                self.core.resize(input_dim)
+            }
+            fn eval(&self, a: &[f64], b: &[f64]) -> Result<f64, crate::KernelError> {
+                self.core.eval::<$profile>(a, b)
+            }
+            fn matrix_into(
+                &self,
+                x1: ndarray::ArrayView2<f64>,
+                x2: ndarray::ArrayView2<f64>,
+                out: ndarray::ArrayViewMut2<f64>,
+            ) -> Result<(), crate::KernelError> {
+                self.core.matrix_into::<$profile>(x1, x2, out)
+            }
+            fn diag(
+                &self,
+                x: ndarray::ArrayView2<f64>,
+            ) -> Result<ndarray::Array1<f64>, crate::KernelError> {
+                self.core.diag(x)
+            }
+            fn param_vjp(
+                &self,
+                x1: ndarray::ArrayView2<f64>,
+                x2: ndarray::ArrayView2<f64>,
+                dk: ndarray::ArrayView2<f64>,
+            ) -> Result<Vec<f64>, crate::KernelError> {
+                self.core.param_vjp::<$profile>(x1, x2, dk)
+            }
+            fn diag_param_vjp(
+                &self,
+                x: ndarray::ArrayView2<f64>,
+                ddiag: ndarray::ArrayView1<f64>,
+            ) -> Result<Vec<f64>, crate::KernelError> {
+                self.core.diag_param_vjp(x, ddiag)
+            }
+            fn input_vjp(
+                &self,
+                x1: ndarray::ArrayView2<f64>,
+                x2: ndarray::ArrayView2<f64>,
+                dk: ndarray::ArrayView2<f64>,
+            ) -> Result<ndarray::Array2<f64>, crate::KernelError> {
+                self.core.input_vjp::<$profile>(x1, x2, dk)
+            }
+            fn clone_box(&self) -> Box<dyn crate::Kernel> {
+                Box::new(self.clone())
+            }
+        }
+    };
+}
+pub(crate) use impl_stationary_kernel;

@@ -1,0 +1,177 @@
+//! The self-triggered episode engine.
+//!
+//! Gating (SPEC §1): o_t = 1 iff tau_{t-1} = 1, and o_1 = 1. At a decision the
+//! action policy samples a_t ~ pi_a(a | s_t) and the duration policy
+//! tau_t ~ pi_tau(tau | s_t) (or pi_tau(tau | s_t, a_t)), clipped to
+//! [1, tau_max]. Between decisions the action is held and tau counts down by one
+//! a tick; the observation is not shown to the policies. The environment is
+//! stepped once per tick and told where in its segment the tick lies.
+
+use crate::env::{EnvSpec, Environment, TickContext};
+use crate::episode::{Decision, Episode, Tick};
+use crate::error::EngineError;
+use crate::learner::Agent;
+use crate::rng::{derive_seed, purpose, stream_rng, StpsRng};
+use rand::Rng;
+use rayon::prelude::*;
+
+/// How policies choose at decisions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EpisodeMode {
+    /// Sample actions and durations (exploration, learning).
+    Stochastic,
+    /// The action mode and the rounded mean duration (greedy evaluation).
+    Greedy,
+}
+
+/// Run one episode of `env` under `agent`.
+///
+/// `episode` is the index used in error messages; `max_ticks` is a safety cap
+/// on top of the environment's own truncation (the episode is marked truncated
+/// when it is reached). The environment is reset with a seed drawn from `rng`.
+pub fn run_episode(
+    env: &mut dyn Environment,
+    agent: &Agent,
+    tau_max: u32,
+    max_ticks: usize,
+    mode: EpisodeMode,
+    rng: &mut StpsRng,
+    episode: usize,
+) -> Result<Episode, EngineError> {
+    if tau_max == 0 {
+        return Err(EngineError::Config("tau_max must be at least 1".into()));
+    }
+    let env_seed = derive_seed(rng.next_u64(), &[purpose::ENV]);
+    let mut observation = env.reset(env_seed);
+    check_observation(&observation, episode, 0)?;
+    let mut ticks = Vec::new();
+    let mut decisions = Vec::new();
+    let mut episode_return = 0.0;
+    let mut terminated = false;
+    let mut truncated = false;
+    let mut held = None;
+    let mut remaining: u32 = 0;
+    let mut segment_duration: u32 = 0;
+    for tick in 0..max_ticks {
+        let decision = remaining <= 1 || held.is_none();
+        if decision {
+            let action = match mode {
+                EpisodeMode::Stochastic => agent.action.sample(&observation, rng),
+                EpisodeMode::Greedy => agent.action.mode(&observation),
+            };
+            let duration = match mode {
+                EpisodeMode::Stochastic => agent.duration.sample(&observation, &action, rng),
+                EpisodeMode::Greedy => agent.duration.mode(&observation, &action),
+            };
+            if !(1..=tau_max).contains(&duration) {
+                return Err(EngineError::Policy {
+                    episode,
+                    tick,
+                    message: format!("duration policy returned {duration}, outside 1..={tau_max}"),
+                });
+            }
+            decisions.push(Decision {
+                tick,
+                observation: observation.clone(),
+                action: action.clone(),
+                duration,
+            });
+            held = Some(action);
+            remaining = duration;
+            segment_duration = duration;
+        } else {
+            remaining -= 1;
+        }
+        let action = held.as_ref().expect("an action is held after the first decision");
+        let ctx = TickContext {
+            tick,
+            starts_segment: decision,
+            remaining,
+            segment_duration,
+        };
+        let step = env
+            .step(action, &ctx)
+            .map_err(|source| EngineError::Env { episode, tick, source })?;
+        if !step.reward.is_finite() {
+            return Err(EngineError::NonFiniteReward {
+                episode,
+                tick,
+                reward: step.reward,
+            });
+        }
+        check_observation(&step.observation, episode, tick)?;
+        ticks.push(Tick {
+            observation: std::mem::replace(&mut observation, step.observation),
+            action: action.clone(),
+            remaining,
+            decision,
+            reward: step.reward,
+        });
+        episode_return += step.reward;
+        terminated = step.terminated;
+        truncated = step.truncated;
+        if terminated || truncated {
+            break;
+        }
+        if tick + 1 == max_ticks {
+            truncated = true;
+        }
+    }
+    Ok(Episode {
+        ticks,
+        decisions,
+        episode_return,
+        terminated,
+        truncated,
+        final_observation: observation,
+    })
+}
+
+fn check_observation(obs: &[f64], episode: usize, tick: usize) -> Result<(), EngineError> {
+    if obs.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(EngineError::NonFiniteObservation {
+            episode,
+            tick,
+            obs: obs.to_vec(),
+        })
+    }
+}
+
+/// What a batch of episodes needs besides the agent.
+#[derive(Clone, Copy, Debug)]
+pub struct BatchSpec {
+    /// Base seed of the run.
+    pub seed: u64,
+    /// Iteration (or any other coordinate that separates batches).
+    pub iteration: u64,
+    /// Stream purpose (see [`crate::rng::purpose`]).
+    pub purpose: u64,
+    /// Number of episodes.
+    pub episodes: usize,
+    /// Longest duration.
+    pub tau_max: u32,
+    /// Safety cap on ticks per episode.
+    pub max_ticks: usize,
+    /// Sampled or greedy decisions.
+    pub mode: EpisodeMode,
+}
+
+/// Run a batch of episodes in parallel (rayon).
+///
+/// Episode `i` uses its own stream derived from `(seed, iteration, i, purpose)`
+/// and its own environment built from `spec`, so the batch is identical
+/// whatever the thread count. Episodes are returned in index order.
+pub fn run_batch(spec: &dyn EnvSpec, agent: &Agent, batch: &BatchSpec) -> Result<Vec<Episode>, EngineError> {
+    (0..batch.episodes)
+        .into_par_iter()
+        .map(|i| {
+            let mut env = spec
+                .make()
+                .map_err(|source| EngineError::Env { episode: i, tick: 0, source })?;
+            let mut rng = stream_rng(batch.seed, &[batch.iteration, i as u64, batch.purpose]);
+            run_episode(env.as_mut(), agent, batch.tau_max, batch.max_ticks, batch.mode, &mut rng, i)
+        })
+        .collect()
+}

@@ -1,0 +1,109 @@
+//! Episodes: the ticks an engine ran, the decisions among them, and the return.
+
+use crate::env::Action;
+use crate::policy::DecisionData;
+use ndarray::Array2;
+use serde::{Deserialize, Serialize};
+
+/// One tick of an episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tick {
+    /// Observation the tick started from (s_t).
+    pub observation: Vec<f64>,
+    /// Action held during the tick (a_t).
+    pub action: Action,
+    /// Remaining duration tau_t, this tick included (counts down to 1).
+    pub remaining: u32,
+    /// Whether the policies were asked at this tick (o_t = 1).
+    pub decision: bool,
+    /// Reward of the tick.
+    pub reward: f64,
+}
+
+/// A decision (o_t = 1): the data policies learn from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Decision {
+    /// Tick at which it was made.
+    pub tick: usize,
+    /// Observation the policies saw.
+    pub observation: Vec<f64>,
+    /// Action chosen.
+    pub action: Action,
+    /// Duration chosen.
+    pub duration: u32,
+}
+
+/// A whole episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Episode {
+    /// Every tick, in order.
+    pub ticks: Vec<Tick>,
+    /// The decisions, in order.
+    pub decisions: Vec<Decision>,
+    /// Sum of the tick rewards, R(d).
+    pub episode_return: f64,
+    /// The environment reached a terminal state.
+    pub terminated: bool,
+    /// The episode was cut by a time limit.
+    pub truncated: bool,
+    /// Observation after the last tick.
+    pub final_observation: Vec<f64>,
+}
+
+impl Episode {
+    /// Number of ticks run.
+    pub fn len(&self) -> usize {
+        self.ticks.len()
+    }
+
+    /// Whether no tick was run.
+    pub fn is_empty(&self) -> bool {
+        self.ticks.is_empty()
+    }
+}
+
+/// Mean of the returns of `episodes` (0 for none).
+pub fn mean_return(episodes: &[Episode]) -> f64 {
+    if episodes.is_empty() {
+        return 0.0;
+    }
+    episodes.iter().map(|e| e.episode_return).sum::<f64>() / episodes.len() as f64
+}
+
+/// Sample standard deviation of the returns (0 for fewer than two).
+pub fn std_return(episodes: &[Episode]) -> f64 {
+    let values: Vec<f64> = episodes.iter().map(|e| e.episode_return).collect();
+    crate::results::mean_std(&values).1
+}
+
+/// The decisions of `episodes`, each weighted by its episode's weight.
+///
+/// `weights[i]` belongs to `episodes[i]`. Episodes without decisions add nothing.
+pub fn decision_data(episodes: &[&Episode], weights: &[f64]) -> DecisionData {
+    debug_assert_eq!(episodes.len(), weights.len());
+    let dim = episodes
+        .iter()
+        .find_map(|e| e.decisions.first().map(|d| d.observation.len()))
+        .unwrap_or(0);
+    let total: usize = episodes.iter().map(|e| e.decisions.len()).sum();
+    let mut flat = Vec::with_capacity(total * dim);
+    let mut actions = Vec::with_capacity(total);
+    let mut durations = Vec::with_capacity(total);
+    let mut w = Vec::with_capacity(total);
+    for (episode, &weight) in episodes.iter().zip(weights) {
+        for d in &episode.decisions {
+            flat.extend_from_slice(&d.observation);
+            actions.push(d.action.clone());
+            durations.push(d.duration);
+            w.push(weight);
+        }
+    }
+    let observations = Array2::from_shape_vec((total, dim), flat)
+        .unwrap_or_else(|_| Array2::zeros((0, dim)));
+    DecisionData {
+        observations,
+        actions,
+        durations,
+        weights: w,
+    }
+}

@@ -1,0 +1,30 @@
+//! Core of gpstps: the traits every task, policy and learner implements, the
+//! self-triggered episode engine, and the experiment loop that ties them together.
+//!
+//! The data path is visible in the module names:
+//! config ([`experiment`]) -> [`engine`] (ticks, decisions) -> [`episode`]s ->
+//! [`learner`] (with [`weights`]) -> [`policy`] -> [`results`].
+//!
+//! The core knows no concrete kernel, policy or task: those live in the other
+//! crates of the workspace and are named in configs through `typetag`.
+
+pub mod engine;
+pub mod env;
+pub mod episode;
+pub mod error;
+pub mod experiment;
+pub mod learner;
+pub mod policy;
+pub mod results;
+pub mod rng;
+pub mod simple;
+pub mod weights;
+
+pub use engine::{run_batch, run_episode, EpisodeMode};
+pub use env::{Action, ActionSpace, EnvSpec, Environment, Step, TickContext};
+pub use episode::{Decision, Episode, Tick};
+pub use error::{EngineError, EnvError, LearnError, PolicyError};
+pub use learner::{Agent, LearnReport, Learner};
+pub use policy::{DecisionData, DurationInput, DurationPolicy, FitReport, Policy, TaskInfo};
+pub use rng::{derive_seed, stream_rng, StpsRng};
+pub use weights::ReturnTransform;

@@ -1,0 +1,60 @@
+//! Derived random streams.
+//!
+//! Every episode (and every other consumer of randomness) gets its own RNG, seeded
+//! from a hash of `(seed, iteration, index, purpose)`. Nothing shares a generator,
+//! so results do not depend on thread count or scheduling, and any single
+//! episode can be replayed alone.
+
+use rand::SeedableRng;
+
+/// The generator used everywhere in gpstps (ChaCha12 behind `StdRng`).
+pub type StpsRng = rand::rngs::StdRng;
+
+/// Purpose tags keep streams that share `(seed, iteration, index)` apart.
+pub mod purpose {
+    /// Episodes sampled for learning.
+    pub const TRAIN: u64 = 1;
+    /// Episodes sampled to evaluate final policies with stochastic actions.
+    pub const EVAL_STOCHASTIC: u64 = 2;
+    /// Episodes sampled to evaluate final policies with greedy actions.
+    pub const EVAL_GREEDY: u64 = 3;
+    /// Randomness a learner needs (minibatch order, initialisation).
+    pub const LEARNER: u64 = 4;
+    /// Environment noise inside an episode (derived from the episode stream).
+    pub const ENV: u64 = 5;
+}
+
+/// SplitMix64 finaliser: a strong 64-bit mixer.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// A 64-bit seed derived from a base seed and a path of stream coordinates.
+pub fn derive_seed(seed: u64, path: &[u64]) -> u64 {
+    path.iter().fold(mix(seed), |acc, &p| mix(acc ^ mix(p)))
+}
+
+/// A generator for the stream `(seed, path...)`.
+pub fn stream_rng(seed: u64, path: &[u64]) -> StpsRng {
+    StpsRng::seed_from_u64(derive_seed(seed, path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn streams_differ_and_repeat() {
+        let a = derive_seed(1, &[0, 0, purpose::TRAIN]);
+        let b = derive_seed(1, &[0, 1, purpose::TRAIN]);
+        let c = derive_seed(2, &[0, 0, purpose::TRAIN]);
+        assert_ne!(a, b);
+        assert_ne!(a, c);
+        assert_eq!(a, derive_seed(1, &[0, 0, purpose::TRAIN]));
+        // Order of the path matters.
+        assert_ne!(derive_seed(1, &[0, 1]), derive_seed(1, &[1, 0]));
+    }
+}

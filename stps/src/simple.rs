@@ -1,0 +1,350 @@
+//! Simple parts with no learning: a uniformly random action policy, a uniformly
+//! random duration policy, a learner that changes nothing, and a counter task
+//! whose observation echoes what the engine told it. They serve as a random
+//! baseline in configs and as test doubles for the engine.
+
+use crate::env::{Action, ActionSpace, EnvSpec, Environment, Step, TickContext};
+use crate::episode::Episode;
+use crate::error::{EnvError, LearnError, PolicyError};
+use crate::learner::{Agent, LearnReport, Learner};
+use crate::policy::{DecisionData, DurationInput, DurationPolicy, FitReport, Policy, TaskInfo};
+use crate::rng::StpsRng;
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+/// Chooses one of `n` discrete actions uniformly at random. `n` is set from the task.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UniformAction {
+    #[serde(skip)]
+    n: usize,
+}
+
+#[typetag::serde(name = "uniform_action")]
+impl Policy for UniformAction {
+    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
+        match task.action_space {
+            ActionSpace::Discrete { n } if n > 0 => {
+                self.n = n;
+                Ok(())
+            }
+            _ => Err(PolicyError::Incompatible("uniform_action needs a discrete action space".into())),
+        }
+    }
+    fn sample(&self, _obs: &[f64], rng: &mut StpsRng) -> Action {
+        Action::Discrete(rng.random_range(0..self.n.max(1)))
+    }
+    fn mode(&self, _obs: &[f64]) -> Action {
+        Action::Discrete(0)
+    }
+    fn probabilities(&self, _obs: &[f64]) -> Option<Vec<f64>> {
+        Some(vec![1.0 / self.n.max(1) as f64; self.n.max(1)])
+    }
+    fn fit(&mut self, _data: &DecisionData) -> Result<FitReport, PolicyError> {
+        Ok(FitReport {
+            note: "uniform_action does not learn".into(),
+            ..FitReport::default()
+        })
+    }
+    fn clone_box(&self) -> Box<dyn Policy> {
+        Box::new(self.clone())
+    }
+}
+
+/// Chooses a duration uniformly in `1..=tau_max`.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UniformDuration {
+    #[serde(skip)]
+    tau_max: u32,
+}
+
+#[typetag::serde(name = "uniform_duration")]
+impl DurationPolicy for UniformDuration {
+    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
+        self.tau_max = task.tau_max;
+        Ok(())
+    }
+    fn input(&self) -> DurationInput {
+        DurationInput::State
+    }
+    fn sample(&self, _obs: &[f64], _action: &Action, rng: &mut StpsRng) -> u32 {
+        rng.random_range(1..=self.tau_max.max(1))
+    }
+    fn mean(&self, _obs: &[f64], _action: &Action) -> f64 {
+        (1.0 + self.tau_max as f64) / 2.0
+    }
+    fn std(&self, _obs: &[f64], _action: &Action) -> f64 {
+        let n = self.tau_max as f64;
+        ((n * n - 1.0) / 12.0).sqrt()
+    }
+    fn mode(&self, obs: &[f64], action: &Action) -> u32 {
+        crate::policy::round_duration(self.mean(obs, action), self.tau_max)
+    }
+    fn fit(&mut self, _data: &DecisionData) -> Result<FitReport, PolicyError> {
+        Ok(FitReport {
+            note: "uniform_duration does not learn".into(),
+            ..FitReport::default()
+        })
+    }
+    fn clone_box(&self) -> Box<dyn DurationPolicy> {
+        Box::new(self.clone())
+    }
+}
+
+/// A learner that leaves the policies as they are.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoLearning {}
+
+#[typetag::serde(name = "none")]
+impl Learner for NoLearning {
+    fn validate(&self) -> Result<(), LearnError> {
+        Ok(())
+    }
+    fn update(&mut self, _agent: &mut Agent, _batch: &[Episode], _iteration: usize) -> Result<LearnReport, LearnError> {
+        Ok(LearnReport::default())
+    }
+    fn clone_box(&self) -> Box<dyn Learner> {
+        Box::new(self.clone())
+    }
+}
+
+/// A task for testing engines: the observation is
+/// `[tick, starts_segment, remaining, segment_duration, action]` of the tick
+/// just run, the reward is 1 a tick (or `nan_at` gives NaN), and the episode
+/// terminates after `terminate_after` ticks or is truncated after `truncate_after`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CounterTask {
+    /// Ticks after which the episode terminates (0: never).
+    #[serde(default)]
+    pub terminate_after: usize,
+    /// Ticks after which the episode is truncated (0: never).
+    #[serde(default)]
+    pub truncate_after: usize,
+    /// Tick whose reward is NaN (to test error handling), if any.
+    #[serde(default)]
+    pub nan_at: Option<usize>,
+    /// Number of discrete actions.
+    #[serde(default = "two")]
+    pub actions: usize,
+}
+
+fn two() -> usize {
+    2
+}
+
+/// The environment of [`CounterTask`].
+#[derive(Clone, Debug)]
+pub struct CounterEnv {
+    task: CounterTask,
+    ticks: usize,
+}
+
+impl Environment for CounterEnv {
+    fn observation_dim(&self) -> usize {
+        5
+    }
+    fn action_space(&self) -> ActionSpace {
+        ActionSpace::Discrete { n: self.task.actions }
+    }
+    fn reset(&mut self, _seed: u64) -> Vec<f64> {
+        self.ticks = 0;
+        vec![0.0; 5]
+    }
+    fn step(&mut self, action: &Action, ctx: &TickContext) -> Result<Step, EnvError> {
+        let a = action.index().ok_or_else(|| EnvError::BadAction {
+            action: action.to_string(),
+            message: "counter needs a discrete action".into(),
+        })?;
+        self.ticks += 1;
+        let t = &self.task;
+        Ok(Step {
+            observation: vec![
+                ctx.tick as f64,
+                if ctx.starts_segment { 1.0 } else { 0.0 },
+                ctx.remaining as f64,
+                ctx.segment_duration as f64,
+                a as f64,
+            ],
+            reward: if t.nan_at == Some(ctx.tick) { f64::NAN } else { 1.0 },
+            terminated: t.terminate_after > 0 && self.ticks >= t.terminate_after,
+            truncated: t.truncate_after > 0 && self.ticks >= t.truncate_after,
+        })
+    }
+}
+
+#[typetag::serde(name = "counter")]
+impl EnvSpec for CounterTask {
+    fn make(&self) -> Result<Box<dyn Environment>, EnvError> {
+        if self.actions == 0 {
+            return Err(EnvError::BadConfig {
+                field: "actions".into(),
+                message: "must be at least 1".into(),
+            });
+        }
+        Ok(Box::new(CounterEnv {
+            task: self.clone(),
+            ticks: 0,
+        }))
+    }
+    fn describe(&self) -> String {
+        "counter: echoes the engine's tick context (for tests)".into()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::{run_batch, run_episode, BatchSpec, EpisodeMode};
+    use crate::error::EngineError;
+    use crate::rng::stream_rng;
+
+    fn agent() -> Agent {
+        let mut a = Agent {
+            action: Box::new(UniformAction::default()),
+            duration: Box::new(UniformDuration::default()),
+        };
+        a.prepare(&TaskInfo {
+            observation_dim: 5,
+            action_space: ActionSpace::Discrete { n: 3 },
+            tau_max: 6,
+        })
+        .unwrap();
+        a
+    }
+
+    fn counter(terminate_after: usize, truncate_after: usize) -> CounterTask {
+        CounterTask {
+            terminate_after,
+            truncate_after,
+            nan_at: None,
+            actions: 3,
+        }
+    }
+
+    #[test]
+    fn gating_decides_only_when_the_duration_runs_out() {
+        let agent = agent();
+        for seed in 0..20 {
+            let mut env = counter(0, 200).make().unwrap();
+            let mut rng = stream_rng(seed, &[0]);
+            let ep = run_episode(env.as_mut(), &agent, 6, 1000, EpisodeMode::Stochastic, &mut rng, 0).unwrap();
+            assert_eq!(ep.len(), 200);
+            assert!(ep.ticks[0].decision, "o_1 = 1");
+            let mut decisions = 0;
+            for t in 0..ep.len() {
+                let tick = &ep.ticks[t];
+                if t > 0 {
+                    let prev = &ep.ticks[t - 1];
+                    // o_t = 1 iff tau_{t-1} = 1.
+                    assert_eq!(tick.decision, prev.remaining == 1, "tick {t}");
+                    if !tick.decision {
+                        assert_eq!(tick.remaining, prev.remaining - 1, "tau counts down at tick {t}");
+                        assert_eq!(tick.action, prev.action, "action held at tick {t}");
+                    }
+                }
+                assert!((1..=6).contains(&tick.remaining));
+                // The environment saw the same context (echoed in the next observation).
+                let echoed = if t + 1 < ep.len() { &ep.ticks[t + 1].observation } else { &ep.final_observation };
+                assert_eq!(echoed[0], t as f64);
+                assert_eq!(echoed[1], if tick.decision { 1.0 } else { 0.0 });
+                assert_eq!(echoed[2], tick.remaining as f64);
+                assert_eq!(echoed[4], tick.action.index().unwrap() as f64);
+                if tick.decision {
+                    let d = &ep.decisions[decisions];
+                    assert_eq!(d.tick, t);
+                    assert_eq!(d.duration, tick.remaining);
+                    assert_eq!(echoed[3], d.duration as f64);
+                    assert_eq!(d.observation, tick.observation);
+                    decisions += 1;
+                }
+            }
+            assert_eq!(decisions, ep.decisions.len());
+            assert!(ep.decisions.len() > 200 / 6);
+        }
+    }
+
+    #[test]
+    fn terminated_and_truncated_are_kept_apart() {
+        let agent = agent();
+        let mut rng = stream_rng(1, &[0]);
+        let run = |task: CounterTask, max_ticks: usize, rng: &mut StpsRng| {
+            let mut env = task.make().unwrap();
+            run_episode(env.as_mut(), &agent, 6, max_ticks, EpisodeMode::Stochastic, rng, 0).unwrap()
+        };
+        let e = run(counter(7, 0), 100, &mut rng);
+        assert!(e.terminated && !e.truncated);
+        assert_eq!(e.len(), 7);
+        assert_eq!(e.episode_return, 7.0);
+        let e = run(counter(0, 9), 100, &mut rng);
+        assert!(!e.terminated && e.truncated);
+        assert_eq!(e.len(), 9);
+        let e = run(counter(5, 5), 100, &mut rng);
+        assert!(e.terminated && e.truncated, "both can hold");
+        // The engine's own cap truncates.
+        let e = run(counter(0, 0), 12, &mut rng);
+        assert!(!e.terminated && e.truncated);
+        assert_eq!(e.len(), 12);
+    }
+
+    #[test]
+    fn same_seed_same_batch_on_one_and_two_threads() {
+        let agent = agent();
+        let spec = counter(0, 50);
+        let batch = BatchSpec {
+            seed: 42,
+            iteration: 3,
+            purpose: 1,
+            episodes: 16,
+            tau_max: 6,
+            max_ticks: 1000,
+            mode: EpisodeMode::Stochastic,
+        };
+        let on = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| run_batch(&spec, &agent, &batch).unwrap())
+        };
+        let one = on(1);
+        let two = on(2);
+        assert_eq!(one, two);
+        // Episodes differ from each other (streams are not shared).
+        assert_ne!(one[0].decisions, one[1].decisions);
+    }
+
+    #[test]
+    fn nan_reward_names_the_episode() {
+        let agent = agent();
+        let spec = CounterTask {
+            nan_at: Some(3),
+            ..counter(0, 10)
+        };
+        let batch = BatchSpec {
+            seed: 0,
+            iteration: 0,
+            purpose: 1,
+            episodes: 4,
+            tau_max: 6,
+            max_ticks: 100,
+            mode: EpisodeMode::Greedy,
+        };
+        let err = run_batch(&spec, &agent, &batch).unwrap_err();
+        assert!(matches!(err, EngineError::NonFiniteReward { tick: 3, .. }), "{err}");
+        assert!(err.to_string().contains("episode 0"), "{err}");
+    }
+
+    #[test]
+    fn greedy_mode_uses_the_modes() {
+        let agent = agent();
+        let mut env = counter(0, 30).make().unwrap();
+        let mut rng = stream_rng(5, &[0]);
+        let ep = run_episode(env.as_mut(), &agent, 6, 100, EpisodeMode::Greedy, &mut rng, 0).unwrap();
+        // mode of uniform_duration on 1..=6 is round(3.5) = 4; mode action is 0.
+        assert!(ep.decisions.iter().all(|d| d.duration == 4 && d.action == Action::Discrete(0)));
+        assert_eq!(ep.decisions.len(), 30usize.div_ceil(4));
+    }
+}
