@@ -8,6 +8,8 @@
 //! Environments are registered with `typetag`; a binary that only names them in configs
 //! must call [`link`] so that this crate, and with it the registrations, are linked in.
 
+#![warn(missing_docs)]
+
 pub mod crane;
 pub mod rollout;
 

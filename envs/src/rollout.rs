@@ -126,7 +126,9 @@ where
 {
     let n = seeds.end.saturating_sub(seeds.start);
     if n == 0 {
-        return Err(EnvError::Other("mean_return needs at least one seed".into()));
+        return Err(EnvError::Other(
+            "mean_return needs at least one seed".into(),
+        ));
     }
     let mut total = 0.0;
     for seed in seeds {
