@@ -13,6 +13,16 @@ pub enum KernelError {
         /// The value that was refused.
         value: f64,
     },
+    /// An unconstrained (log) parameter is not finite or its exponential is 0 or infinite.
+    #[error(
+        "unconstrained kernel parameter `{name}` = {value} does not map to a positive finite value"
+    )]
+    InvalidParam {
+        /// Name of the parameter, e.g. `log_lengthscales[0]`.
+        name: String,
+        /// The value that was refused.
+        value: f64,
+    },
     /// A kernel was given no lengthscale at all.
     #[error("kernel field `lengthscales` must hold at least one value")]
     EmptyLengthscales,

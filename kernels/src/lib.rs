@@ -1,1 +1,320 @@
-//! placeholder
+//! Covariance kernels with analytic gradients for gpstps.
+//!
+//! Every kernel implements the object-safe, serialisable [`Kernel`] trait. Hyperparameters are
+//! held in an unconstrained space (logs of the positive raw values) so that optimisers can move
+//! freely; gradients are supplied as vector-Jacobian products (VJPs), so that no
+//! per-parameter `n1 x n2` derivative matrix is ever built.
+//!
+//! Kernels serialise with an internal `type` tag and their raw values, e.g.
+//! `{ type = "se_ard", variance = 1.0, lengthscales = [1.0] }`; a single lengthscale may be
+//! given before the input dimension is known and broadcast later with [`Kernel::resize`].
+
+#![warn(missing_docs)]
+
+mod error;
+mod matern52;
+mod se;
+mod stationary;
+
+pub use error::KernelError;
+pub use matern52::Matern52Ard;
+pub use se::SquaredExponentialArd;
+
+use ndarray::{Array1, Array2, ArrayView1, ArrayView2, ArrayViewMut2};
+use std::fmt::Debug;
+
+/// A positive-definite covariance function on `R^D` with unconstrained hyperparameters.
+///
+/// Conventions: `x1` is `n1 x D`, `x2` is `n2 x D`; `dk` is an `n1 x n2` array of cotangents
+/// (weights). All methods check shapes and return [`KernelError::DimensionMismatch`] rather
+/// than panicking.
+#[typetag::serde(tag = "type")]
+pub trait Kernel: Send + Sync + Debug {
+    /// Input dimension `D` (the number of lengthscales).
+    fn input_dim(&self) -> usize;
+    /// Number of unconstrained hyperparameters.
+    fn n_params(&self) -> usize;
+    /// Unconstrained hyperparameters (e.g. `[log v, log l_1, ..., log l_D]`).
+    fn params(&self) -> Vec<f64>;
+    /// Sets the unconstrained hyperparameters; refuses a wrong count or values whose
+    /// transform is not positive finite (the kernel is left unchanged on error).
+    fn set_params(&mut self, params: &[f64]) -> Result<(), KernelError>;
+    /// Names of the unconstrained hyperparameters, in [`Kernel::params`] order.
+    fn param_names(&self) -> Vec<String>;
+    /// Raw (positive) signal variance.
+    fn variance(&self) -> f64;
+    /// Raw (positive) lengthscales, one per input dimension.
+    fn lengthscales(&self) -> &[f64];
+    /// Index of the log-variance in [`Kernel::params`], if the kernel has one.
+    fn log_variance_index(&self) -> Option<usize>;
+    /// Indices of the log-lengthscales in [`Kernel::params`] (so optimisers can bound them).
+    fn log_lengthscale_indices(&self) -> Vec<usize>;
+    /// Sets the input dimension to `input_dim`: a no-op if it already matches, broadcasts a
+    /// single lengthscale to `input_dim` copies, and fails otherwise.
+    fn resize(&mut self, input_dim: usize) -> Result<(), KernelError>;
+    /// `k(a, b)` for two single points given as slices of length `D` (no allocation).
+    fn eval(&self, a: &[f64], b: &[f64]) -> Result<f64, KernelError>;
+    /// Writes the `n1 x n2` matrix `K(x1, x2)` into `out` (any memory layout).
+    fn matrix_into(
+        &self,
+        x1: ArrayView2<f64>,
+        x2: ArrayView2<f64>,
+        out: ArrayViewMut2<f64>,
+    ) -> Result<(), KernelError>;
+    /// The `n1 x n2` matrix `K(x1, x2)`.
+    fn matrix(&self, x1: ArrayView2<f64>, x2: ArrayView2<f64>) -> Result<Array2<f64>, KernelError> {
+        let mut out = Array2::zeros((x1.nrows(), x2.nrows()));
+        self.matrix_into(x1, x2, out.view_mut())?;
+        Ok(out)
+    }
+    /// The diagonal `k(x_i, x_i)`, length `n`.
+    fn diag(&self, x: ArrayView2<f64>) -> Result<Array1<f64>, KernelError>;
+    /// For each unconstrained parameter `p`: `sum_ij dk_ij dK_ij / dtheta_p`.
+    fn param_vjp(
+        &self,
+        x1: ArrayView2<f64>,
+        x2: ArrayView2<f64>,
+        dk: ArrayView2<f64>,
+    ) -> Result<Vec<f64>, KernelError>;
+    /// For each unconstrained parameter `p`: `sum_i ddiag_i d k(x_i, x_i) / dtheta_p`.
+    fn diag_param_vjp(
+        &self,
+        x: ArrayView2<f64>,
+        ddiag: ArrayView1<f64>,
+    ) -> Result<Vec<f64>, KernelError>;
+    /// Gradient of `sum_ij dk_ij k(x1_i, x2_j)` with respect to `x1` (`n1 x D`). For the
+    /// gradient with respect to `x2`, call with the arguments swapped and `dk` transposed.
+    fn input_vjp(
+        &self,
+        x1: ArrayView2<f64>,
+        x2: ArrayView2<f64>,
+        dk: ArrayView2<f64>,
+    ) -> Result<Array2<f64>, KernelError>;
+    /// Boxed clone (makes `Box<dyn Kernel>` cloneable).
+    fn clone_box(&self) -> Box<dyn Kernel>;
+}
+
+impl Clone for Box<dyn Kernel> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod testutil {
+    //! Shared checks run on every kernel.
+    use super::*;
+
+    /// Deterministic pseudo-random points in `[-1.5, 1.5]^d`.
+    pub fn points(n: usize, d: usize, seed: u64) -> Array2<f64> {
+        let mut state = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        Array2::from_shape_fn((n, d), |_| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) * 3.0 - 1.5
+        })
+    }
+
+    fn weighted_sum(k: &dyn Kernel, x1: &Array2<f64>, x2: &Array2<f64>, dk: &Array2<f64>) -> f64 {
+        (k.matrix(x1.view(), x2.view()).unwrap() * dk).sum()
+    }
+
+    fn assert_close(analytic: f64, fd: f64, what: &str) {
+        let rel = (analytic - fd).abs() / fd.abs().max(1e-8);
+        assert!(
+            rel < 1e-6,
+            "{what}: analytic {analytic}, fd {fd}, rel {rel}"
+        );
+    }
+
+    /// Parameter, diagonal and input VJPs against central finite differences (with one
+    /// coincident pair included, to exercise `r = 0`).
+    pub fn check_all_gradients(k: &dyn Kernel) {
+        let d = k.input_dim();
+        let x1 = points(4, d, 11);
+        let mut x2 = points(5, d, 12);
+        x2.row_mut(2).assign(&x1.row(1));
+        let dk = points(4, 5, 13);
+        let h = 1e-5;
+
+        // Parameters.
+        let g = k.param_vjp(x1.view(), x2.view(), dk.view()).unwrap();
+        assert_eq!(g.len(), k.n_params());
+        let theta = k.params();
+        for p in 0..theta.len() {
+            let mut kp = k.clone_box();
+            let mut t = theta.clone();
+            t[p] += h;
+            kp.set_params(&t).unwrap();
+            let fp = weighted_sum(kp.as_ref(), &x1, &x2, &dk);
+            t[p] -= 2.0 * h;
+            kp.set_params(&t).unwrap();
+            let fm = weighted_sum(kp.as_ref(), &x1, &x2, &dk);
+            assert_close(g[p], (fp - fm) / (2.0 * h), &format!("param {p}"));
+        }
+
+        // Diagonal.
+        let dd = Array1::from_iter(dk.row(0).iter().copied());
+        let x = points(5, d, 14);
+        let gd = k.diag_param_vjp(x.view(), dd.view()).unwrap();
+        for p in 0..theta.len() {
+            let mut kp = k.clone_box();
+            let mut t = theta.clone();
+            t[p] += h;
+            kp.set_params(&t).unwrap();
+            let fp = (kp.diag(x.view()).unwrap() * &dd).sum();
+            t[p] -= 2.0 * h;
+            kp.set_params(&t).unwrap();
+            let fm = (kp.diag(x.view()).unwrap() * &dd).sum();
+            let fd = (fp - fm) / (2.0 * h);
+            if fd.abs() < 1e-10 {
+                assert!(gd[p].abs() < 1e-10, "diag param {p}: {} vs 0", gd[p]);
+            } else {
+                assert_close(gd[p], fd, &format!("diag param {p}"));
+            }
+        }
+
+        // Inputs, first argument.
+        let gx = k.input_vjp(x1.view(), x2.view(), dk.view()).unwrap();
+        assert_eq!(gx.dim(), (4, d));
+        for i in 0..4 {
+            for c in 0..d {
+                let mut xp = x1.clone();
+                xp[[i, c]] += h;
+                let fp = weighted_sum(k, &xp, &x2, &dk);
+                xp[[i, c]] -= 2.0 * h;
+                let fm = weighted_sum(k, &xp, &x2, &dk);
+                assert_close(gx[[i, c]], (fp - fm) / (2.0 * h), &format!("x1[{i},{c}]"));
+            }
+        }
+        // Inputs, second argument (swapped call, transposed dk).
+        let dkt = dk.t().to_owned();
+        let gx2 = k.input_vjp(x2.view(), x1.view(), dkt.view()).unwrap();
+        for j in 0..5 {
+            for c in 0..d {
+                let mut xp = x2.clone();
+                xp[[j, c]] += h;
+                let fp = weighted_sum(k, &x1, &xp, &dk);
+                xp[[j, c]] -= 2.0 * h;
+                let fm = weighted_sum(k, &x1, &xp, &dk);
+                assert_close(gx2[[j, c]], (fp - fm) / (2.0 * h), &format!("x2[{j},{c}]"));
+            }
+        }
+
+        // Shape errors are typed, not panics.
+        assert!(matches!(
+            k.param_vjp(x1.view(), x2.view(), dk.t()),
+            Err(KernelError::DimensionMismatch { .. })
+        ));
+        let wrong = points(3, d + 1, 1);
+        assert!(k.matrix(wrong.view(), x2.view()).is_err());
+        assert!(k.input_vjp(x1.view(), wrong.view(), dk.view()).is_err());
+        assert!(k.eval(&vec![0.0; d + 1], &vec![0.0; d]).is_err());
+    }
+
+    /// `K(x, x)` symmetric with the variance on the diagonal, `K(x1, x2) = K(x2, x1)^T`, and
+    /// positive semi-definite on a small set (via a Cholesky with a little jitter).
+    pub fn check_symmetry(k: &dyn Kernel) {
+        let d = k.input_dim();
+        let x1 = points(6, d, 21);
+        let x2 = points(3, d, 22);
+        let a = k.matrix(x1.view(), x2.view()).unwrap();
+        let b = k.matrix(x2.view(), x1.view()).unwrap();
+        assert!((&a - &b.t()).iter().all(|v| v.abs() < 1e-15));
+        let kk = k.matrix(x1.view(), x1.view()).unwrap();
+        for i in 0..6 {
+            assert!((kk[[i, i]] - k.variance()).abs() < 1e-14);
+            for j in 0..6 {
+                assert!((kk[[i, j]] - kk[[j, i]]).abs() < 1e-15);
+            }
+        }
+        // Naive Cholesky: all pivots positive.
+        let n = 6;
+        let mut l = kk.clone();
+        for i in 0..n {
+            l[[i, i]] += 1e-10;
+        }
+        for j in 0..n {
+            let mut s = l[[j, j]];
+            for c in 0..j {
+                s -= l[[j, c]] * l[[j, c]];
+            }
+            assert!(s > 0.0, "not positive definite");
+            l[[j, j]] = s.sqrt();
+            for i in j + 1..n {
+                let mut t = l[[i, j]];
+                for c in 0..j {
+                    t -= l[[i, c]] * l[[j, c]];
+                }
+                l[[i, j]] = t / l[[j, j]];
+            }
+        }
+    }
+
+    /// JSON round trip through `Box<dyn Kernel>` keeps the tag and every value.
+    pub fn check_serde_round_trip(k: Box<dyn Kernel>, tag: &str) {
+        let json = serde_json::to_string(&k).unwrap();
+        assert!(json.contains(&format!("\"type\":\"{tag}\"")), "{json}");
+        assert!(json.contains("\"variance\""), "{json}");
+        assert!(json.contains("\"lengthscales\""), "{json}");
+        let back: Box<dyn Kernel> = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.variance(), k.variance());
+        assert_eq!(back.lengthscales(), k.lengthscales());
+        let p0 = k.params();
+        let p1 = back.params();
+        assert!(p0.iter().zip(&p1).all(|(a, b)| (a - b).abs() < 1e-15));
+        let cloned = k.clone();
+        assert_eq!(cloned.params(), k.params());
+    }
+
+    /// Bad raw and unconstrained values are refused with errors naming the field.
+    pub fn check_bad_values(make: impl Fn(f64, Vec<f64>) -> Result<Box<dyn Kernel>, KernelError>) {
+        for v in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            match make(v, vec![1.0]) {
+                Err(KernelError::InvalidValue { field, .. }) => assert_eq!(field, "variance"),
+                other => panic!("variance {v} accepted: {other:?}"),
+            }
+        }
+        for l in [0.0, -0.5, f64::NAN, f64::INFINITY, 1e-200] {
+            match make(1.0, vec![1.0, l]) {
+                Err(KernelError::InvalidValue { field, .. }) => {
+                    assert_eq!(field, "lengthscales[1]")
+                }
+                other => panic!("lengthscale {l} accepted: {other:?}"),
+            }
+        }
+        assert!(matches!(
+            make(1.0, vec![]),
+            Err(KernelError::EmptyLengthscales)
+        ));
+        let mut k = make(1.0, vec![1.0, 2.0]).unwrap();
+        let before = k.params();
+        assert!(matches!(
+            k.set_params(&[0.0, 0.0]),
+            Err(KernelError::ParamCount {
+                expected: 3,
+                found: 2
+            })
+        ));
+        assert!(matches!(
+            k.set_params(&[0.0, f64::NAN, 0.0]),
+            Err(KernelError::InvalidParam { ref name, .. }) if name == "log_lengthscales[0]"
+        ));
+        assert!(k.set_params(&[0.0, 0.0, 1e5]).is_err());
+        assert!(k.set_params(&[-800.0, 0.0, 0.0]).is_err());
+        assert_eq!(
+            k.params(),
+            before,
+            "failed set_params must leave the kernel unchanged"
+        );
+        k.set_params(&[0.5, -0.25, 0.75]).unwrap();
+        assert!((k.variance() - 0.5f64.exp()).abs() < 1e-15);
+        assert!((k.lengthscales()[1] - 0.75f64.exp()).abs() < 1e-15);
+        assert_eq!(k.param_names().len(), 3);
+        assert_eq!(k.log_lengthscale_indices(), vec![1, 2]);
+        assert_eq!(k.log_variance_index(), Some(0));
+    }
+}

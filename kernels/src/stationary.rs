@@ -45,15 +45,12 @@ fn check_positive(field: String, value: f64) -> Result<f64, KernelError> {
 }
 
 /// `exp(theta)`, refused if `theta` is not finite or the result is 0 or infinite.
-fn checked_exp(field: String, theta: f64) -> Result<f64, KernelError> {
-    if !theta.is_finite() {
-        return Err(KernelError::InvalidValue { field, value: theta });
-    }
+fn checked_exp(name: String, theta: f64) -> Result<f64, KernelError> {
     let v = theta.exp();
-    if v.is_finite() && v > 0.0 && (1.0 / (v * v)).is_finite() {
+    if theta.is_finite() && v.is_finite() && v > 0.0 && (1.0 / (v * v)).is_finite() {
         Ok(v)
     } else {
-        Err(KernelError::InvalidValue { field, value: theta })
+        Err(KernelError::InvalidParam { name, value: theta })
     }
 }
 
@@ -61,7 +58,11 @@ fn check_dim(what: &'static str, expected: usize, found: usize) -> Result<(), Ke
     if expected == found {
         Ok(())
     } else {
-        Err(KernelError::DimensionMismatch { what, expected, found })
+        Err(KernelError::DimensionMismatch {
+            what,
+            expected,
+            found,
+        })
     }
 }
 
@@ -165,11 +166,7 @@ impl Stationary {
         s
     }
 
-    fn check_inputs(
-        &self,
-        x1: &ArrayView2<f64>,
-        x2: &ArrayView2<f64>,
-    ) -> Result<(), KernelError> {
+    fn check_inputs(&self, x1: &ArrayView2<f64>, x2: &ArrayView2<f64>) -> Result<(), KernelError> {
         check_dim("x1 columns", self.input_dim(), x1.ncols())?;
         check_dim("x2 columns", self.input_dim(), x2.ncols())
     }

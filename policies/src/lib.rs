@@ -1,1 +1,33 @@
-//! placeholder
+//! Sparse GP models and the GP policies of GPSTPS, with the variational
+//! policy-search learner.
+//!
+//! - [`sgp`]: the weighted collapsed sparse-GP bound (SPEC §3), its analytic
+//!   gradients, the optimal q(u) and predictions; [`linalg`]: Cholesky with
+//!   jitter escalation; [`optimise`]: L-BFGS (argmin) on the bound.
+//! - [`model`]: the GP shared by every GP policy; [`binary`], [`duration`],
+//!   [`continuous`]: the policies (`gp_binary`, `gp_duration`, `gp_continuous`).
+//! - [`learner`]: return-weighted variational policy search (`variational`).
+//! - [`inspect`]: the backend of `stps gp FILE.json`.
+
+pub mod binary;
+pub mod continuous;
+pub mod duration;
+pub mod inspect;
+pub mod learner;
+pub mod linalg;
+pub mod model;
+pub mod optimise;
+pub mod sgp;
+
+pub use binary::GpBinaryPolicy;
+pub use continuous::GpContinuousPolicy;
+pub use duration::GpDurationPolicy;
+pub use inspect::evaluate_json;
+pub use learner::VariationalLearner;
+pub use model::GpModel;
+pub use optimise::{fit_sparse_gp, FitOptions, FitOutcome};
+pub use sgp::{BoundGrad, GpError, Posterior, Prediction, SparseGp, WeightedData, Workspace};
+
+/// Does nothing; calling it makes sure this crate (and its `typetag`
+/// registrations of policies, kernels and learners) is linked into the binary.
+pub fn link() {}

@@ -1,0 +1,112 @@
+//! Squared-exponential kernel with automatic relevance determination (ARD).
+
+use crate::error::KernelError;
+use crate::stationary::{impl_stationary_kernel, Profile, Stationary};
+use serde::{Deserialize, Serialize};
+
+/// Squared-exponential ARD kernel `k(x, x') = v exp(-r^2 / 2)`,
+/// `r^2 = sum_d (x_d - x'_d)^2 / l_d^2`.
+///
+/// Serialised (tag `"se_ard"`) with raw values: `{ type = "se_ard", variance = 1.0,
+/// lengthscales = [1.0] }`. Held internally as `[log v, log l_1, ..., log l_D]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(
+    try_from = "crate::stationary::StationaryRaw",
+    into = "crate::stationary::StationaryRaw"
+)]
+pub struct SquaredExponentialArd {
+    core: Stationary,
+}
+
+impl SquaredExponentialArd {
+    /// Builds the kernel from a positive finite variance and positive finite lengthscales (one
+    /// per input dimension, or a single one to be broadcast later by
+    /// [`crate::Kernel::resize`]).
+    pub fn new(variance: f64, lengthscales: Vec<f64>) -> Result<Self, KernelError> {
+        Ok(Self {
+            core: Stationary::new(variance, &lengthscales)?,
+        })
+    }
+}
+
+/// Profile `g(s) = exp(-s / 2)`.
+struct SeProfile;
+
+impl Profile for SeProfile {
+    #[inline]
+    fn value(s: f64) -> f64 {
+        (-0.5 * s).exp()
+    }
+    #[inline]
+    fn value_and_deriv(s: f64) -> (f64, f64) {
+        let e = (-0.5 * s).exp();
+        (e, -0.5 * e)
+    }
+}
+
+impl_stationary_kernel!(SquaredExponentialArd, SeProfile, "se_ard");
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testutil::*;
+    use crate::Kernel;
+
+    #[test]
+    fn values_match_closed_form() {
+        let k = SquaredExponentialArd::new(1.7, vec![0.5, 2.0]).unwrap();
+        let x1 = points(3, 2, 1);
+        let x2 = points(4, 2, 2);
+        let m = k.matrix(x1.view(), x2.view()).unwrap();
+        for i in 0..3 {
+            for j in 0..4 {
+                let r2 = ((x1[[i, 0]] - x2[[j, 0]]) / 0.5).powi(2)
+                    + ((x1[[i, 1]] - x2[[j, 1]]) / 2.0).powi(2);
+                let expect = 1.7 * (-0.5 * r2).exp();
+                assert!((m[[i, j]] - expect).abs() < 1e-14);
+                let e = k
+                    .eval(x1.row(i).as_slice().unwrap(), x2.row(j).as_slice().unwrap())
+                    .unwrap();
+                assert!((e - expect).abs() < 1e-14);
+            }
+        }
+        let d = k.diag(x1.view()).unwrap();
+        assert!(d.iter().all(|&v| (v - 1.7).abs() < 1e-15));
+    }
+
+    #[test]
+    fn gradients_match_finite_differences() {
+        let k = SquaredExponentialArd::new(1.3, vec![0.7, 1.9]).unwrap();
+        check_all_gradients(&k);
+    }
+
+    #[test]
+    fn symmetric_and_serde_round_trip() {
+        let k = SquaredExponentialArd::new(0.9, vec![0.4, 1.1, 2.5]).unwrap();
+        check_symmetry(&k);
+        check_serde_round_trip(Box::new(k), "se_ard");
+    }
+
+    #[test]
+    fn bad_values_refused() {
+        check_bad_values(|v, l| {
+            SquaredExponentialArd::new(v, l).map(|k| Box::new(k) as Box<dyn Kernel>)
+        });
+    }
+
+    #[test]
+    fn readable_config_and_resize() {
+        let json = r#"{"type":"se_ard","variance":2.0,"lengthscales":[0.5]}"#;
+        let mut k: Box<dyn Kernel> = serde_json::from_str(json).unwrap();
+        assert_eq!(k.input_dim(), 1);
+        k.resize(3).unwrap();
+        assert_eq!(k.lengthscales(), &[0.5, 0.5, 0.5]);
+        assert_eq!(k.variance(), 2.0);
+        assert!(k.resize(2).is_err());
+        let bad = r#"{"type":"se_ard","variance":2.0,"lengthscales":[0.5],"extra":1}"#;
+        assert!(serde_json::from_str::<Box<dyn Kernel>>(bad).is_err());
+        let neg = r#"{"type":"se_ard","variance":-2.0,"lengthscales":[0.5]}"#;
+        let err = serde_json::from_str::<Box<dyn Kernel>>(neg).unwrap_err();
+        assert!(err.to_string().contains("variance"), "{err}");
+    }
+}

@@ -1,0 +1,105 @@
+//! The binary GP action policy of the paper's crane (SPEC §2): "binary sparse GP
+//! classification with m_f = 0.5 that regresses the probability of the action
+//! directly": GP regression on targets a in {0, 1} with prior mean 0.5, whose
+//! predictive mean, clipped, is P(a = 1). Its predictive uncertainty is ignored,
+//! as in the paper.
+
+use crate::model::GpModel;
+use gpstps_core::{Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, StpsRng, TaskInfo};
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+fn half() -> f64 {
+    0.5
+}
+
+/// P(a = 1 | s) = clip(mean of a GP regression on a in {0, 1}, p_min, 1 - p_min).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GpBinaryPolicy {
+    /// The GP (settings and learned state), the `gp` table of a config.
+    #[serde(default, rename = "gp")]
+    pub model: GpModel,
+    /// Prior mean m_f of the GP (paper: 0.5, i.e. no preference).
+    #[serde(default = "half")]
+    pub prior_mean: f64,
+    /// Probabilities are clipped to `[min_probability, 1 - min_probability]`:
+    /// 0 is the paper's plain clip to [0, 1]; a small positive value keeps both
+    /// actions explored.
+    #[serde(default)]
+    pub min_probability: f64,
+}
+
+impl Default for GpBinaryPolicy {
+    fn default() -> Self {
+        GpBinaryPolicy {
+            model: GpModel::default(),
+            prior_mean: 0.5,
+            min_probability: 0.0,
+        }
+    }
+}
+
+impl GpBinaryPolicy {
+    /// P(a = 1 | obs).
+    pub fn p_action1(&self, obs: &[f64]) -> f64 {
+        let (mean, _) = self.model.predict(obs, self.prior_mean);
+        let p = if mean.is_finite() { mean } else { self.prior_mean };
+        p.clamp(self.min_probability, 1.0 - self.min_probability)
+    }
+}
+
+#[typetag::serde(name = "gp_binary")]
+impl Policy for GpBinaryPolicy {
+    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
+        if task.action_space != (ActionSpace::Discrete { n: 2 }) {
+            return Err(PolicyError::Incompatible(format!(
+                "gp_binary needs two discrete actions, the task has {:?}",
+                task.action_space
+            )));
+        }
+        if !(0.0..0.5).contains(&self.min_probability) {
+            return Err(PolicyError::BadConfig {
+                field: "min_probability".into(),
+                message: "must be in [0, 0.5)".into(),
+            });
+        }
+        if !self.prior_mean.is_finite() {
+            return Err(PolicyError::BadConfig {
+                field: "prior_mean".into(),
+                message: "must be a finite number".into(),
+            });
+        }
+        self.model.prepare(task.observation_dim)
+    }
+
+    fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Action {
+        let p = self.p_action1(obs);
+        Action::Discrete(usize::from(rng.random::<f64>() < p))
+    }
+
+    fn mode(&self, obs: &[f64]) -> Action {
+        Action::Discrete(usize::from(self.p_action1(obs) > 0.5))
+    }
+
+    fn probabilities(&self, obs: &[f64]) -> Option<Vec<f64>> {
+        let p = self.p_action1(obs);
+        Some(vec![1.0 - p, p])
+    }
+
+    fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {
+        let targets: Vec<f64> = data
+            .actions
+            .iter()
+            .map(|a| match a {
+                Action::Discrete(i) => Ok(*i as f64),
+                Action::Continuous(_) => Err(PolicyError::Fit("gp_binary got a continuous action".into())),
+            })
+            .collect::<Result<_, _>>()?;
+        self.model.fit(&data.observations, &targets, &data.weights, self.prior_mean)
+    }
+
+    fn clone_box(&self) -> Box<dyn Policy> {
+        Box::new(self.clone())
+    }
+}

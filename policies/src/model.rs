@@ -1,0 +1,274 @@
+//! [`GpModel`]: the sparse GP that every GP policy is built on, with its
+//! configuration, its learned state and its fitting routine.
+//!
+//! The GP policies differ only in their targets (actions or durations) and in
+//! how a prediction becomes an action; everything else is here, once.
+
+use crate::optimise::{fit_sparse_gp, FitOptions};
+use crate::sgp::{Posterior, SparseGp, WeightedData};
+use gpstps_core::{FitReport, PolicyError};
+use gpstps_kernels::{Kernel, SquaredExponentialArd};
+use ndarray::{Array1, Array2};
+use serde::{Deserialize, Serialize};
+
+fn default_kernel() -> Box<dyn Kernel> {
+    Box::new(SquaredExponentialArd::new(1.0, vec![1.0]).expect("positive defaults"))
+}
+fn default_inducing() -> usize {
+    5
+}
+fn default_noise() -> f64 {
+    1.0
+}
+fn default_jitter() -> f64 {
+    1e-6
+}
+
+/// Configuration and learned state of one sparse GP policy model.
+///
+/// In a config only the settings appear; after fitting, `gp` and `posterior`
+/// hold the learned hyperparameters, pseudo-inputs and q(u), so a saved policy
+/// predicts exactly as the learned one did.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GpModel {
+    /// The kernel and its initial hyperparameters (a single lengthscale is
+    /// broadcast to every input dimension).
+    #[serde(default = "default_kernel")]
+    pub kernel: Box<dyn Kernel>,
+    /// Number of pseudo-inputs M (paper: 5).
+    #[serde(default = "default_inducing", alias = "m")]
+    pub inducing_points: usize,
+    /// Initial likelihood noise variance sigma² (greater than `noise_floor`).
+    #[serde(default = "default_noise")]
+    pub noise_variance: f64,
+    /// Floor of the noise variance: keeps exploration from collapsing.
+    #[serde(default)]
+    pub noise_floor: f64,
+    /// Jitter added to K_mm's diagonal before its Cholesky factorisation.
+    #[serde(default = "default_jitter")]
+    pub jitter: f64,
+    /// Optimiser settings (iterations, tolerances, bounds).
+    #[serde(default)]
+    pub optimiser: FitOptions,
+    /// The learned GP (absent before the first fit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fitted: Option<SparseGp>,
+    /// The learned q(u), ready for prediction (absent before the first fit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub posterior: Option<Posterior>,
+}
+
+impl Default for GpModel {
+    fn default() -> Self {
+        GpModel {
+            kernel: default_kernel(),
+            inducing_points: default_inducing(),
+            noise_variance: default_noise(),
+            noise_floor: 0.0,
+            jitter: default_jitter(),
+            optimiser: FitOptions::default(),
+            fitted: None,
+            posterior: None,
+        }
+    }
+}
+
+fn bad(field: &str, message: &str) -> PolicyError {
+    PolicyError::BadConfig {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+impl GpModel {
+    /// Check the settings and size the kernel for inputs of length `input_dim`.
+    pub fn prepare(&mut self, input_dim: usize) -> Result<(), PolicyError> {
+        if self.inducing_points == 0 {
+            return Err(bad("inducing_points", "must be at least 1"));
+        }
+        if !(self.noise_variance.is_finite() && self.noise_variance > 0.0) {
+            return Err(bad("noise_variance", "must be a positive number"));
+        }
+        if !(self.noise_floor.is_finite() && self.noise_floor >= 0.0) {
+            return Err(bad("noise_floor", "must be a non-negative number"));
+        }
+        if self.noise_variance <= self.noise_floor {
+            return Err(bad("noise_variance", "must be greater than noise_floor"));
+        }
+        if !(self.jitter.is_finite() && self.jitter >= 0.0) {
+            return Err(bad("jitter", "must be a non-negative number"));
+        }
+        self.optimiser.validate().map_err(|e| bad("optimiser", &e.to_string()))?;
+        if let Some(gp) = &self.fitted {
+            // A loaded, fitted model: its dimension must match.
+            if gp.input_dim() != input_dim {
+                return Err(PolicyError::Incompatible(format!(
+                    "the saved GP has inputs of dimension {}, the task gives {input_dim}",
+                    gp.input_dim()
+                )));
+            }
+            return Ok(());
+        }
+        self.kernel.resize(input_dim).map_err(|e| bad("kernel", &e.to_string()))?;
+        Ok(())
+    }
+
+    /// The latent predictive mean and variance at one input; the prior
+    /// (`prior_mean`, kernel variance) before the first fit.
+    pub fn predict(&self, x: &[f64], prior_mean: f64) -> (f64, f64) {
+        match (&self.fitted, &self.posterior) {
+            (Some(_), Some(post)) => post
+                .predict_point(x)
+                .unwrap_or((prior_mean, self.kernel.variance())),
+            _ => (prior_mean, self.kernel.variance()),
+        }
+    }
+
+    /// The current likelihood noise variance.
+    pub fn noise(&self) -> f64 {
+        match &self.fitted {
+            Some(gp) => gp.noise_variance(),
+            None => self.noise_variance,
+        }
+    }
+
+    /// Fit to weighted targets: rows with zero weight are dropped (they carry no
+    /// information about the policy), pseudo-inputs are placed on the data at the
+    /// first fit, and later fits warm-start from the previous optimum.
+    pub fn fit(&mut self, inputs: &Array2<f64>, targets: &[f64], weights: &[f64], prior_mean: f64) -> Result<FitReport, PolicyError> {
+        let keep: Vec<usize> = (0..targets.len()).filter(|&i| weights[i] > 0.0).collect();
+        if keep.is_empty() {
+            return Ok(FitReport {
+                note: "no decision has a positive weight; policy unchanged".into(),
+                ..FitReport::default()
+            });
+        }
+        let x = inputs.select(ndarray::Axis(0), &keep);
+        let y: Array1<f64> = keep.iter().map(|&i| targets[i]).collect();
+        let w: Array1<f64> = keep.iter().map(|&i| weights[i]).collect();
+        let z = initial_inducing(&x, &w, self.inducing_points);
+        let data = WeightedData::new(x, y, w).map_err(|e| PolicyError::Fit(e.to_string()))?;
+        let fresh = || {
+            SparseGp::new(
+                self.kernel.clone(),
+                z.clone(),
+                self.noise_variance,
+                self.noise_floor,
+                prior_mean,
+                self.jitter,
+            )
+        };
+        let attempt = |mut gp: SparseGp| -> Result<(SparseGp, Posterior, FitReport), crate::sgp::GpError> {
+            let outcome = fit_sparse_gp(&mut gp, &data, &self.optimiser)?;
+            let posterior = gp.posterior(&data)?;
+            let report = FitReport {
+                objective: Some(outcome.bound),
+                iterations: outcome.iterations as usize,
+                points: data.len(),
+                note: outcome.termination,
+            };
+            Ok((gp, posterior, report))
+        };
+        // Warm start from the previous optimum; if that point cannot even be
+        // evaluated on the new data, start afresh from the configured values.
+        let warm = match &self.fitted {
+            Some(gp) => Some(attempt(gp.clone())),
+            None => None,
+        };
+        let result = match warm {
+            Some(Ok(done)) => Ok(done),
+            Some(Err(warm_err)) => fresh().and_then(attempt).map(|(gp, post, mut report)| {
+                report.note = format!("warm start failed ({warm_err}); refitted from the initial values: {}", report.note);
+                (gp, post, report)
+            }),
+            None => fresh().and_then(attempt),
+        };
+        match result {
+            Ok((gp, posterior, report)) => {
+                self.fitted = Some(gp);
+                self.posterior = Some(posterior);
+                Ok(report)
+            }
+            // Keep the previous policy: one failed fit must not end a run.
+            Err(e) => Ok(FitReport {
+                note: format!("fit failed ({e}); policy unchanged"),
+                points: data.len(),
+                ..FitReport::default()
+            }),
+        }
+    }
+}
+
+/// Pseudo-inputs for a first fit: M points spread over the data by farthest-point
+/// selection, starting from the highest-weight point (deterministic). With fewer
+/// distinct inputs than M, the rest are spread evenly between the data's extremes
+/// along the first axis, slightly apart so that K_mm stays well conditioned.
+pub fn initial_inducing(x: &Array2<f64>, w: &Array1<f64>, m: usize) -> Array2<f64> {
+    let n = x.nrows();
+    let d = x.ncols();
+    let mut chosen: Vec<usize> = Vec::with_capacity(m);
+    let first = (0..n)
+        .max_by(|&a, &b| w[a].partial_cmp(&w[b]).unwrap_or(std::cmp::Ordering::Equal).then(b.cmp(&a)))
+        .unwrap_or(0);
+    chosen.push(first);
+    let dist2 = |a: usize, b: usize| -> f64 { (0..d).map(|k| (x[[a, k]] - x[[b, k]]).powi(2)).sum() };
+    let mut nearest: Vec<f64> = (0..n).map(|i| dist2(i, first)).collect();
+    while chosen.len() < m.min(n) {
+        let (best, far) = nearest
+            .iter()
+            .enumerate()
+            .fold((0, -1.0), |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc });
+        if far <= 1e-12 {
+            break;
+        }
+        chosen.push(best);
+        for i in 0..n {
+            nearest[i] = nearest[i].min(dist2(i, best));
+        }
+    }
+    let mut z = Array2::zeros((m, d));
+    for (row, &i) in chosen.iter().enumerate() {
+        z.row_mut(row).assign(&x.row(i));
+    }
+    let extra = m - chosen.len();
+    if extra > 0 {
+        let col = x.column(0);
+        let lo = col.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = col.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let span = if hi - lo > 1e-9 { hi - lo } else { 1.0 };
+        for k in 0..extra {
+            let row = chosen.len() + k;
+            z.row_mut(row).assign(&x.row(chosen[k % chosen.len()]));
+            z[[row, 0]] = lo + span * (k as f64 + 1.0) / (extra as f64 + 1.0) + 0.01 * span * (k as f64 + 1.0);
+        }
+    }
+    z
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::array;
+
+    #[test]
+    fn inducing_points_spread_over_the_data() {
+        let x = array![[0.0], [0.0], [3.0], [3.1], [6.0], [1.5]];
+        let w = array![1.0, 1.0, 2.0, 1.0, 1.0, 1.0];
+        let z = initial_inducing(&x, &w, 3);
+        let mut v: Vec<f64> = z.column(0).to_vec();
+        v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        assert_eq!(v, vec![0.0, 3.0, 6.0]);
+    }
+
+    #[test]
+    fn inducing_points_fill_in_when_data_repeat() {
+        let x = array![[2.0], [2.0], [2.0]];
+        let w = array![1.0, 1.0, 1.0];
+        let z = initial_inducing(&x, &w, 4);
+        let mut v: Vec<f64> = z.column(0).to_vec();
+        v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        v.dedup();
+        assert_eq!(v.len(), 4, "{v:?}");
+    }
+}

@@ -1,0 +1,613 @@
+//! Fitting a [`SparseGp`] by maximising its bound with argmin's L-BFGS.
+//!
+//! # Objective
+//!
+//! L-BFGS (More-Thuente line search) minimises, over the free entries of the packed
+//! unconstrained parameter vector ([`SparseGp::packed_params`]),
+//!
+//! ```text
+//! J(theta) = -F(theta) / max(N, 1) + penalty_strength * sum_k excess_k(theta)^2
+//! ```
+//!
+//! where `F` is the weighted collapsed bound and `excess_k` is how far a log-lengthscale (or the
+//! log-variance) lies outside `log` of its configured bounds (0 inside). Dividing by the
+//! number of points makes the tolerances and the first L-BFGS step independent of the data
+//! size. A failed evaluation (Cholesky failure even with jitter escalation, a parameter whose
+//! transform overflows, a non-finite value) is an infinite cost with a zero gradient; it never
+//! panics.
+//!
+//! # Stopping rule
+//!
+//! A run stops when `|grad J|_2 < tolerance_grad`, when `|J_k - J_{k-1}| < tolerance_cost`,
+//! after `max_iters` L-BFGS iterations in total, or when the line search fails. After a
+//! line-search failure that still improved on the best point, L-BFGS is restarted from the best
+//! point with an empty memory, at most `max_restarts` times (iterations are shared). The best
+//! finite point seen during the whole fit (lowest `J`) is always what the model is left at,
+//! even if argmin reports an error; [`FitOutcome`] says what happened.
+
+use crate::sgp::{GpError, SparseGp, WeightedData, Workspace};
+use argmin::core::{CostFunction, Error as ArgminError, Executor, Gradient, State};
+use argmin::solver::linesearch::MoreThuenteLineSearch;
+use argmin::solver::quasinewton::LBFGS;
+use serde::{Deserialize, Serialize};
+use std::cell::RefCell;
+
+/// Options of [`fit_sparse_gp`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FitOptions {
+    /// Maximum number of L-BFGS iterations over all restarts (default 100).
+    pub max_iters: u64,
+    /// Stop when the 2-norm of the gradient of the per-point objective is below this
+    /// (default `1e-6`).
+    pub tolerance_grad: f64,
+    /// Stop when the per-point objective changes by less than this between iterations
+    /// (default `1e-10`).
+    pub tolerance_cost: f64,
+    /// L-BFGS history length (default 7).
+    pub lbfgs_memory: usize,
+    /// Bounds `[lo, hi]` on every raw lengthscale, enforced softly by a quadratic penalty in
+    /// log space outside `[log lo, log hi]` (default none).
+    pub lengthscale_bounds: Option<[f64; 2]>,
+    /// Bounds `[lo, hi]` on the raw kernel variance, enforced like `lengthscale_bounds`
+    /// (default none).
+    pub variance_bounds: Option<[f64; 2]>,
+    /// Weight of the bound penalty per squared log-unit of excess, on the per-point objective
+    /// (default 10).
+    pub penalty_strength: f64,
+    /// Optimise the pseudo-inputs (default true).
+    pub optimise_inducing: bool,
+    /// Optimise the noise (`log_noise`; default true).
+    pub optimise_noise: bool,
+    /// Restarts of L-BFGS after a line-search failure that still made progress (default 2).
+    pub max_restarts: usize,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self {
+            max_iters: 100,
+            tolerance_grad: 1e-6,
+            tolerance_cost: 1e-10,
+            lbfgs_memory: 7,
+            lengthscale_bounds: None,
+            variance_bounds: None,
+            penalty_strength: 10.0,
+            optimise_inducing: true,
+            optimise_noise: true,
+            max_restarts: 2,
+        }
+    }
+}
+
+impl FitOptions {
+    /// Checks the options (positive finite ordered bounds, finite non-negative tolerances and
+    /// penalty, memory at least 1).
+    pub fn validate(&self) -> Result<(), GpError> {
+        for (name, b) in [
+            ("lengthscale_bounds", self.lengthscale_bounds),
+            ("variance_bounds", self.variance_bounds),
+        ] {
+            if let Some([lo, hi]) = b {
+                if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
+                    return Err(GpError::InvalidValue {
+                        name: name.into(),
+                        value: if lo.is_finite() && lo > 0.0 { hi } else { lo },
+                        reason: "bounds must be positive, finite and ordered (lo <= hi)",
+                    });
+                }
+            }
+        }
+        for (name, v) in [
+            ("tolerance_grad", self.tolerance_grad),
+            ("tolerance_cost", self.tolerance_cost),
+            ("penalty_strength", self.penalty_strength),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(GpError::InvalidValue {
+                    name: name.into(),
+                    value: v,
+                    reason: "must be finite and >= 0",
+                });
+            }
+        }
+        if self.lbfgs_memory == 0 {
+            return Err(GpError::InvalidValue {
+                name: "lbfgs_memory".into(),
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What [`fit_sparse_gp`] did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitOutcome {
+    /// Bound `F` at the starting point.
+    pub initial_bound: f64,
+    /// Bound `F` at the point the model was left at (the best one found).
+    pub bound: f64,
+    /// L-BFGS iterations over all runs.
+    pub iterations: u64,
+    /// Objective evaluations (value and gradient together).
+    pub evaluations: u64,
+    /// Restarts after line-search failures.
+    pub restarts: usize,
+    /// Why the last run stopped (argmin's reason, or its error message).
+    pub termination: String,
+    /// Whether the penalised objective improved on the starting point.
+    pub improved: bool,
+}
+
+/// Best point and bookkeeping shared across argmin runs (kept outside the problem so that it
+/// survives an argmin error).
+struct Tracker {
+    gp: SparseGp,
+    ws: Workspace,
+    cache: Option<(Vec<f64>, f64, Vec<f64>)>,
+    best_cost: f64,
+    best_full: Vec<f64>,
+    best_bound: f64,
+    evaluations: u64,
+}
+
+/// A soft box constraint on one packed parameter (log space).
+#[derive(Debug, Clone, Copy)]
+struct Penalty {
+    index: usize,
+    lo: f64,
+    hi: f64,
+}
+
+struct Objective<'a> {
+    data: &'a WeightedData,
+    free: &'a [usize],
+    base: &'a [f64],
+    penalties: &'a [Penalty],
+    strength: f64,
+    scale: f64,
+    tracker: &'a RefCell<Tracker>,
+}
+
+impl Objective<'_> {
+    fn full(&self, free_params: &[f64]) -> Vec<f64> {
+        let mut full = self.base.to_vec();
+        for (&i, &v) in self.free.iter().zip(free_params) {
+            full[i] = v;
+        }
+        full
+    }
+
+    /// `(J, dJ/dtheta_free)`; `(inf, 0)` when the model cannot be evaluated.
+    fn evaluate(&self, free_params: &[f64]) -> (f64, Vec<f64>) {
+        let mut guard = self.tracker.borrow_mut();
+        let t = &mut *guard;
+        if let Some((p, c, g)) = &t.cache {
+            if p.as_slice() == free_params {
+                return (*c, g.clone());
+            }
+        }
+        t.evaluations += 1;
+        let full = self.full(free_params);
+        let failed = (f64::INFINITY, vec![0.0; free_params.len()]);
+        let result =
+            t.gp.set_packed_params(&full)
+                .and_then(|_| t.gp.bound_and_grad_with(self.data, &mut t.ws));
+        let (cost, grad, bound) = match result {
+            Ok((bound, grad)) => {
+                let packed = t.gp.packed_gradient(&grad);
+                let mut cost = -bound / self.scale;
+                let mut g: Vec<f64> = self.free.iter().map(|&i| -packed[i] / self.scale).collect();
+                for pen in self.penalties {
+                    let th = full[pen.index];
+                    let excess = if th < pen.lo {
+                        th - pen.lo
+                    } else if th > pen.hi {
+                        th - pen.hi
+                    } else {
+                        0.0
+                    };
+                    if excess != 0.0 {
+                        cost += self.strength * excess * excess;
+                        if let Some(k) = self.free.iter().position(|&i| i == pen.index) {
+                            g[k] += 2.0 * self.strength * excess;
+                        }
+                    }
+                }
+                if cost.is_finite() && g.iter().all(|v| v.is_finite()) {
+                    (cost, g, bound)
+                } else {
+                    (failed.0, failed.1, f64::NAN)
+                }
+            }
+            Err(_) => (failed.0, failed.1, f64::NAN),
+        };
+        if cost < t.best_cost {
+            t.best_cost = cost;
+            t.best_full = full;
+            t.best_bound = bound;
+        }
+        t.cache = Some((free_params.to_vec(), cost, grad.clone()));
+        (cost, grad)
+    }
+}
+
+impl CostFunction for Objective<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, param: &Self::Param) -> Result<Self::Output, ArgminError> {
+        Ok(self.evaluate(param).0)
+    }
+}
+
+impl Gradient for Objective<'_> {
+    type Param = Vec<f64>;
+    type Gradient = Vec<f64>;
+    fn gradient(&self, param: &Self::Param) -> Result<Self::Gradient, ArgminError> {
+        Ok(self.evaluate(param).1)
+    }
+}
+
+/// Maximises the bound of `gp` on `data` (see the module docs for the objective and the
+/// stopping rule), warm-starting from the model's current parameters and leaving it at the
+/// best point found.
+///
+/// Errors: invalid options, or a model that cannot be evaluated at its starting point (e.g.
+/// shape mismatch, [`GpError::NotPositiveDefinite`]). Failures during the search are not
+/// errors.
+pub fn fit_sparse_gp(
+    gp: &mut SparseGp,
+    data: &WeightedData,
+    opts: &FitOptions,
+) -> Result<FitOutcome, GpError> {
+    opts.validate()?;
+    let initial_bound = gp.bound(data)?;
+
+    let base = gp.packed_params();
+    let nk = gp.kernel().n_params();
+    let mut free: Vec<usize> = (0..nk).collect();
+    if opts.optimise_noise {
+        free.push(gp.packed_log_noise_index());
+    }
+    if opts.optimise_inducing {
+        free.extend(gp.packed_inducing_range());
+    }
+    if let Some(i) = gp.packed_mean_index() {
+        free.push(i);
+    }
+    let mut penalties = Vec::new();
+    if let Some([lo, hi]) = opts.lengthscale_bounds {
+        for i in gp.kernel().log_lengthscale_indices() {
+            penalties.push(Penalty {
+                index: i,
+                lo: lo.ln(),
+                hi: hi.ln(),
+            });
+        }
+    }
+    if let (Some([lo, hi]), Some(i)) = (opts.variance_bounds, gp.kernel().log_variance_index()) {
+        penalties.push(Penalty {
+            index: i,
+            lo: lo.ln(),
+            hi: hi.ln(),
+        });
+    }
+
+    let tracker = RefCell::new(Tracker {
+        gp: gp.clone(),
+        ws: Workspace::new(),
+        cache: None,
+        best_cost: f64::INFINITY,
+        best_full: base.clone(),
+        best_bound: initial_bound,
+        evaluations: 0,
+    });
+    let objective = Objective {
+        data,
+        free: &free,
+        base: &base,
+        penalties: &penalties,
+        strength: opts.penalty_strength,
+        scale: data.len().max(1) as f64,
+        tracker: &tracker,
+    };
+    let start: Vec<f64> = free.iter().map(|&i| base[i]).collect();
+    let initial_cost = objective.evaluate(&start).0;
+    if !initial_cost.is_finite() {
+        // Cannot happen after a successful `gp.bound`, unless the penalty overflows.
+        return Err(GpError::NonFiniteBound(initial_cost));
+    }
+
+    let mut iterations = 0u64;
+    let mut restarts = 0usize;
+    let termination = loop {
+        let before = tracker.borrow().best_cost;
+        let from: Vec<f64> = {
+            let t = tracker.borrow();
+            free.iter().map(|&i| t.best_full[i]).collect()
+        };
+        let remaining = opts.max_iters.saturating_sub(iterations);
+        let (reason, restartable) = run_lbfgs(&objective, from, remaining, opts, &mut iterations);
+        let after = tracker.borrow().best_cost;
+        let progressed = after < before - opts.tolerance_cost;
+        if restartable && progressed && restarts < opts.max_restarts && iterations < opts.max_iters
+        {
+            restarts += 1;
+            tracker.borrow_mut().cache = None;
+            continue;
+        }
+        break reason;
+    };
+
+    let t = tracker.into_inner();
+    gp.set_packed_params(&t.best_full)?;
+    Ok(FitOutcome {
+        initial_bound,
+        bound: t.best_bound,
+        iterations,
+        evaluations: t.evaluations,
+        restarts,
+        termination,
+        improved: t.best_cost < initial_cost,
+    })
+}
+
+/// One L-BFGS run; returns the termination text and whether a restart may help.
+fn run_lbfgs(
+    objective: &Objective<'_>,
+    from: Vec<f64>,
+    max_iters: u64,
+    opts: &FitOptions,
+    iterations: &mut u64,
+) -> (String, bool) {
+    if max_iters == 0 {
+        return ("Maximum number of iterations reached".into(), false);
+    }
+    let solver = LBFGS::new(MoreThuenteLineSearch::new(), opts.lbfgs_memory)
+        .with_tolerance_grad(opts.tolerance_grad)
+        .and_then(|s| s.with_tolerance_cost(opts.tolerance_cost));
+    let solver = match solver {
+        Ok(s) => s,
+        Err(e) => return (format!("L-BFGS configuration error: {e}"), false),
+    };
+    let problem = Objective {
+        data: objective.data,
+        free: objective.free,
+        base: objective.base,
+        penalties: objective.penalties,
+        strength: objective.strength,
+        scale: objective.scale,
+        tracker: objective.tracker,
+    };
+    match Executor::new(problem, solver)
+        .configure(|state| state.param(from).max_iters(max_iters))
+        .timer(false)
+        .run()
+    {
+        Ok(res) => {
+            let state = res.state();
+            *iterations += state.get_iter();
+            match state.get_termination_reason() {
+                Some(argmin::core::TerminationReason::SolverExit(msg)) => (msg.clone(), true),
+                Some(reason) => (reason.text().to_string(), false),
+                None => ("not terminated".into(), false),
+            }
+        }
+        Err(e) => (format!("argmin error: {e}"), true),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sgp::tests::Lcg;
+    use gpstps_kernels::{Kernel, Matern52Ard, SquaredExponentialArd};
+    use ndarray::{Array1, Array2};
+
+    fn gauss(rng: &mut Lcg) -> f64 {
+        let u1 = rng.next().max(1e-300);
+        let u2 = rng.next();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+
+    /// y = sin(x) + N(0, 0.1^2) on [0, 10].
+    fn sine_data(n: usize, seed: u64) -> WeightedData {
+        let mut rng = Lcg::new(seed);
+        let x = Array2::from_shape_fn((n, 1), |_| rng.uniform(0.0, 10.0));
+        let y = Array1::from_iter(x.column(0).iter().map(|&v| v.sin() + 0.1 * gauss(&mut rng)));
+        WeightedData::unweighted(x, y).unwrap()
+    }
+
+    fn start_gp(lengthscale: f64, m: usize) -> SparseGp {
+        let k: Box<dyn Kernel> =
+            Box::new(SquaredExponentialArd::new(1.0, vec![lengthscale]).unwrap());
+        let z = Array2::from_shape_fn((m, 1), |(i, _)| 10.0 * (i as f64 + 0.5) / m as f64);
+        SparseGp::new(k, z, 0.5, 0.0, 0.0, 1e-6).unwrap()
+    }
+
+    #[test]
+    fn fit_recovers_lengthscale_and_noise_on_sine() {
+        let data = sine_data(120, 1);
+        for l0 in [0.3, 4.0] {
+            let mut gp = start_gp(l0, 12);
+            let before = gp.bound(&data).unwrap();
+            let out = fit_sparse_gp(&mut gp, &data, &FitOptions::default()).unwrap();
+            let l = gp.kernel().lengthscales()[0];
+            let s2 = gp.noise_variance();
+            assert!(out.bound >= before && out.improved, "{out:?}");
+            assert!((gp.bound(&data).unwrap() - out.bound).abs() < 1e-9 * out.bound.abs());
+            assert!(
+                (0.6..2.5).contains(&l),
+                "start {l0}: lengthscale {l}, {out:?}"
+            );
+            assert!(
+                (0.005..0.02).contains(&s2),
+                "start {l0}: noise {s2}, {out:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn bound_after_fit_is_not_below_bound_before() {
+        for seed in 1..5 {
+            let mut rng = Lcg::new(seed);
+            let x = rng.matrix(30, 2, -2.0, 2.0);
+            let y = Array1::from_iter(x.rows().into_iter().map(|r| (r[0] * r[1]).tanh()));
+            let w = rng.vector(30, 0.1, 3.0);
+            let data = WeightedData::new(x, y, w).unwrap();
+            let k: Box<dyn Kernel> = Box::new(Matern52Ard::new(0.5, vec![1.0, 1.0]).unwrap());
+            let mut gp =
+                SparseGp::new(k, rng.matrix(5, 2, -1.0, 1.0), 0.3, 0.01, 0.0, 1e-6).unwrap();
+            let before = gp.bound(&data).unwrap();
+            let out = fit_sparse_gp(&mut gp, &data, &FitOptions::default()).unwrap();
+            assert_eq!(out.initial_bound, before);
+            assert!(out.bound >= before, "seed {seed}: {out:?}");
+            assert!(gp.noise_variance() > 0.01);
+        }
+    }
+
+    #[test]
+    fn identical_inputs_do_not_panic() {
+        let x = Array2::from_elem((10, 1), 0.5);
+        let y = Array1::from_iter((0..10).map(|i| if i % 2 == 0 { 1.0 } else { 0.0 }));
+        let data = WeightedData::unweighted(x.clone(), y).unwrap();
+        for jitter in [0.0, 1e-6] {
+            let k: Box<dyn Kernel> = Box::new(SquaredExponentialArd::new(1.0, vec![1.0]).unwrap());
+            let mut gp =
+                SparseGp::new(k, Array2::from_elem((3, 1), 0.5), 0.1, 0.0, 0.5, jitter).unwrap();
+            let out = fit_sparse_gp(&mut gp, &data, &FitOptions::default()).unwrap();
+            assert!(
+                out.bound.is_finite() && out.bound >= out.initial_bound,
+                "{out:?}"
+            );
+            let post = gp.posterior(&data).unwrap();
+            let (m, v) = post.predict_point(&[0.5]).unwrap();
+            assert!(m.is_finite() && v.is_finite());
+        }
+    }
+
+    #[test]
+    fn bounds_and_fixed_parameters_are_respected() {
+        let data = sine_data(80, 2);
+        // Lengthscale held below 0.5 (the data want about 1.3).
+        let mut gp = start_gp(0.3, 10);
+        let opts = FitOptions {
+            lengthscale_bounds: Some([0.1, 0.5]),
+            variance_bounds: Some([0.5, 2.0]),
+            ..FitOptions::default()
+        };
+        fit_sparse_gp(&mut gp, &data, &opts).unwrap();
+        let l = gp.kernel().lengthscales()[0];
+        assert!(l < 0.55, "lengthscale {l}");
+        let v = gp.kernel().variance();
+        assert!(v > 0.45 && v < 2.2, "variance {v}");
+        // Noise and pseudo-inputs fixed.
+        let mut gp = start_gp(1.0, 6);
+        let z0 = gp.inducing().to_owned();
+        let opts = FitOptions {
+            optimise_noise: false,
+            optimise_inducing: false,
+            ..FitOptions::default()
+        };
+        let out = fit_sparse_gp(&mut gp, &data, &opts).unwrap();
+        assert!(out.improved);
+        assert_eq!(gp.noise_variance(), 0.5);
+        assert_eq!(gp.inducing(), z0.view());
+        // The mean moves only when it is optimised.
+        let mut gp = start_gp(1.0, 6);
+        gp.set_mean(2.0).unwrap();
+        fit_sparse_gp(&mut gp, &data, &FitOptions::default()).unwrap();
+        assert_eq!(gp.mean(), 2.0);
+        gp.set_optimise_mean(true);
+        fit_sparse_gp(&mut gp, &data, &FitOptions::default()).unwrap();
+        assert!(gp.mean().abs() < 1.0, "mean {}", gp.mean());
+    }
+
+    #[test]
+    fn failed_evaluations_are_infinite_costs() {
+        let data = sine_data(20, 3);
+        let gp = start_gp(1.0, 4);
+        let base = gp.packed_params();
+        let free: Vec<usize> = (0..base.len()).collect();
+        let tracker = RefCell::new(Tracker {
+            gp: gp.clone(),
+            ws: Workspace::new(),
+            cache: None,
+            best_cost: f64::INFINITY,
+            best_full: base.clone(),
+            best_bound: f64::NAN,
+            evaluations: 0,
+        });
+        let obj = Objective {
+            data: &data,
+            free: &free,
+            base: &base,
+            penalties: &[],
+            strength: 0.0,
+            scale: 20.0,
+            tracker: &tracker,
+        };
+        let mut bad = base.clone();
+        bad[1] = 1e5; // log-lengthscale overflows
+        assert_eq!(obj.cost(&bad).unwrap(), f64::INFINITY);
+        assert!(obj.gradient(&bad).unwrap().iter().all(|&g| g == 0.0));
+        let good = obj.cost(&base).unwrap();
+        assert!(good.is_finite());
+        assert_eq!(tracker.borrow().best_full, base);
+        // A start far from the optimum with huge gradients still fits.
+        let mut gp = start_gp(0.01, 10);
+        let out = fit_sparse_gp(&mut gp, &data, &FitOptions::default()).unwrap();
+        assert!(out.bound >= out.initial_bound, "{out:?}");
+    }
+
+    #[test]
+    fn options_serde_and_validation() {
+        let o: FitOptions = serde_json::from_str(r#"{"max_iters": 5}"#).unwrap();
+        assert_eq!(o.max_iters, 5);
+        assert_eq!(o.lbfgs_memory, FitOptions::default().lbfgs_memory);
+        assert!(serde_json::from_str::<FitOptions>(r#"{"max_iter": 5}"#).is_err());
+        let back: FitOptions =
+            serde_json::from_str(&serde_json::to_string(&FitOptions::default()).unwrap()).unwrap();
+        assert_eq!(back, FitOptions::default());
+        for bad in [
+            FitOptions {
+                lengthscale_bounds: Some([0.0, 1.0]),
+                ..FitOptions::default()
+            },
+            FitOptions {
+                variance_bounds: Some([2.0, 1.0]),
+                ..FitOptions::default()
+            },
+            FitOptions {
+                tolerance_grad: f64::NAN,
+                ..FitOptions::default()
+            },
+            FitOptions {
+                lbfgs_memory: 0,
+                ..FitOptions::default()
+            },
+        ] {
+            assert!(matches!(bad.validate(), Err(GpError::InvalidValue { .. })));
+            let mut gp = start_gp(1.0, 3);
+            let data = sine_data(5, 1);
+            assert!(fit_sparse_gp(&mut gp, &data, &bad).is_err());
+        }
+        let mut gp = start_gp(1.0, 3);
+        let wrong = WeightedData::unweighted(Array2::zeros((4, 2)), Array1::zeros(4)).unwrap();
+        assert!(matches!(
+            fit_sparse_gp(&mut gp, &wrong, &FitOptions::default()),
+            Err(GpError::ShapeMismatch { .. })
+        ));
+        let zero_iters = FitOptions {
+            max_iters: 0,
+            ..FitOptions::default()
+        };
+        let data = sine_data(5, 1);
+        let p0 = gp.packed_params();
+        let out = fit_sparse_gp(&mut gp, &data, &zero_iters).unwrap();
+        assert_eq!(out.iterations, 0);
+        assert_eq!(gp.packed_params(), p0);
+    }
+}

@@ -1,0 +1,159 @@
+//! Command-line interface of `stps`.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use gpstps_core::experiment::{run_experiment, ExperimentConfig, ExperimentResults, Observer};
+use gpstps_core::results::{write_results, CheckpointObserver, Observers};
+use gpstps_core::{experiment::CurvePoint, LearnReport};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+
+/// Gaussian process self-triggered policy search.
+#[derive(Debug, Parser)]
+#[command(name = "stps", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Learn every method of a config over several seeds and write a results folder.
+    Run {
+        /// The experiment config (TOML).
+        config: PathBuf,
+        /// Number of seeds (overrides the config's `seeds`).
+        #[arg(long)]
+        seeds: Option<usize>,
+        /// Results folder (default: results/<config file stem>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Evaluate a weighted sparse GP (SE-ARD) on data from a JSON file: bound, gradients, predictions.
+    Gp {
+        /// JSON with X, y, w, Z, kernel_variance, lengthscales, noise_variance, mean, jitter and optional Xtest.
+        file: PathBuf,
+    },
+}
+
+/// Parse the arguments and run.
+pub fn main() -> Result<ExitCode> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run {
+            config,
+            seeds,
+            out,
+            threads,
+            quiet,
+        } => run_command(&config, seeds, out, threads, quiet),
+        Command::Gp { file } => {
+            let text = std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
+            let value = gpstps_policies::inspect::evaluate_json(&text).with_context(|| format!("evaluating {}", file.display()))?;
+            println!("{}", serde_json::to_string_pretty(&value)?);
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+/// Read and check a config file.
+pub fn load_config(path: &Path) -> Result<ExperimentConfig> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    ExperimentConfig::from_toml(&text).with_context(|| format!("in {}", path.display()))
+}
+
+/// The config file's stem, used as the default experiment name and results folder.
+pub fn config_stem(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "experiment".into())
+}
+
+fn run_command(config: &Path, seeds: Option<usize>, out: Option<PathBuf>, threads: Option<usize>, quiet: bool) -> Result<ExitCode> {
+    let mut cfg = load_config(config)?;
+    if let Some(s) = seeds {
+        if s == 0 {
+            bail!("--seeds must be at least 1");
+        }
+        cfg.seeds = s;
+    }
+    let stem = config_stem(config);
+    let name = cfg.name.clone().unwrap_or_else(|| stem.clone());
+    let dir = out.unwrap_or_else(|| Path::new("results").join(&stem));
+    let results = run_with_progress(&cfg, &dir, threads, quiet)?;
+    let summary = write_results(&dir, &name, &results)?;
+    if !quiet {
+        print!("{}", gpstps_core::results::summary_markdown(&summary));
+        println!("\nresults written to {}", dir.display());
+    }
+    if results.failures.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        for f in &results.failures {
+            eprintln!("run failed: {} seed {}: {}", f.method, f.seed, f.error);
+        }
+        Ok(ExitCode::FAILURE)
+    }
+}
+
+/// A progress bar over every iteration of every run.
+pub struct ProgressObserver {
+    bar: ProgressBar,
+}
+
+impl ProgressObserver {
+    /// A bar of `total` iterations with a label.
+    pub fn new(total: u64, label: &str, quiet: bool) -> Self {
+        let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
+        bar.set_style(
+            ProgressStyle::with_template("{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} iterations {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        bar.set_prefix(label.to_string());
+        ProgressObserver { bar }
+    }
+
+    /// Finish the bar.
+    pub fn finish(&self) {
+        self.bar.finish();
+    }
+}
+
+impl Observer for ProgressObserver {
+    fn iteration(&self, method: &str, seed: usize, point: &CurvePoint, _report: &LearnReport) {
+        self.bar.inc(1);
+        self.bar
+            .set_message(format!("{method} seed {seed}: return {:.3}", point.mean_return));
+    }
+}
+
+/// Run an experiment with a progress bar and per-iteration checkpoints under `dir`.
+pub fn run_with_progress(cfg: &ExperimentConfig, dir: &Path, threads: Option<usize>, quiet: bool) -> Result<ExperimentResults> {
+    let total = (cfg.methods.len() * cfg.seeds * cfg.iterations) as u64;
+    let label = cfg.name.clone().unwrap_or_default();
+    let progress = Arc::new(ProgressObserver::new(total, &label, quiet));
+    let checkpoints = Arc::new(CheckpointObserver::new(dir));
+    let observers: Arc<dyn Observer> = Arc::new(Observers(vec![progress.clone(), checkpoints.clone()]));
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        if t == 0 {
+            bail!("--threads must be at least 1");
+        }
+        builder = builder.num_threads(t);
+    }
+    let pool = builder.build().context("starting worker threads")?;
+    let results = pool.install(|| run_experiment(cfg, observers))?;
+    progress.finish();
+    for e in checkpoints.errors() {
+        eprintln!("warning: checkpoint not written: {e}");
+    }
+    Ok(results)
+}
