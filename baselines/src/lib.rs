@@ -1,1 +1,30 @@
-//! placeholder
+//! Baselines for gpstps (SPEC §5).
+//!
+//! - [`FixedDuration`] (`type = "fixed"`): the duration policy of GPPS, a GP action policy
+//!   that always holds its action for the same number of ticks.
+//! - [`NnActionPolicy`] (`type = "nn_action"`) and [`NnDurationPolicy`]
+//!   (`type = "nn_duration"`): the paper's NN-STPS, multilayer perceptrons with three fully
+//!   connected layers (input -> H -> H -> output) trained with Adam on the return-weighted
+//!   log-likelihood of the decisions.
+//!
+//! The NN policies keep their learned weights as plain `f32` vectors in their serde
+//! struct (so a saved policy loads and predicts identically) and predict with plain `f64`
+//! loops; `burn` (CPU backend `flex`, single-threaded) is used only inside `fit`, for
+//! autodiff and Adam. See [`mlp`] for the network, its initialisation, input scaling and
+//! training loop.
+
+#![warn(missing_docs)]
+
+pub mod fixed;
+pub mod mlp;
+pub mod nn_action;
+pub mod nn_duration;
+
+pub use fixed::FixedDuration;
+pub use mlp::{Activation, Init, InputScaling, MlpParams, NetState, Scaler};
+pub use nn_action::{ActionState, NnActionPolicy};
+pub use nn_duration::{DurationState, NnDurationPolicy};
+
+/// Does nothing; the binary calls it so that the `typetag` registrations of this crate
+/// (`fixed`, `nn_action`, `nn_duration`) are linked in.
+pub fn link() {}

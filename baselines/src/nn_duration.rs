@@ -1,0 +1,372 @@
+//! [`NnDurationPolicy`]: the NN-STPS duration policy pi_tau(tau | s) or pi_tau(tau | s, a),
+//! an MLP with a Gaussian output (SPEC §5).
+
+use crate::mlp::{
+    self, bad, Activation, Head, Init, InputScaling, NetSettings, NetState, TrainData,
+};
+use gpstps_core::policy::round_duration;
+use gpstps_core::{
+    Action, DecisionData, DurationInput, DurationPolicy, FitReport, PolicyError, StpsRng, TaskInfo,
+};
+use rand::RngExt;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+/// An MLP duration policy (`type = "nn_duration"`): `p(tau | g) = N(g, sigma^2)` with `g`
+/// the network's output at the input chosen by `input` (the state, or the state and the
+/// action's features) and `sigma = min_std + softplus(rho)` one learned, input-independent
+/// parameter with a floor.
+///
+/// `sample` is `round_duration(g + sigma * eps)`, `mode` is `round_duration(g)` (rounded and
+/// clipped to `1..=tau_max`). `fit` minimises the return-weighted Gaussian NLL of the
+/// chosen durations, `sum_i w_i [ (tau_i - g_i)^2 / (2 sigma^2) + log sigma ] / sum_i w_i`
+/// (plus the constant).
+///
+/// The output bias starts at `initial_mean` and the output weights near 0, and `sigma` at
+/// `initial_std`, so the untrained policy explores durations broadly: by default
+/// `initial_mean = (1 + tau_max) / 2` and `initial_std = tau_max / sqrt(12)` (the standard
+/// deviation of a uniform draw on `[0.5, tau_max + 0.5]`, the range that rounds into
+/// `1..=tau_max`).
+///
+/// Config fields (all optional) and defaults: `input = "state"`, `hidden = 100`,
+/// `activation = "tanh"`, `learning_rate = 0.003`, `epochs = 20`, `batch_size = 64`
+/// (0 = full batch), `init = "xavier_uniform"`, `output_scale = 0.01`, `seed = 0`,
+/// `input_scaling = "first_fit"`, `warm_start = true`, `min_std = 0.3`, `initial_mean`,
+/// `initial_std` (as above). See [`crate::mlp`] for the network, scaling and training.
+/// `state` holds the learned weights (absent in a config).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NnDurationPolicy {
+    /// Condition on the state (`state`, default) or the state and the action (`state_action`).
+    #[serde(default)]
+    pub input: DurationInput,
+    /// Hidden units per hidden layer (H; the paper uses 10, 100, 300). Default 100.
+    #[serde(default = "default_hidden")]
+    pub hidden: usize,
+    /// Nonlinearity of the hidden layers. Default `tanh`.
+    #[serde(default)]
+    pub activation: Activation,
+    /// Adam step size. Default 0.003.
+    #[serde(default = "default_learning_rate")]
+    pub learning_rate: f64,
+    /// Passes over the data per fit. Default 20.
+    #[serde(default = "default_epochs")]
+    pub epochs: usize,
+    /// Minibatch size; 0 (or at least the number of rows) = full batch. Default 64.
+    #[serde(default = "default_batch_size")]
+    pub batch_size: usize,
+    /// Weight initialisation scheme. Default `xavier_uniform`.
+    #[serde(default)]
+    pub init: Init,
+    /// Scale of the output layer's initial weights relative to `init`. Default 0.01.
+    #[serde(default = "default_output_scale")]
+    pub output_scale: f64,
+    /// Seed of the initial weights and of the minibatch order. Default 0.
+    #[serde(default)]
+    pub seed: u64,
+    /// Input standardisation. Default `first_fit`.
+    #[serde(default)]
+    pub input_scaling: InputScaling,
+    /// Continue from the previous fit's weights (true) or re-initialise each fit. Default true.
+    #[serde(default = "default_true")]
+    pub warm_start: bool,
+    /// Floor of sigma, in ticks. Default 0.3.
+    #[serde(default = "default_min_std")]
+    pub min_std: f64,
+    /// Mean duration of the untrained policy. Default `(1 + tau_max) / 2`.
+    #[serde(default)]
+    pub initial_mean: Option<f64>,
+    /// Sigma of the untrained policy (above `min_std`). Default `tau_max / sqrt(12)`.
+    #[serde(default)]
+    pub initial_std: Option<f64>,
+    /// Learned state (weights, scaling); set by `prepare` and `fit`, absent in a config.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub state: Option<DurationState>,
+}
+
+/// The learned part of an [`NnDurationPolicy`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DurationState {
+    /// Longest duration (tau_max) of the task the network was built for.
+    pub tau_max: u32,
+    /// Input length.
+    pub input_dim: usize,
+    /// Weights, the noise parameter and scaling.
+    pub net: NetState,
+}
+
+fn default_hidden() -> usize {
+    100
+}
+fn default_learning_rate() -> f64 {
+    0.003
+}
+fn default_epochs() -> usize {
+    20
+}
+fn default_batch_size() -> usize {
+    64
+}
+fn default_output_scale() -> f64 {
+    0.01
+}
+fn default_true() -> bool {
+    true
+}
+fn default_min_std() -> f64 {
+    0.3
+}
+
+impl Default for NnDurationPolicy {
+    fn default() -> Self {
+        Self {
+            input: DurationInput::State,
+            hidden: default_hidden(),
+            activation: Activation::default(),
+            learning_rate: default_learning_rate(),
+            epochs: default_epochs(),
+            batch_size: default_batch_size(),
+            init: Init::default(),
+            output_scale: default_output_scale(),
+            seed: 0,
+            input_scaling: InputScaling::default(),
+            warm_start: true,
+            min_std: default_min_std(),
+            initial_mean: None,
+            initial_std: None,
+            state: None,
+        }
+    }
+}
+
+impl NnDurationPolicy {
+    /// A policy with `hidden` units per hidden layer and the other fields at their defaults.
+    pub fn with_hidden(hidden: usize) -> Self {
+        Self {
+            hidden,
+            ..Self::default()
+        }
+    }
+
+    fn settings(&self) -> NetSettings {
+        NetSettings {
+            hidden: self.hidden,
+            activation: self.activation,
+            learning_rate: self.learning_rate,
+            epochs: self.epochs,
+            batch_size: self.batch_size,
+            init: self.init,
+            output_scale: self.output_scale,
+            seed: self.seed,
+            input_scaling: self.input_scaling.clone(),
+            warm_start: self.warm_start,
+        }
+    }
+
+    fn head(&self) -> Head {
+        Head::Gaussian {
+            min_std: self.min_std,
+            offset: vec![0.0],
+            scale: vec![1.0],
+        }
+    }
+
+    /// Validate the config; returns the initial output bias and noise parameter.
+    fn check(&self, tau_max: u32, input_dim: usize) -> Result<(f64, f32), PolicyError> {
+        if tau_max == 0 {
+            return Err(PolicyError::Incompatible("tau_max is 0".into()));
+        }
+        self.settings().validate(input_dim)?;
+        if !(self.min_std.is_finite() && self.min_std > 0.0) {
+            return Err(bad(
+                "min_std",
+                format!("must be finite and positive, got {}", self.min_std),
+            ));
+        }
+        let mean = self
+            .initial_mean
+            .unwrap_or((1.0 + f64::from(tau_max)) / 2.0);
+        if !mean.is_finite() {
+            return Err(bad("initial_mean", format!("must be finite, got {mean}")));
+        }
+        let sd = self
+            .initial_std
+            .unwrap_or(f64::from(tau_max) / 12f64.sqrt());
+        if !(sd.is_finite() && sd > self.min_std) {
+            return Err(bad(
+                "initial_std",
+                format!(
+                    "must be finite and above min_std = {}, got {sd}",
+                    self.min_std
+                ),
+            ));
+        }
+        Ok((mean, mlp::softplus_inv(sd - self.min_std) as f32))
+    }
+
+    fn g(&self, obs: &[f64], action: &Action) -> Option<(&DurationState, f64)> {
+        let st = self.state.as_ref()?;
+        let x = self.input.input(obs, action);
+        let out = st.net.output(&x, self.activation);
+        Some((st, out.first().copied().unwrap_or(f64::NAN)))
+    }
+
+    fn sigma(&self, st: &DurationState) -> f64 {
+        self.min_std + mlp::softplus(st.net.rho.first().map_or(0.0, |r| f64::from(*r)))
+    }
+}
+
+#[typetag::serde(name = "nn_duration")]
+impl DurationPolicy for NnDurationPolicy {
+    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
+        let d = self.input.input_dim(task);
+        let (mean, rho) = self.check(task.tau_max, d)?;
+        match &self.state {
+            Some(st) => {
+                let p = &st.net.params;
+                if st.tau_max != task.tau_max || st.input_dim != d {
+                    return Err(PolicyError::Incompatible(format!(
+                        "the saved network was built for tau_max {} and input length {}, the task has {} and {d}",
+                        st.tau_max, st.input_dim, task.tau_max
+                    )));
+                }
+                if !p.is_consistent()
+                    || p.hidden != self.hidden
+                    || p.input_dim != d
+                    || p.output_dim != 1
+                {
+                    return Err(PolicyError::Incompatible(format!(
+                        "the saved weights do not match hidden = {} and the input length {d}",
+                        self.hidden
+                    )));
+                }
+                if st.net.rho.len() != 1
+                    || st.net.scaler.as_ref().is_some_and(|s| s.shift.len() != d)
+                {
+                    return Err(PolicyError::Incompatible(
+                        "the saved noise or scaling parameters are malformed".into(),
+                    ));
+                }
+            }
+            None => {
+                let net = self.settings().init_state(d, &[mean], vec![rho]);
+                self.state = Some(DurationState {
+                    tau_max: task.tau_max,
+                    input_dim: d,
+                    net,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn input(&self) -> DurationInput {
+        self.input
+    }
+
+    fn sample(&self, obs: &[f64], action: &Action, rng: &mut StpsRng) -> u32 {
+        match self.g(obs, action) {
+            Some((st, g)) => {
+                let e: f64 = rng.sample(StandardNormal);
+                round_duration(g + self.sigma(st) * e, st.tau_max)
+            }
+            None => 1,
+        }
+    }
+
+    fn mean(&self, obs: &[f64], action: &Action) -> f64 {
+        self.g(obs, action).map_or(f64::NAN, |(_, g)| g)
+    }
+
+    fn std(&self, _obs: &[f64], _action: &Action) -> f64 {
+        self.state.as_ref().map_or(f64::NAN, |st| self.sigma(st))
+    }
+
+    fn mode(&self, obs: &[f64], action: &Action) -> u32 {
+        self.g(obs, action)
+            .map_or(1, |(st, g)| round_duration(g, st.tau_max))
+    }
+
+    fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {
+        let st = self
+            .state
+            .as_ref()
+            .ok_or_else(|| PolicyError::Fit("nn_duration: fit called before prepare".into()))?;
+        let d = st.input_dim;
+        if data.observations.nrows() != data.len()
+            || data.weights.len() != data.len()
+            || data.durations.len() != data.len()
+        {
+            return Err(PolicyError::Fit(format!(
+                "decision data has {} observation rows, {} actions, {} durations and {} weights",
+                data.observations.nrows(),
+                data.len(),
+                data.durations.len(),
+                data.weights.len()
+            )));
+        }
+        let mut td = TrainData {
+            x: Vec::new(),
+            d,
+            y: Vec::new(),
+            k: 1,
+            w: Vec::new(),
+        };
+        for i in 0..data.len() {
+            let w = data.weights[i];
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(PolicyError::Fit(format!(
+                    "decision {i}: weight {w} is not finite and non-negative"
+                )));
+            }
+            if w == 0.0 {
+                continue;
+            }
+            let obs = data.observation(i).to_vec();
+            let x = self.input.input(&obs, &data.actions[i]);
+            if x.len() != d || x.iter().any(|v| !v.is_finite()) {
+                return Err(PolicyError::Fit(format!(
+                    "decision {i}: input {x:?} is not {d} finite numbers (observation and action features)"
+                )));
+            }
+            td.x.extend(x);
+            td.y.push(data.durations[i] as f32);
+            td.w.push(w);
+        }
+        if td.len() == 0 {
+            return Ok(FitReport {
+                objective: None,
+                iterations: 0,
+                points: 0,
+                note: "no positive weights: unchanged".into(),
+            });
+        }
+        let settings = self.settings();
+        let (mean, rho) = self.check(st.tau_max, d)?;
+        let outcome = mlp::train(
+            &st.net,
+            || settings.init_state(d, &[mean], vec![rho]),
+            &td,
+            &self.head(),
+            &settings,
+        )?;
+        let points = td.len();
+        if let Some(st) = self.state.as_mut() {
+            st.net = outcome.state;
+        }
+        Ok(FitReport {
+            objective: Some(outcome.after),
+            iterations: outcome.steps,
+            points,
+            note: format!(
+                "adam {} steps ({} epochs); weighted mean log-lik {:.4} -> {:.4}",
+                outcome.steps, self.epochs, outcome.before, outcome.after
+            ),
+        })
+    }
+
+    fn clone_box(&self) -> Box<dyn DurationPolicy> {
+        Box::new(self.clone())
+    }
+}
