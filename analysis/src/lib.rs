@@ -1,0 +1,28 @@
+//! Figures and reports from `gpstps` results folders, without re-running anything.
+//!
+//! A results folder (written by `stps run`) holds `curves.csv`, `eval.csv`, `policy.csv` and
+//! `summary.json`. [`plot_dir`] draws the learning curves of the reference method against each
+//! group of methods and the reference's learned action and duration policies (PNG and SVG,
+//! into `DIR/figures/`); [`report_dir`] writes a one-page Markdown report `DIR/report.md`
+//! (final returns, paired and Welch t-tests, learned durations, figures); [`report_study`]
+//! writes one page covering several settings. [`FigureOptions`] sets the reference method and
+//! the method groups; its default fits the paper study (`gpstps` against `gpps-*` and `nn-*`).
+//!
+//! Text is drawn with a shipped font (DejaVu Sans, `assets/`), so no system font library is
+//! needed.
+
+#![warn(missing_docs)]
+
+pub mod data;
+pub mod error;
+pub mod options;
+pub mod plot;
+pub mod report;
+pub mod stats;
+
+pub use data::{load_results, EvalMode, Results};
+pub use error::AnalysisError;
+pub use options::{FigureOptions, MethodGroup};
+pub use plot::{plot_dir, plot_results};
+pub use report::{report_dir, report_study};
+pub use stats::{paired_t_test, welch_t_test, TTest};

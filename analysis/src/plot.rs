@@ -1,0 +1,616 @@
+//! Figures: learning curves per method group, the reference method's action and duration
+//! policies. Every figure is written as PNG and SVG.
+
+use crate::data::{load_results, Results};
+use crate::error::AnalysisError;
+use crate::options::FigureOptions;
+use crate::stats::mean_std;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::{register_font, FontStyle};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// The shipped font (DejaVu Sans, see `assets/DejaVuSans-LICENSE.txt`), registered with
+/// plotters as `sans-serif` so that text renders without any system font library.
+const FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+/// The font family name every text of the figures uses.
+const FONT: &str = "sans-serif";
+
+static FONT_REGISTERED: OnceLock<bool> = OnceLock::new();
+
+/// Register the shipped font with plotters (once per process).
+pub fn ensure_font() -> Result<(), AnalysisError> {
+    let ok =
+        *FONT_REGISTERED.get_or_init(|| register_font(FONT, FontStyle::Normal, FONT_BYTES).is_ok());
+    if ok {
+        Ok(())
+    } else {
+        Err(AnalysisError::Font)
+    }
+}
+
+/// Colour of the reference method (matplotlib's tab:red).
+const REFERENCE_COLOR: RGBColor = RGBColor(0xd6, 0x27, 0x28);
+/// The other nine colours of matplotlib's `tab10`, in its order without red.
+const OTHER_COLORS: [RGBColor; 9] = [
+    RGBColor(0x1f, 0x77, 0xb4),
+    RGBColor(0xff, 0x7f, 0x0e),
+    RGBColor(0x2c, 0xa0, 0x2c),
+    RGBColor(0x94, 0x67, 0xbd),
+    RGBColor(0x8c, 0x56, 0x4b),
+    RGBColor(0xe3, 0x77, 0xc2),
+    RGBColor(0x7f, 0x7f, 0x7f),
+    RGBColor(0xbc, 0xbd, 0x22),
+    RGBColor(0x17, 0xbe, 0xcf),
+];
+/// Opacity of the ±1 std bands.
+const BAND_ALPHA: f64 = 0.18;
+
+/// The `i`-th of ten distinct colours (matplotlib's `tab10`), cycling after ten.
+pub fn palette(i: usize) -> RGBColor {
+    const TAB10: [RGBColor; 10] = [
+        RGBColor(0x1f, 0x77, 0xb4),
+        RGBColor(0xff, 0x7f, 0x0e),
+        RGBColor(0x2c, 0xa0, 0x2c),
+        RGBColor(0xd6, 0x27, 0x28),
+        RGBColor(0x94, 0x67, 0xbd),
+        RGBColor(0x8c, 0x56, 0x4b),
+        RGBColor(0xe3, 0x77, 0xc2),
+        RGBColor(0x7f, 0x7f, 0x7f),
+        RGBColor(0xbc, 0xbd, 0x22),
+        RGBColor(0x17, 0xbe, 0xcf),
+    ];
+    TAB10[i % TAB10.len()]
+}
+
+/// One line of a figure, optionally with a shaded band.
+#[derive(Clone, Debug)]
+struct Line {
+    /// Legend label (`None`: not in the legend).
+    label: Option<String>,
+    color: RGBColor,
+    width: u32,
+    /// `(x, y)`, sorted by x.
+    points: Vec<(f64, f64)>,
+    /// `(x, low, high)` of the band, sorted by x; empty for none.
+    band: Vec<(f64, f64, f64)>,
+    /// Drawn after the other lines (the legend keeps the list order).
+    on_top: bool,
+}
+
+impl Line {
+    /// Whether the band has some width somewhere (a single seed gives none).
+    fn has_visible_band(&self) -> bool {
+        self.band.len() >= 2 && self.band.iter().any(|b| b.2 - b.1 > 0.0)
+    }
+}
+
+/// A figure to draw: lines and bands in one chart, with a legend strip on the right.
+#[derive(Clone, Debug)]
+struct Figure {
+    title: String,
+    x_label: String,
+    y_label: String,
+    /// Drawn in order (bands of all lines first, then the lines).
+    lines: Vec<Line>,
+    /// Extra legend entries drawn as a shaded box: `(label, colour)`.
+    band_notes: Vec<(String, RGBColor)>,
+    /// Fixed y range, else the data's range padded by 5 %.
+    y_range: Option<(f64, f64)>,
+}
+
+/// An axis tick label: integers without decimals, others with at most 3 decimals and no
+/// trailing zeros (`100`, `0.25`, `-1.5`).
+pub fn format_tick(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    if (v - v.round()).abs() <= 1e-9 * v.abs().max(1.0) {
+        let r = v.round();
+        return if r == 0.0 {
+            "0".into()
+        } else {
+            format!("{r:.0}")
+        };
+    }
+    let digits = if v.abs() >= 0.01 { 3 } else { 6 };
+    let s = format!("{v:.digits$}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
+}
+
+fn plot_err(path: &Path, e: impl std::fmt::Display) -> AnalysisError {
+    AnalysisError::Plot {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+fn padded(lo: f64, hi: f64, pad: f64) -> (f64, f64) {
+    if !(lo.is_finite() && hi.is_finite()) {
+        return (0.0, 1.0);
+    }
+    let span = hi - lo;
+    if span <= f64::EPSILON * hi.abs().max(1.0) {
+        let d = if lo.abs() > 0.0 { lo.abs() * 0.1 } else { 1.0 };
+        return (lo - d, hi + d);
+    }
+    (lo - pad * span, hi + pad * span)
+}
+
+impl Figure {
+    fn ranges(&self) -> ((f64, f64), (f64, f64)) {
+        let xs = self.lines.iter().flat_map(|l| {
+            l.points
+                .iter()
+                .map(|p| p.0)
+                .chain(l.band.iter().map(|b| b.0))
+        });
+        let (mut x0, mut x1) = (f64::INFINITY, f64::NEG_INFINITY);
+        for x in xs.filter(|x| x.is_finite()) {
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+        }
+        let ys = self.lines.iter().flat_map(|l| {
+            l.points
+                .iter()
+                .map(|p| p.1)
+                .chain(l.band.iter().flat_map(|b| [b.1, b.2]))
+        });
+        let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
+        for y in ys.filter(|y| y.is_finite()) {
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+        let x = padded(x0, x1, 0.0);
+        let y = self.y_range.unwrap_or_else(|| padded(y0, y1, 0.05));
+        (x, y)
+    }
+
+    /// Draw onto `root` (already sized); errors come back as text.
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let (w, _) = root.dim_in_pixel();
+        let area = root.titled(&self.title, (FONT, 26)).map_err(e)?;
+
+        // Legend strip on the right, as wide as its longest label.
+        let legend_font: TextStyle = (FONT, 16).into_font().color(&BLACK);
+        let mut labels: Vec<&str> = self
+            .lines
+            .iter()
+            .filter_map(|l| l.label.as_deref())
+            .collect();
+        labels.extend(self.band_notes.iter().map(|(l, _)| l.as_str()));
+        let mut text_w = 0;
+        for l in &labels {
+            let (tw, _) = area.estimate_text_size(l, &legend_font).map_err(e)?;
+            text_w = text_w.max(tw);
+        }
+        let legend_w = (text_w + 42 + 36).clamp(120, w / 3);
+        let (plot, legend) = area.split_horizontally(w - legend_w);
+
+        let ((x0, x1), (y0, y1)) = self.ranges();
+        let mut chart = ChartBuilder::on(&plot)
+            .margin_top(12)
+            .margin_left(12)
+            .margin_right(20)
+            .margin_bottom(8)
+            .x_label_area_size(54)
+            .y_label_area_size(76)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(self.x_label.as_str())
+            .y_desc(self.y_label.as_str())
+            .label_style((FONT, 15))
+            .axis_desc_style((FONT, 18))
+            .bold_line_style(RGBColor(215, 215, 215))
+            .light_line_style(RGBColor(240, 240, 240))
+            .x_labels(10)
+            .y_labels(8)
+            .x_label_formatter(&|v| format_tick(*v))
+            .y_label_formatter(&|v| format_tick(*v))
+            .draw()
+            .map_err(e)?;
+
+        let ordered: Vec<&Line> = self
+            .lines
+            .iter()
+            .filter(|l| !l.on_top)
+            .chain(self.lines.iter().filter(|l| l.on_top))
+            .collect();
+        for line in ordered.iter().filter(|l| l.band.len() >= 2) {
+            let mut poly: Vec<(f64, f64)> = line.band.iter().map(|b| (b.0, b.2)).collect();
+            poly.extend(line.band.iter().rev().map(|b| (b.0, b.1)));
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    poly,
+                    line.color.mix(BAND_ALPHA).filled(),
+                )))
+                .map_err(e)?;
+        }
+        for line in &ordered {
+            let style = line.color.stroke_width(line.width);
+            if line.points.len() == 1 {
+                chart
+                    .draw_series(std::iter::once(Circle::new(
+                        line.points[0],
+                        3,
+                        style.filled(),
+                    )))
+                    .map_err(e)?;
+            } else {
+                chart
+                    .draw_series(LineSeries::new(line.points.iter().copied(), style))
+                    .map_err(e)?;
+            }
+        }
+
+        // The legend: a sample (line, and shaded box for lines with a band) and the label.
+        let entries: Vec<(&str, RGBColor, u32, bool, bool)> = self
+            .lines
+            .iter()
+            .filter_map(|l| {
+                l.label
+                    .as_deref()
+                    .map(|t| (t, l.color, l.width, true, l.has_visible_band()))
+            })
+            .chain(
+                self.band_notes
+                    .iter()
+                    .filter(|_| self.lines.iter().any(Line::has_visible_band))
+                    .map(|(t, c)| (t.as_str(), *c, 1, false, true)),
+            )
+            .collect();
+        let (_, lh) = legend.dim_in_pixel();
+        let step = if entries.is_empty() {
+            24
+        } else {
+            ((lh.saturating_sub(40)) / entries.len() as u32).clamp(12, 26) as i32
+        };
+        let x = 6;
+        for (i, (text, color, width, has_line, has_band)) in entries.into_iter().enumerate() {
+            let y = 24 + step * i as i32;
+            if has_band {
+                legend
+                    .draw(&Rectangle::new(
+                        [(x, y - 7), (x + 34, y + 7)],
+                        color.mix(BAND_ALPHA).filled(),
+                    ))
+                    .map_err(e)?;
+            }
+            if has_line {
+                legend
+                    .draw(&PathElement::new(
+                        vec![(x, y), (x + 34, y)],
+                        color.stroke_width(width),
+                    ))
+                    .map_err(e)?;
+            }
+            legend
+                .draw(&Text::new(
+                    text.to_string(),
+                    (x + 42, y),
+                    legend_font.pos(Pos::new(HPos::Left, VPos::Center)),
+                ))
+                .map_err(e)?;
+        }
+        root.present().map_err(e)?;
+        Ok(())
+    }
+
+    /// Write `<base>.png` and `<base>.svg`.
+    fn write(&self, base: &Path, width: u32, height: u32) -> Result<Vec<PathBuf>, AnalysisError> {
+        ensure_font()?;
+        let png = base.with_extension("png");
+        let svg = base.with_extension("svg");
+        {
+            let root = BitMapBackend::new(&png, (width, height)).into_drawing_area();
+            self.draw(&root).map_err(|m| plot_err(&png, m))?;
+        }
+        {
+            let root = SVGBackend::new(&svg, (width, height)).into_drawing_area();
+            self.draw(&root).map_err(|m| plot_err(&svg, m))?;
+        }
+        Ok(vec![png, svg])
+    }
+}
+
+/// Mean over seeds (and std over seeds) of a per-seed series keyed by an ordered key:
+/// `(mean x, mean y, std y, number of seeds)` per key.
+fn aggregate<K: Ord>(values: impl Iterator<Item = (K, f64, f64)>) -> Vec<(f64, f64, f64, usize)> {
+    let mut by_key: BTreeMap<K, (Vec<f64>, Vec<f64>)> = BTreeMap::new();
+    for (k, x, y) in values.filter(|(_, x, y)| x.is_finite() && y.is_finite()) {
+        let e = by_key.entry(k).or_default();
+        e.0.push(x);
+        e.1.push(y);
+    }
+    by_key
+        .into_values()
+        .map(|(xs, ys)| {
+            let (my, sy) = mean_std(&ys);
+            (mean_std(&xs).0, my, sy, ys.len())
+        })
+        .collect()
+}
+
+/// A state as an ordered key (states are tabulated on a grid; equal floats group).
+struct StateKey(f64);
+impl PartialEq for StateKey {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.total_cmp(&other.0).is_eq()
+    }
+}
+impl Eq for StateKey {}
+impl PartialOrd for StateKey {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for StateKey {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
+fn mean_band_line(
+    label: Option<String>,
+    color: RGBColor,
+    width: u32,
+    agg: &[(f64, f64, f64, usize)],
+) -> Line {
+    Line {
+        label,
+        color,
+        width,
+        points: agg.iter().map(|a| (a.0, a.1)).collect(),
+        band: agg.iter().map(|a| (a.0, a.1 - a.2, a.1 + a.2)).collect(),
+        on_top: false,
+    }
+}
+
+/// Learning-curve line of `method`: mean over seeds of `mean_return` per iteration, x = mean
+/// episodes at that iteration, band = ±1 std over seeds.
+fn curve_line(results: &Results, method: &str, color: RGBColor, width: u32) -> Option<Line> {
+    let rows = results.curves.as_deref()?;
+    let agg = aggregate(
+        rows.iter()
+            .filter(|r| r.method == method)
+            .map(|r| (r.iteration, r.episodes, r.mean_return)),
+    );
+    if agg.is_empty() {
+        return None;
+    }
+    let seeds = agg.iter().map(|a| a.3).max().unwrap_or(0);
+    Some(mean_band_line(
+        Some(format!("{method} (n={seeds})")),
+        color,
+        width,
+        &agg,
+    ))
+}
+
+fn title_prefix(results: &Results, opts: &FigureOptions) -> String {
+    opts.title_prefix
+        .clone()
+        .unwrap_or_else(|| results.name.clone())
+}
+
+fn titled(prefix: &str, rest: &str) -> String {
+    if prefix.is_empty() {
+        rest.to_string()
+    } else {
+        format!("{prefix} — {rest}")
+    }
+}
+
+/// One learning-curve figure: `methods` and the reference (if it has a curve). `None` when
+/// none of `methods` has a curve (or, for an empty `methods`, the reference has none either).
+fn curves_figure(
+    results: &Results,
+    opts: &FigureOptions,
+    what: &str,
+    methods: &[String],
+) -> Option<Figure> {
+    let others: Vec<Line> = methods
+        .iter()
+        .enumerate()
+        .filter_map(|(i, m)| curve_line(results, m, OTHER_COLORS[i % OTHER_COLORS.len()], 2))
+        .collect();
+    if others.is_empty() && !methods.is_empty() {
+        return None;
+    }
+    let reference = curve_line(results, &opts.reference, REFERENCE_COLOR, 3).map(|mut l| {
+        l.on_top = true;
+        l
+    });
+    let has_reference = reference.is_some();
+    let n_others = others.len();
+    let mut lines: Vec<Line> = reference.into_iter().collect();
+    lines.extend(others);
+    if lines.is_empty() {
+        return None;
+    }
+    let title = match (n_others, has_reference) {
+        (0, _) => format!("learning curve of {}", opts.reference),
+        (_, true) => format!("learning curves, {} vs {what}", opts.reference),
+        (_, false) => format!("learning curves, {what}"),
+    };
+    Some(Figure {
+        title: titled(&title_prefix(results, opts), &title),
+        x_label: "episodes".into(),
+        y_label: "return (mean over seeds)".into(),
+        lines,
+        band_notes: vec![("±1 std over seeds".into(), RGBColor(120, 120, 120))],
+        y_range: None,
+    })
+}
+
+/// The action-policy figure of the reference: `P(a = 1)` against the state, one line per seed.
+fn action_figure(results: &Results, opts: &FigureOptions) -> Option<Figure> {
+    let by_seed = results.policy_by_seed(&opts.reference);
+    let mut lines = Vec::new();
+    for (i, (seed, rows)) in by_seed.iter().enumerate() {
+        let points: Vec<(f64, f64)> = rows
+            .iter()
+            .filter_map(|r| r.p_action1.map(|p| (r.state, p)))
+            .filter(|(s, p)| s.is_finite() && p.is_finite())
+            .collect();
+        if points.is_empty() {
+            continue;
+        }
+        lines.push(Line {
+            label: Some(format!("seed {seed}")),
+            color: palette(i),
+            width: 2,
+            points,
+            band: Vec::new(),
+            on_top: false,
+        });
+    }
+    if lines.is_empty() {
+        return None;
+    }
+    Some(Figure {
+        title: titled(
+            &title_prefix(results, opts),
+            &format!("action policy of {}", opts.reference),
+        ),
+        x_label: "state s".into(),
+        y_label: opts.action_label.clone(),
+        lines,
+        band_notes: Vec::new(),
+        y_range: Some((-0.03, 1.03)),
+    })
+}
+
+/// The duration-policy figure of the reference: mean over seeds of `duration_mean` against the
+/// state with a ±1 std band over seeds, optionally over thin per-seed lines.
+fn duration_figure(results: &Results, opts: &FigureOptions) -> Option<Figure> {
+    let by_seed = results.policy_by_seed(&opts.reference);
+    let per_seed: Vec<Vec<(f64, f64)>> = by_seed
+        .values()
+        .map(|rows| {
+            rows.iter()
+                .filter_map(|r| r.duration_mean.map(|d| (r.state, d)))
+                .filter(|(s, d)| s.is_finite() && d.is_finite())
+                .collect::<Vec<_>>()
+        })
+        .filter(|p| !p.is_empty())
+        .collect();
+    if per_seed.is_empty() {
+        return None;
+    }
+    let mut lines = Vec::new();
+    if opts.per_seed_duration_lines {
+        for (i, points) in per_seed.iter().enumerate() {
+            lines.push(Line {
+                label: (i == 0).then(|| "individual seeds".to_string()),
+                color: RGBColor(150, 150, 150),
+                width: 1,
+                points: points.clone(),
+                band: Vec::new(),
+                on_top: false,
+            });
+        }
+    }
+    let agg = aggregate(per_seed.iter().flatten().map(|&(s, d)| (StateKey(s), s, d)));
+    let mut mean = mean_band_line(
+        Some(format!("mean over {} seeds, ±1 std", per_seed.len())),
+        REFERENCE_COLOR,
+        3,
+        &agg,
+    );
+    mean.on_top = true;
+    lines.insert(0, mean);
+    Some(Figure {
+        title: titled(
+            &title_prefix(results, opts),
+            &format!("duration policy of {}", opts.reference),
+        ),
+        x_label: "state s".into(),
+        y_label: "duration mean (steps, before rounding)".into(),
+        lines,
+        band_notes: Vec::new(),
+        y_range: None,
+    })
+}
+
+/// Draw every figure of an already-loaded results folder into `results.dir/<figures_subdir>/`
+/// and return the files written (PNG and SVG of each figure).
+///
+/// Needs `curves.csv`; `policy.csv` is optional (without it, or without rows of the reference
+/// method, the policy figures are skipped).
+pub fn plot_results(
+    results: &Results,
+    opts: &FigureOptions,
+) -> Result<Vec<PathBuf>, AnalysisError> {
+    results.require_curves()?;
+    let out_dir = results.dir.join(&opts.figures_subdir);
+    std::fs::create_dir_all(&out_dir).map_err(|e| AnalysisError::io(&out_dir, e))?;
+    let grouping = opts.group_methods(&results.methods);
+    let mut figures: Vec<(String, Figure)> = Vec::new();
+    for (group, members) in &grouping.groups {
+        if members.is_empty() {
+            continue;
+        }
+        if let Some(f) = curves_figure(results, opts, &group.label, members) {
+            figures.push((format!("curves-{}", group.slug()), f));
+        }
+    }
+    if !grouping.ungrouped.is_empty() || figures.is_empty() {
+        if let Some(f) = curves_figure(results, opts, "all methods", &grouping.ungrouped) {
+            figures.push(("curves-all".into(), f));
+        }
+    }
+    if let Some(f) = action_figure(results, opts) {
+        figures.push(("action-policy".into(), f));
+    }
+    if let Some(f) = duration_figure(results, opts) {
+        figures.push(("duration-policy".into(), f));
+    }
+    let mut written = Vec::new();
+    for (name, fig) in figures {
+        written.extend(fig.write(&out_dir.join(name), opts.width, opts.height)?);
+    }
+    Ok(written)
+}
+
+/// Read the results folder `dir` and draw its figures into `dir/figures/` (see
+/// [`FigureOptions`] for the grouping): `curves-<group>.png/svg` per non-empty method group
+/// (the reference against the group), `curves-all.png/svg` for the methods in no group,
+/// `action-policy.png/svg` and `duration-policy.png/svg` for the reference method.
+///
+/// Returns the files written. Errors name the missing or malformed file.
+pub fn plot_dir(dir: &Path, opts: &FigureOptions) -> Result<Vec<PathBuf>, AnalysisError> {
+    let results = load_results(dir)?;
+    plot_results(&results, opts)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::format_tick;
+
+    #[test]
+    fn ticks() {
+        assert_eq!(format_tick(100.0), "100");
+        assert_eq!(format_tick(-0.0), "0");
+        assert_eq!(format_tick(0.25), "0.25");
+        assert_eq!(format_tick(-1.5), "-1.5");
+        assert_eq!(format_tick(0.30000000000000004), "0.3");
+        assert_eq!(format_tick(0.0005), "0.0005");
+        assert_eq!(format_tick(12000.0), "12000");
+    }
+}

@@ -1,0 +1,839 @@
+//! Markdown reports: final returns, t-tests of the reference method against every other
+//! method, the reference's learned durations, and the figures.
+
+use crate::data::{load_results, EvalMode, PolicyRow, Results};
+use crate::error::AnalysisError;
+use crate::options::FigureOptions;
+use crate::plot::plot_results;
+use crate::stats::{mean_std, paired_t_test, welch_t_test, TTest};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Component, Path, PathBuf};
+
+/// File name of the report written into a results folder or a study root.
+pub const REPORT_FILE: &str = "report.md";
+
+/// Mean and std over seeds of one method's per-seed evaluation mean returns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReturnStats {
+    /// Number of seeds with a (finite) value.
+    pub n: usize,
+    /// Mean over seeds (NaN when `n == 0`).
+    pub mean: f64,
+    /// Sample std over seeds (0 for one seed, NaN for none).
+    pub std: f64,
+}
+
+impl ReturnStats {
+    fn of(values: &[f64]) -> Self {
+        let (mean, std) = mean_std(values);
+        ReturnStats {
+            n: values.len(),
+            mean,
+            std,
+        }
+    }
+
+    /// `mean ± std` with 3 decimals, or `n/a` without data.
+    pub fn display(&self) -> String {
+        if self.n == 0 {
+            "n/a".into()
+        } else {
+            format!("{:.3} ± {:.3}", self.mean, self.std)
+        }
+    }
+}
+
+/// Final returns of one method.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FinalReturns {
+    /// The method.
+    pub method: String,
+    /// Greedy evaluation, over seeds.
+    pub greedy: ReturnStats,
+    /// Stochastic evaluation, over seeds.
+    pub stochastic: ReturnStats,
+}
+
+/// Final returns of every method of `results` (in method order; methods without evaluation
+/// rows get `n = 0`).
+pub fn final_returns(results: &Results) -> Vec<FinalReturns> {
+    results
+        .methods
+        .iter()
+        .map(|m| {
+            let g: Vec<f64> = results
+                .eval_by_seed(m, EvalMode::Greedy)
+                .into_values()
+                .collect();
+            let s: Vec<f64> = results
+                .eval_by_seed(m, EvalMode::Stochastic)
+                .into_values()
+                .collect();
+            FinalReturns {
+                method: m.clone(),
+                greedy: ReturnStats::of(&g),
+                stochastic: ReturnStats::of(&s),
+            }
+        })
+        .collect()
+}
+
+/// The reference method tested against one other method.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Comparison {
+    /// The other method.
+    pub method: String,
+    /// Seeds both methods have a value for (the pairs of the paired test).
+    pub pairs: usize,
+    /// Paired t-test of reference minus other over the common seeds (`None`: fewer than 2 pairs).
+    pub paired: Option<TTest>,
+    /// Welch's t-test of reference against other on all their seeds (`None`: fewer than 2
+    /// values on a side).
+    pub welch: Option<TTest>,
+}
+
+impl Comparison {
+    /// Mean difference reference − other: the paired one when there are pairs, else Welch's.
+    pub fn mean_diff(&self) -> Option<f64> {
+        self.paired
+            .as_ref()
+            .or(self.welch.as_ref())
+            .map(|t| t.mean_diff)
+    }
+
+    /// Which method is better (higher return), worded with the paired test (else Welch's) at
+    /// level `alpha`: `**ref**` / `**other**` when significant, `ref (n.s.)` when not, `tie`
+    /// for a zero difference, `n/a` without a test.
+    pub fn verdict(&self, reference: &str, alpha: f64) -> String {
+        let Some(test) = self.paired.as_ref().or(self.welch.as_ref()) else {
+            return "n/a".into();
+        };
+        if test.mean_diff == 0.0 || test.mean_diff.is_nan() {
+            return "tie".into();
+        }
+        let winner = if test.mean_diff > 0.0 {
+            reference
+        } else {
+            self.method.as_str()
+        };
+        if test.p_value < alpha {
+            format!("**{winner}** (p < {alpha})")
+        } else {
+            format!("{winner} (n.s.)")
+        }
+    }
+}
+
+/// Test the reference method against every other method of `results` on the per-seed
+/// evaluation mean returns of `opts.test_mode` (pairs by seed for the paired test).
+pub fn compare_to_reference(results: &Results, opts: &FigureOptions) -> Vec<Comparison> {
+    let reference = results.eval_by_seed(&opts.reference, opts.test_mode);
+    let ref_values: Vec<f64> = reference.values().copied().collect();
+    results
+        .methods
+        .iter()
+        .filter(|m| **m != opts.reference)
+        .map(|m| {
+            let other = results.eval_by_seed(m, opts.test_mode);
+            let (a, b): (Vec<f64>, Vec<f64>) = reference
+                .iter()
+                .filter_map(|(seed, r)| other.get(seed).map(|o| (*r, *o)))
+                .unzip();
+            let other_values: Vec<f64> = other.values().copied().collect();
+            Comparison {
+                method: m.clone(),
+                pairs: a.len(),
+                paired: paired_t_test(&a, &b),
+                welch: welch_t_test(&ref_values, &other_values),
+            }
+        })
+        .collect()
+}
+
+/// The reference method's learned durations at a few states.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LearnedDurations {
+    /// The method.
+    pub method: String,
+    /// One entry per requested state.
+    pub states: Vec<StateDurations>,
+    /// Per seed, the rounded duration at the grid state nearest to `opts.grasp_state`.
+    pub grasp_per_seed: Vec<(u64, Option<u32>)>,
+    /// The grid state used for the grasp duration (`None` without data).
+    pub grasp_state_used: Option<f64>,
+}
+
+/// Learned durations at one state, over seeds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateDurations {
+    /// The state asked for.
+    pub requested: f64,
+    /// The grid state used (nearest to `requested`; `None` when no seed has a row near it).
+    pub used: Option<f64>,
+    /// Seeds contributing.
+    pub n: usize,
+    /// Mean over seeds of the rounded (and clipped) duration mean.
+    pub rounded_mean: f64,
+    /// Mean and std over seeds of the duration mean before rounding.
+    pub raw: (f64, f64),
+    /// Mean over seeds of `P(a = 1)` there (NaN when the policy has none).
+    pub p_action1: f64,
+}
+
+/// The row nearest to `s` among `rows` (sorted by state), if it lies within half a grid step
+/// (or within 0.5 for a single row).
+fn nearest(rows: &[PolicyRow], s: f64) -> Option<&PolicyRow> {
+    let best = rows
+        .iter()
+        .filter(|r| r.state.is_finite())
+        .min_by(|a, b| (a.state - s).abs().total_cmp(&(b.state - s).abs()))?;
+    let step = if rows.len() >= 2 {
+        let (lo, hi) = (rows[0].state, rows[rows.len() - 1].state);
+        (hi - lo).abs() / (rows.len() - 1) as f64
+    } else {
+        1.0
+    };
+    ((best.state - s).abs() <= 0.5 * step + 1e-9).then_some(best)
+}
+
+/// The reference method's learned durations at `opts.report_states` and, per seed, at
+/// `opts.grasp_state` (`None` when `policy.csv` has no duration of the reference).
+pub fn learned_durations(results: &Results, opts: &FigureOptions) -> Option<LearnedDurations> {
+    let by_seed: BTreeMap<u64, Vec<PolicyRow>> = results
+        .policy_by_seed(&opts.reference)
+        .into_iter()
+        .map(|(seed, rows)| {
+            let rows: Vec<_> = rows
+                .into_iter()
+                .filter(|r| r.duration_mean.is_some_and(f64::is_finite))
+                .collect();
+            (seed, rows)
+        })
+        .filter(|(_, rows)| !rows.is_empty())
+        .collect();
+    if by_seed.is_empty() {
+        return None;
+    }
+    let states = opts
+        .report_states
+        .iter()
+        .map(|&s| {
+            let hits: Vec<&PolicyRow> = by_seed
+                .values()
+                .filter_map(|rows| nearest(rows, s))
+                .collect();
+            let raw: Vec<f64> = hits.iter().filter_map(|r| r.duration_mean).collect();
+            let rounded: Vec<f64> = raw
+                .iter()
+                .map(|&d| f64::from(opts.round_duration(d)))
+                .collect();
+            let p: Vec<f64> = hits
+                .iter()
+                .filter_map(|r| r.p_action1)
+                .filter(|p| p.is_finite())
+                .collect();
+            StateDurations {
+                requested: s,
+                used: hits.first().map(|r| r.state),
+                n: raw.len(),
+                rounded_mean: mean_std(&rounded).0,
+                raw: mean_std(&raw),
+                p_action1: mean_std(&p).0,
+            }
+        })
+        .collect();
+    let mut grasp_state_used = None;
+    let grasp_per_seed = by_seed
+        .iter()
+        .map(|(seed, rows)| {
+            let hit = nearest(rows, opts.grasp_state);
+            if grasp_state_used.is_none() {
+                grasp_state_used = hit.map(|r| r.state);
+            }
+            (
+                *seed,
+                hit.and_then(|r| r.duration_mean)
+                    .map(|d| opts.round_duration(d)),
+            )
+        })
+        .collect();
+    Some(LearnedDurations {
+        method: opts.reference.clone(),
+        states,
+        grasp_per_seed,
+        grasp_state_used,
+    })
+}
+
+/// A number in a short form: `n/a` for NaN, `inf` for infinities.
+fn num(v: f64, decimals: usize) -> String {
+    if v.is_nan() {
+        "n/a".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.into()
+    } else {
+        format!("{v:.decimals$}")
+    }
+}
+
+/// A p-value: 4 decimals, scientific below 1e-4.
+pub fn format_p(p: f64) -> String {
+    if p.is_nan() {
+        "n/a".into()
+    } else if p == 0.0 {
+        "0".into()
+    } else if p < 1e-4 {
+        format!("{p:.1e}")
+    } else {
+        format!("{p:.4}")
+    }
+}
+
+fn format_df(df: f64) -> String {
+    if (df - df.round()).abs() < 1e-9 {
+        format!("{df:.0}")
+    } else {
+        num(df, 2)
+    }
+}
+
+/// `t | df | p` cells of a test, or three `n/a`.
+fn test_cells(t: Option<&TTest>) -> String {
+    match t {
+        Some(t) => format!(
+            "{} | {} | {}",
+            num(t.t, 3),
+            format_df(t.df),
+            format_p(t.p_value)
+        ),
+        None => "n/a | n/a | n/a".into(),
+    }
+}
+
+fn signed(v: Option<f64>) -> String {
+    match v {
+        Some(v) if v.is_finite() => format!("{v:+.3}"),
+        _ => "n/a".into(),
+    }
+}
+
+fn state_label(s: &StateDurations) -> String {
+    match s.used {
+        Some(u) if (u - s.requested).abs() > 1e-6 => format!(
+            "{} (grid {})",
+            crate::plot::format_tick(s.requested),
+            crate::plot::format_tick(u)
+        ),
+        _ => crate::plot::format_tick(s.requested),
+    }
+}
+
+/// Path of `target` relative to the folder `base`, with `/` separators (both are made
+/// absolute first; `..` is used where needed). Falls back to `target` as given.
+fn relative_link(target: &Path, base: &Path) -> String {
+    let abs = |p: &Path| {
+        p.canonicalize()
+            .ok()
+            .or_else(|| std::env::current_dir().ok().map(|c| c.join(p)))
+    };
+    let (Some(t), Some(b)) = (abs(target), abs(base)) else {
+        return target.display().to_string();
+    };
+    let tc: Vec<Component> = t.components().collect();
+    let bc: Vec<Component> = b.components().collect();
+    let common = tc.iter().zip(&bc).take_while(|(x, y)| x == y).count();
+    if common == 0 {
+        return target.display().to_string();
+    }
+    let mut parts: Vec<String> = std::iter::repeat_n("..".to_string(), bc.len() - common).collect();
+    parts.extend(
+        tc[common..]
+            .iter()
+            .map(|c| c.as_os_str().to_string_lossy().into_owned()),
+    );
+    parts.join("/")
+}
+
+/// A Markdown image link, in `<...>` when the path holds spaces or parentheses.
+fn image_link(alt: &str, link: &str) -> String {
+    if link.contains([' ', '(', ')']) {
+        format!("![{alt}](<{link}>)")
+    } else {
+        format!("![{alt}]({link})")
+    }
+}
+
+/// Sort key of a figure file stem: group curves, the all-methods curves, then the policies.
+fn figure_rank(stem: &str) -> (u8, String) {
+    let rank = match stem {
+        "curves-all" => 1,
+        "action-policy" => 2,
+        "duration-policy" => 3,
+        s if s.starts_with("curves-") => 0,
+        _ => 4,
+    };
+    (rank, stem.to_string())
+}
+
+/// The PNG figures of `results`: drawn now (when `opts.render_figures`) or found on disk.
+fn figure_pngs(results: &Results, opts: &FigureOptions) -> Result<Vec<PathBuf>, AnalysisError> {
+    let mut pngs: Vec<PathBuf> = if opts.render_figures {
+        plot_results(results, opts)?
+            .into_iter()
+            .filter(|p| p.extension().is_some_and(|e| e == "png"))
+            .collect()
+    } else {
+        let dir = results.dir.join(&opts.figures_subdir);
+        match std::fs::read_dir(&dir) {
+            Ok(entries) => entries
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|e| e == "png"))
+                .collect(),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+            Err(e) => return Err(AnalysisError::io(&dir, e)),
+        }
+    };
+    pngs.sort_by_key(|p| {
+        figure_rank(
+            &p.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+        )
+    });
+    Ok(pngs)
+}
+
+fn figure_alt(setting: &str, png: &Path, opts: &FigureOptions) -> String {
+    let stem = png
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let what = match stem.as_str() {
+        "curves-all" => format!("learning curves, {} and all other methods", opts.reference),
+        "action-policy" => format!("action policy of {}", opts.reference),
+        "duration-policy" => format!("duration policy of {}", opts.reference),
+        s => match s.strip_prefix("curves-") {
+            Some(slug) => {
+                let label = opts
+                    .groups
+                    .iter()
+                    .find(|g| g.slug() == slug)
+                    .map(|g| g.label.clone())
+                    .unwrap_or_else(|| slug.to_string());
+                format!("learning curves, {} vs {label}", opts.reference)
+            }
+            None => s.to_string(),
+        },
+    };
+    format!("{setting}: {what}")
+}
+
+fn seeds_text(results: &Results) -> String {
+    let seeds = results.seeds();
+    match (seeds.first(), seeds.last()) {
+        (Some(a), Some(b)) if seeds.len() as u64 == b - a + 1 && seeds.len() > 1 => {
+            format!("{} seeds ({a}–{b})", seeds.len())
+        }
+        (Some(_), _) => format!(
+            "{} seed{} ({})",
+            seeds.len(),
+            if seeds.len() == 1 { "" } else { "s" },
+            seeds
+                .iter()
+                .map(u64::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        _ => "no seeds".into(),
+    }
+}
+
+const PAIRING_NOTE: &str =
+    "Paired t-test over seeds (pairs by seed): it is the test that applies, \
+because every method runs seed k with the same seed's random streams, so the pairs share their \
+randomness. Welch's t-test (unpaired, unequal variances) is shown as a check. Difference = \
+reference − method; two-sided p-values; a t-test needs at least 2 pairs (n/a otherwise).";
+
+fn failures_section(out: &mut String, setting: Option<&str>, results: &Results) {
+    if results.failures.is_empty() {
+        return;
+    }
+    let _ = write!(out, "\nFailed runs");
+    if let Some(s) = setting {
+        let _ = write!(out, " ({s})");
+    }
+    out.push_str(": ");
+    let items: Vec<String> = results
+        .failures
+        .iter()
+        .map(|f| {
+            let error: String = f.error.chars().take(120).collect();
+            format!("{} seed {} ({})", f.method, f.seed, error.replace('|', "/"))
+        })
+        .collect();
+    out.push_str(&items.join("; "));
+    out.push('\n');
+}
+
+fn comparisons_rows(
+    out: &mut String,
+    setting: Option<&str>,
+    cmps: &[Comparison],
+    opts: &FigureOptions,
+) {
+    for c in cmps {
+        if let Some(s) = setting {
+            let _ = write!(out, "| {s} ");
+        }
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {} | {} |",
+            c.method,
+            c.pairs,
+            signed(c.mean_diff()),
+            test_cells(c.paired.as_ref()),
+            test_cells(c.welch.as_ref()),
+            c.verdict(&opts.reference, opts.alpha)
+        );
+    }
+}
+
+fn comparisons_header(out: &mut String, with_setting: bool) {
+    if with_setting {
+        out.push_str("| setting ");
+    }
+    out.push_str(
+        "| method | pairs | mean diff | paired t | df | p | Welch t | df | p | better |\n",
+    );
+    if with_setting {
+        out.push_str("|---");
+    }
+    out.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
+}
+
+fn grasp_text(d: &LearnedDurations, opts: &FigureOptions) -> String {
+    let state = d
+        .grasp_state_used
+        .map(crate::plot::format_tick)
+        .unwrap_or_else(|| crate::plot::format_tick(opts.grasp_state));
+    let per_seed: Vec<String> = d
+        .grasp_per_seed
+        .iter()
+        .map(|(seed, v)| {
+            format!(
+                "{seed}: {}",
+                v.map(|v| v.to_string()).unwrap_or("n/a".into())
+            )
+        })
+        .collect();
+    let mut counts: BTreeMap<u32, usize> = BTreeMap::new();
+    for v in d.grasp_per_seed.iter().filter_map(|(_, v)| *v) {
+        *counts.entry(v).or_default() += 1;
+    }
+    let counts: Vec<String> = counts.iter().map(|(v, n)| format!("{v} × {n}")).collect();
+    format!(
+        "grasp duration at s = {state} per seed (seed: steps) {}; counts {}",
+        per_seed.join(", "),
+        counts.join(", ")
+    )
+}
+
+fn durations_table(out: &mut String, d: &LearnedDurations, opts: &FigureOptions) {
+    out.push_str("| state s |");
+    for s in &d.states {
+        let _ = write!(out, " {} |", state_label(s));
+    }
+    out.push_str("\n|---|");
+    for _ in &d.states {
+        out.push_str("---:|");
+    }
+    out.push_str("\n| duration, rounded (mean over seeds) |");
+    for s in &d.states {
+        let _ = write!(
+            out,
+            " {} |",
+            if s.n == 0 {
+                "n/a".into()
+            } else {
+                num(s.rounded_mean, 2)
+            }
+        );
+    }
+    out.push_str("\n| duration before rounding (mean ± std) |");
+    for s in &d.states {
+        let _ = write!(
+            out,
+            " {} |",
+            if s.n == 0 {
+                "n/a".into()
+            } else {
+                format!("{} ± {}", num(s.raw.0, 2), num(s.raw.1, 2))
+            }
+        );
+    }
+    if d.states.iter().any(|s| s.p_action1.is_finite()) {
+        let _ = write!(out, "\n| {} (mean over seeds) |", opts.action_label);
+        for s in &d.states {
+            let _ = write!(out, " {} |", num(s.p_action1, 2));
+        }
+    }
+    out.push('\n');
+}
+
+fn write_report(path: &Path, text: &str) -> Result<PathBuf, AnalysisError> {
+    std::fs::write(path, text).map_err(|e| AnalysisError::io(path, e))?;
+    Ok(path.to_path_buf())
+}
+
+/// Write `dir/report.md` for one results folder: final returns (greedy and stochastic, mean ±
+/// std over seeds), the reference method tested against every other method (paired and
+/// Welch's t-tests over seeds), the reference's learned durations, and the figures (drawn
+/// into `dir/figures/` unless `opts.render_figures` is false) as relative image links.
+///
+/// Needs `eval.csv` and, to draw figures, `curves.csv`; `policy.csv` is optional.
+pub fn report_dir(dir: &Path, opts: &FigureOptions) -> Result<PathBuf, AnalysisError> {
+    let results = load_results(dir)?;
+    results.require_eval()?;
+    let pngs = figure_pngs(&results, opts)?;
+    let mut out = String::new();
+    let title = opts
+        .report_title
+        .clone()
+        .unwrap_or_else(|| format!("Results: {}", results.name));
+    let _ = writeln!(out, "# {title}\n");
+    let _ = writeln!(
+        out,
+        "Results folder `{}`: {} methods, {}; reference method `{}`. Returns are the per-seed \
+         evaluation mean returns of the final policies (greedy: most probable action and mean \
+         duration; stochastic: sampled), mean ± std over seeds (n − 1).",
+        results.name,
+        results.methods.len(),
+        seeds_text(&results),
+        opts.reference
+    );
+    failures_section(&mut out, None, &results);
+
+    out.push_str(
+        "\n## Final returns\n\n| method | seeds | greedy | stochastic |\n|---|---:|---:|---:|\n",
+    );
+    for f in final_returns(&results) {
+        let name = if f.method == opts.reference {
+            format!("**{}**", f.method)
+        } else {
+            f.method.clone()
+        };
+        let _ = writeln!(
+            out,
+            "| {name} | {} | {} | {} |",
+            f.greedy.n.max(f.stochastic.n),
+            f.greedy.display(),
+            f.stochastic.display()
+        );
+    }
+
+    let _ = writeln!(
+        out,
+        "\n## {} against each method ({} returns)\n\n{PAIRING_NOTE}\n",
+        opts.reference,
+        opts.test_mode.as_str()
+    );
+    let cmps = compare_to_reference(&results, opts);
+    if cmps.is_empty() {
+        out.push_str("No other method.\n");
+    } else {
+        comparisons_header(&mut out, false);
+        comparisons_rows(&mut out, None, &cmps, opts);
+    }
+
+    let _ = writeln!(out, "\n## Learned durations of {}\n", opts.reference);
+    match learned_durations(&results, opts) {
+        Some(d) => {
+            let _ = writeln!(
+                out,
+                "Duration policy mean at a few states (rounded and clipped to 1..{} as the \
+                 policy does, then averaged over seeds).\n",
+                opts.tau_max
+            );
+            durations_table(&mut out, &d, opts);
+            let _ = writeln!(out, "\n{}.", grasp_text(&d, opts));
+        }
+        None => {
+            let _ = writeln!(
+                out,
+                "No duration policy of `{}` in policy.csv.",
+                opts.reference
+            );
+        }
+    }
+
+    out.push_str("\n## Figures\n\n");
+    if pngs.is_empty() {
+        out.push_str("No figures.\n");
+    }
+    for png in &pngs {
+        let _ = writeln!(
+            out,
+            "{}\n",
+            image_link(
+                &figure_alt(&results.name, png, opts),
+                &relative_link(png, dir)
+            )
+        );
+    }
+    write_report(&dir.join(REPORT_FILE), &out)
+}
+
+/// Write `root/report.md`: one page covering several settings (each a results folder, named
+/// by the first element of its pair), e.g. the paper's settings 1 and 2. It holds one
+/// final-return table with a greedy and a stochastic column per setting, the t-tests of the
+/// reference against every method per setting, the reference's learned durations per
+/// setting, and every setting's figures (drawn into `<setting>/figures/` unless
+/// `opts.render_figures` is false) as image links relative to `root`.
+pub fn report_study(
+    root: &Path,
+    settings: &[(&str, &Path)],
+    opts: &FigureOptions,
+) -> Result<PathBuf, AnalysisError> {
+    if settings.is_empty() {
+        return Err(AnalysisError::InvalidArgument(
+            "a study needs at least one setting".into(),
+        ));
+    }
+    std::fs::create_dir_all(root).map_err(|e| AnalysisError::io(root, e))?;
+    let mut loaded: Vec<(&str, Results, Vec<PathBuf>)> = Vec::new();
+    for (name, dir) in settings {
+        let results = load_results(dir)?;
+        results.require_eval()?;
+        let pngs = figure_pngs(&results, opts)?;
+        loaded.push((name, results, pngs));
+    }
+    let mut out = String::new();
+    let title = opts
+        .report_title
+        .clone()
+        .unwrap_or_else(|| format!("Results: {}", crate::data::folder_name(root)));
+    let _ = writeln!(out, "# {title}\n");
+    let described: Vec<String> = loaded
+        .iter()
+        .map(|(name, r, _)| {
+            format!(
+                "{name} (`{}`: {} methods, {})",
+                relative_link(&r.dir, root),
+                r.methods.len(),
+                seeds_text(r)
+            )
+        })
+        .collect();
+    let _ = writeln!(
+        out,
+        "Settings: {}. Reference method `{}`. Returns are the per-seed evaluation mean returns \
+         of the final policies (greedy: most probable action and mean duration; stochastic: \
+         sampled), mean ± std over seeds (n − 1).",
+        described.join("; "),
+        opts.reference
+    );
+    for (name, r, _) in &loaded {
+        failures_section(&mut out, Some(name), r);
+    }
+
+    // Final returns: methods in order of first appearance over the settings.
+    let mut methods: Vec<String> = Vec::new();
+    for (_, r, _) in &loaded {
+        for m in &r.methods {
+            if !methods.contains(m) {
+                methods.push(m.clone());
+            }
+        }
+    }
+    let finals: Vec<BTreeMap<String, FinalReturns>> = loaded
+        .iter()
+        .map(|(_, r, _)| {
+            final_returns(r)
+                .into_iter()
+                .map(|f| (f.method.clone(), f))
+                .collect()
+        })
+        .collect();
+    out.push_str("\n## Final returns\n\n| method |");
+    for (name, _, _) in &loaded {
+        let _ = write!(out, " {name} greedy | {name} stochastic |");
+    }
+    out.push_str("\n|---|");
+    for _ in &loaded {
+        out.push_str("---:|---:|");
+    }
+    out.push('\n');
+    for m in &methods {
+        let name = if *m == opts.reference {
+            format!("**{m}**")
+        } else {
+            m.clone()
+        };
+        let _ = write!(out, "| {name} |");
+        for f in &finals {
+            match f.get(m) {
+                Some(f) => {
+                    let _ = write!(
+                        out,
+                        " {} | {} |",
+                        f.greedy.display(),
+                        f.stochastic.display()
+                    );
+                }
+                None => out.push_str(" n/a | n/a |"),
+            }
+        }
+        out.push('\n');
+    }
+
+    let _ = writeln!(
+        out,
+        "\n## {} against each method ({} returns)\n\n{PAIRING_NOTE}\n",
+        opts.reference,
+        opts.test_mode.as_str()
+    );
+    comparisons_header(&mut out, true);
+    for (name, r, _) in &loaded {
+        comparisons_rows(&mut out, Some(name), &compare_to_reference(r, opts), opts);
+    }
+
+    let _ = writeln!(
+        out,
+        "\n## Learned durations of {}\n\nDuration policy mean (rounded and clipped to 1..{} as \
+         the policy does, then averaged over seeds).\n",
+        opts.reference, opts.tau_max
+    );
+    for (name, r, _) in &loaded {
+        match learned_durations(r, opts) {
+            Some(d) => {
+                let _ = writeln!(out, "{name}:\n");
+                durations_table(&mut out, &d, opts);
+                let _ = writeln!(out, "\n{name}: {}.\n", grasp_text(&d, opts));
+            }
+            None => {
+                let _ = writeln!(
+                    out,
+                    "{name}: no duration policy of `{}` in policy.csv.\n",
+                    opts.reference
+                );
+            }
+        }
+    }
+
+    out.push_str("## Figures\n");
+    for (name, _, pngs) in &loaded {
+        let _ = writeln!(out, "\n### {name}\n");
+        if pngs.is_empty() {
+            out.push_str("No figures.\n");
+        }
+        for png in pngs {
+            let _ = writeln!(
+                out,
+                "{}\n",
+                image_link(&figure_alt(name, png, opts), &relative_link(png, root))
+            );
+        }
+    }
+    write_report(&root.join(REPORT_FILE), &out)
+}

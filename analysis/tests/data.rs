@@ -1,0 +1,132 @@
+//! Reading results folders.
+
+mod common;
+
+use gpstps_analysis::data::{load_results, read_curves, read_policy, EvalMode};
+use gpstps_analysis::AnalysisError;
+
+#[test]
+fn small_folder_parses() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("small");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("curves.csv"),
+        "method,seed,iteration,episodes,mean_return\n\
+         b,0,0,10,0.5\nb,0,1,20,0.75\na,0,0,10,1\na,1,0,10.0,-1e-2\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("eval.csv"),
+        "method,seed,mode,mean_return,std_return,episodes\n\
+         a,0,greedy,1.5,0.1,100\na,0,stochastic,1.25,0.2,100\nb,0,greedy,0.5,,\nb,1,greedy,NaN,0,100\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("policy.csv"),
+        "method,seed,state,p_action1,duration_mean,duration_std\n\
+         a,0,1,,2.4,0.5\na,0,0,0.01,1.2,0.5\n",
+    )
+    .unwrap();
+    let r = load_results(&dir).unwrap();
+    // No summary.json: method order = first appearance in curves.csv; name = folder name.
+    assert_eq!(r.methods, vec!["b", "a"]);
+    assert_eq!(r.name, "small");
+    let curves = r.curves.as_ref().unwrap();
+    assert_eq!(curves.len(), 4);
+    assert_eq!(curves[3].episodes, 10.0);
+    assert_eq!(curves[3].mean_return, -0.01);
+    let eval = r.eval.as_ref().unwrap();
+    assert_eq!(eval[2].std_return, None);
+    assert_eq!(r.eval_by_seed("a", EvalMode::Greedy).get(&0), Some(&1.5));
+    assert_eq!(
+        r.eval_by_seed("a", EvalMode::Stochastic).get(&0),
+        Some(&1.25)
+    );
+    // The NaN return of b seed 1 is left out.
+    assert_eq!(r.eval_by_seed("b", EvalMode::Greedy).len(), 1);
+    let pol = r.policy_by_seed("a");
+    let rows = &pol[&0];
+    assert_eq!(rows[0].state, 0.0, "sorted by state");
+    assert_eq!(rows[1].p_action1, None, "an empty cell is None");
+    assert_eq!(rows[1].duration_mean, Some(2.4));
+    assert_eq!(r.seeds(), vec![0, 1]);
+}
+
+#[test]
+fn synthetic_folder_uses_summary_order() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("setting1");
+    let methods = common::paper_methods();
+    common::write_synthetic(&dir, &methods, 3, 5, 1.2);
+    let r = load_results(&dir).unwrap();
+    assert_eq!(r.methods.len(), 10);
+    assert_eq!(r.methods[0], "gpstps");
+    assert_eq!(r.methods[9], "nn-stps-h300");
+    assert_eq!(r.curves.as_ref().unwrap().len(), 10 * 3 * 5);
+    assert_eq!(r.eval.as_ref().unwrap().len(), 10 * 3 * 2);
+    assert_eq!(r.policy.as_ref().unwrap().len(), 10 * 3 * 81);
+    assert!(r.failures.is_empty());
+}
+
+#[test]
+fn summary_failures_are_read() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(
+        dir.join("curves.csv"),
+        "method,seed,iteration,episodes,mean_return\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("summary.json"),
+        r#"{"name":"exp","methods":[{"method":"z"},{"method":"y"}],
+            "failures":[{"method":"y","seed":3,"error":"diverged"}]}"#,
+    )
+    .unwrap();
+    let r = load_results(dir).unwrap();
+    assert_eq!(r.name, "exp");
+    assert_eq!(r.methods, vec!["z", "y"]);
+    assert_eq!(r.failures.len(), 1);
+    assert_eq!(
+        (r.failures[0].seed.as_str(), r.failures[0].error.as_str()),
+        ("3", "diverged")
+    );
+}
+
+#[test]
+fn errors_name_the_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    // Missing file.
+    let err = read_curves(&dir.join("curves.csv")).unwrap_err();
+    assert!(matches!(err, AnalysisError::MissingFile { .. }));
+    assert!(err.to_string().contains("curves.csv"), "{err}");
+    // Missing folder.
+    let err = load_results(&dir.join("nope")).unwrap_err();
+    assert!(err.to_string().contains("nope"), "{err}");
+    // A bad number.
+    std::fs::write(
+        dir.join("curves.csv"),
+        "method,seed,iteration,episodes,mean_return\na,0,0,10,abc\n",
+    )
+    .unwrap();
+    let err = load_results(dir).unwrap_err();
+    assert!(matches!(err, AnalysisError::Csv { .. }));
+    assert!(err.to_string().contains("curves.csv"), "{err}");
+    // A missing column.
+    std::fs::write(dir.join("policy.csv"), "method,seed,p_action1\na,0,0.5\n").unwrap();
+    let err = read_policy(&dir.join("policy.csv")).unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains("policy.csv") && msg.contains("state"), "{msg}");
+    // Invalid JSON.
+    std::fs::write(
+        dir.join("curves.csv"),
+        "method,seed,iteration,episodes,mean_return\n",
+    )
+    .unwrap();
+    std::fs::remove_file(dir.join("policy.csv")).unwrap();
+    std::fs::write(dir.join("summary.json"), "{not json").unwrap();
+    let err = load_results(dir).unwrap_err();
+    assert!(err.to_string().contains("summary.json"), "{err}");
+}

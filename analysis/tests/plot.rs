@@ -1,0 +1,125 @@
+//! Figures: files are written, non-empty, PNG and SVG.
+
+mod common;
+
+use gpstps_analysis::{plot_dir, FigureOptions, MethodGroup};
+use std::path::{Path, PathBuf};
+
+fn names(files: &[PathBuf]) -> Vec<String> {
+    files
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect()
+}
+
+fn check_files(files: &[PathBuf]) {
+    for f in files {
+        let bytes = std::fs::read(f).unwrap();
+        assert!(
+            bytes.len() > 1000,
+            "{} is {} bytes",
+            f.display(),
+            bytes.len()
+        );
+        match f.extension().and_then(|e| e.to_str()) {
+            Some("png") => assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{}", f.display()),
+            Some("svg") => {
+                let text = String::from_utf8(bytes).unwrap();
+                assert!(text.contains("<svg") && text.contains("</svg>"));
+                assert!(text.contains("<text"), "{} has no text", f.display());
+            }
+            other => panic!("unexpected extension {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn paper_study_figures() {
+    let (_keep, root) = common::figure_root();
+    let dir = root.join("setting1");
+    common::write_synthetic(&dir, &common::paper_methods(), 10, 30, 1.2);
+    let files = plot_dir(&dir, &FigureOptions::default()).unwrap();
+    assert_eq!(
+        names(&files),
+        vec![
+            "curves-fixed-duration.png",
+            "curves-fixed-duration.svg",
+            "curves-nn.png",
+            "curves-nn.svg",
+            "action-policy.png",
+            "action-policy.svg",
+            "duration-policy.png",
+            "duration-policy.svg",
+        ]
+    );
+    assert!(files.iter().all(|f| f.starts_with(dir.join("figures"))));
+    check_files(&files);
+    let svg = std::fs::read_to_string(dir.join("figures/curves-nn.svg")).unwrap();
+    assert!(svg.contains("nn-stps-h100") && svg.contains("gpstps") && svg.contains("episodes"));
+}
+
+fn write_other(dir: &Path) {
+    let methods = [("ppo", 1.0), ("random", 0.1), ("gpps-d2", 0.3)];
+    common::write_synthetic(dir, &methods, 4, 8, 2.0);
+}
+
+#[test]
+fn other_experiments_plot_sensibly() {
+    let (_keep, root) = common::figure_root();
+    let dir = root.join("other");
+    write_other(&dir);
+    // No reference method here: the fixed-duration group and the other methods get a figure
+    // each, the empty NN group none, and no policy figure (they are of the reference).
+    let files = plot_dir(&dir, &FigureOptions::default()).unwrap();
+    assert_eq!(
+        names(&files),
+        vec![
+            "curves-fixed-duration.png",
+            "curves-fixed-duration.svg",
+            "curves-all.png",
+            "curves-all.svg"
+        ]
+    );
+    check_files(&files);
+    // With `ppo` as the reference and a custom group.
+    let opts = FigureOptions {
+        reference: "ppo".into(),
+        groups: vec![MethodGroup::new("Baselines!", "ra")],
+        figures_subdir: "figs".into(),
+        ..FigureOptions::default()
+    };
+    let files = plot_dir(&dir, &opts).unwrap();
+    assert_eq!(
+        names(&files),
+        vec![
+            "curves-baselines.png",
+            "curves-baselines.svg",
+            "curves-all.png",
+            "curves-all.svg",
+            "action-policy.png",
+            "action-policy.svg",
+            "duration-policy.png",
+            "duration-policy.svg",
+        ]
+    );
+    check_files(&files);
+}
+
+#[test]
+fn single_method_and_missing_files() {
+    let (_keep, root) = common::figure_root();
+    let dir = root.join("one");
+    common::write_synthetic(&dir, &[("gpstps", 1.0)], 1, 3, 1.0);
+    std::fs::remove_file(dir.join("policy.csv")).unwrap();
+    let files = plot_dir(&dir, &FigureOptions::default()).unwrap();
+    std::fs::copy(
+        dir.join("figures/curves-all.png"),
+        root.join("one-curves-all.png"),
+    )
+    .unwrap();
+    assert_eq!(names(&files), vec!["curves-all.png", "curves-all.svg"]);
+    check_files(&files);
+    std::fs::remove_file(dir.join("curves.csv")).unwrap();
+    let err = plot_dir(&dir, &FigureOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("curves.csv"), "{err}");
+}

@@ -1,0 +1,197 @@
+//! Reports: tables, t-tests and figure links.
+
+mod common;
+
+use gpstps_analysis::report::{compare_to_reference, final_returns, format_p, learned_durations};
+use gpstps_analysis::stats::{paired_t_test, welch_t_test};
+use gpstps_analysis::{load_results, report_dir, report_study, FigureOptions};
+use std::path::Path;
+
+/// A small folder whose numbers are easy to check: reference `gpstps` and `gpps-d1` with
+/// greedy returns on seeds 0..3, `nn-stps-h10` with one seed only.
+fn write_small(dir: &Path) {
+    std::fs::create_dir_all(dir).unwrap();
+    let mut curves = String::from("method,seed,iteration,episodes,mean_return\n");
+    for m in ["gpstps", "gpps-d1", "nn-stps-h10"] {
+        for seed in 0..3 {
+            for it in 0..3 {
+                curves.push_str(&format!(
+                    "{m},{seed},{it},{},{}\n",
+                    10 * (it + 1),
+                    it as f64 * 0.5
+                ));
+            }
+        }
+    }
+    std::fs::write(dir.join("curves.csv"), curves).unwrap();
+    std::fs::write(
+        dir.join("eval.csv"),
+        "method,seed,mode,mean_return,std_return,episodes\n\
+         gpstps,0,greedy,2,0,10\ngpstps,1,greedy,4,0,10\ngpstps,2,greedy,6,0,10\n\
+         gpstps,0,stochastic,1,0,10\ngpstps,1,stochastic,2,0,10\ngpstps,2,stochastic,3,0,10\n\
+         gpps-d1,0,greedy,1,0,10\ngpps-d1,1,greedy,2,0,10\ngpps-d1,2,greedy,3,0,10\n\
+         nn-stps-h10,0,greedy,0.5,0,10\n",
+    )
+    .unwrap();
+    let mut policy = String::from("method,seed,state,p_action1,duration_mean,duration_std\n");
+    for seed in 0..3 {
+        for k in 0..=8 {
+            let s = k as f64;
+            let grasp = [1.2, 1.4, 2.6][seed];
+            let d = if k == 0 { grasp } else { s + 0.1 };
+            let p = if k == 0 { 0.0 } else { 1.0 };
+            policy.push_str(&format!("gpstps,{seed},{s},{p},{d},0.3\n"));
+        }
+    }
+    std::fs::write(dir.join("policy.csv"), policy).unwrap();
+}
+
+#[test]
+fn tables_and_tests() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("small");
+    write_small(&dir);
+    let r = load_results(&dir).unwrap();
+    let opts = FigureOptions::default();
+    let finals = final_returns(&r);
+    assert_eq!(finals[0].method, "gpstps");
+    assert_eq!((finals[0].greedy.mean, finals[0].greedy.std), (4.0, 2.0));
+    assert_eq!(finals[0].greedy.display(), "4.000 ± 2.000");
+    assert_eq!(finals[2].greedy.display(), "0.500 ± 0.000");
+    assert_eq!(finals[2].stochastic.display(), "n/a");
+
+    let cmps = compare_to_reference(&r, &opts);
+    assert_eq!(cmps.len(), 2);
+    // gpstps - gpps-d1 per seed: [1, 2, 3]: the df = 2 closed form of the stats tests.
+    let c = &cmps[0];
+    assert_eq!((c.method.as_str(), c.pairs), ("gpps-d1", 3));
+    let paired = c.paired.as_ref().unwrap();
+    assert!((paired.t - 2.0 * 3f64.sqrt()).abs() < 1e-12);
+    assert!((paired.p_value - (1.0 - (12.0f64 / 14.0).sqrt())).abs() < 1e-10);
+    assert_eq!(c.verdict("gpstps", 0.05), "gpstps (n.s.)");
+    let welch = c.welch.as_ref().unwrap();
+    assert_eq!(
+        welch,
+        &welch_t_test(&[2.0, 4.0, 6.0], &[1.0, 2.0, 3.0]).unwrap()
+    );
+    // One seed only: no test.
+    assert_eq!(cmps[1].pairs, 1);
+    assert!(cmps[1].paired.is_none() && cmps[1].welch.is_none());
+    assert_eq!(cmps[1].verdict("gpstps", 0.05), "n/a");
+
+    let d = learned_durations(&r, &opts).unwrap();
+    assert_eq!(d.states.len(), 7);
+    // Rounded grasp durations 1, 1, 3: mean 5/3.
+    assert!((d.states[0].rounded_mean - 5.0 / 3.0).abs() < 1e-12);
+    assert_eq!(d.states[0].p_action1, 0.0);
+    assert_eq!(d.states[4].rounded_mean, 4.0);
+    assert_eq!(
+        d.grasp_per_seed,
+        vec![(0, Some(1)), (1, Some(1)), (2, Some(3))]
+    );
+}
+
+#[test]
+fn report_dir_contents() {
+    let (_keep, base) = common::figure_root();
+    let dir = base.join("small");
+    write_small(&dir);
+    let path = report_dir(&dir, &FigureOptions::default()).unwrap();
+    assert_eq!(path, dir.join("report.md"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        text.contains("| **gpstps** | 3 | 4.000 ± 2.000 | 2.000 ± 1.000 |"),
+        "{text}"
+    );
+    assert!(
+        text.contains("| gpps-d1 | 3 | 2.000 ± 1.000 | n/a |"),
+        "{text}"
+    );
+    let p = paired_t_test(&[2.0, 4.0, 6.0], &[1.0, 2.0, 3.0])
+        .unwrap()
+        .p_value;
+    let pw = welch_t_test(&[2.0, 4.0, 6.0], &[1.0, 2.0, 3.0]).unwrap();
+    let row = format!(
+        "| gpps-d1 | 3 | +2.000 | 3.464 | 2 | {} | {:.3} | {:.2} | {} | gpstps (n.s.) |",
+        format_p(p),
+        pw.t,
+        pw.df,
+        format_p(pw.p_value)
+    );
+    assert!(text.contains(&row), "{row}\n{text}");
+    assert!(text.contains("0.0742"), "{text}");
+    assert!(
+        text.contains("| nn-stps-h10 | 1 | n/a | n/a | n/a | n/a | n/a | n/a | n/a | n/a |"),
+        "{text}"
+    );
+    assert!(
+        text.contains("| duration, rounded (mean over seeds) | 1.67 |"),
+        "{text}"
+    );
+    assert!(
+        text.contains("seed: steps) 0: 1, 1: 1, 2: 3; counts 1 × 2, 3 × 1"),
+        "{text}"
+    );
+    assert!(text.contains("![small: learning curves, gpstps vs fixed duration](figures/curves-fixed-duration.png)"), "{text}");
+    assert!(text.contains("(figures/duration-policy.png)"), "{text}");
+    assert!(dir.join("figures/curves-nn.svg").is_file());
+
+    std::fs::copy(&path, base.join("small-report.md")).unwrap();
+    // Without eval.csv: an error naming it.
+    std::fs::remove_file(dir.join("eval.csv")).unwrap();
+    let err = report_dir(&dir, &FigureOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("eval.csv"), "{err}");
+}
+
+#[test]
+fn study_report() {
+    let (_keep, base) = common::figure_root();
+    let root = base.join("paper-sim");
+    let s1 = root.join("setting1");
+    let s2 = root.join("setting2");
+    common::write_synthetic(&s1, &common::paper_methods(), 10, 6, 1.2);
+    common::write_synthetic(&s2, &common::paper_methods(), 10, 6, 2.6);
+    let path = report_study(
+        &root,
+        &[("setting1", s1.as_path()), ("setting2", s2.as_path())],
+        &FigureOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(path, root.join("report.md"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("| method | setting1 greedy | setting1 stochastic | setting2 greedy | setting2 stochastic |"), "{text}");
+    assert!(text.contains("| setting1 | gpps-d1 | 10 |"), "{text}");
+    assert!(text.contains("| setting2 | nn-stps-h300 | 10 |"), "{text}");
+    assert!(text.contains("**gpstps** (p < 0.05)"), "{text}");
+    assert!(
+        text.contains("(setting1/figures/curves-fixed-duration.png)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("(setting2/figures/duration-policy.png)"),
+        "{text}"
+    );
+    // The synthetic grasp durations are about 1.2 and 2.6.
+    let r2 = load_results(&s2).unwrap();
+    let d = learned_durations(&r2, &FigureOptions::default()).unwrap();
+    assert!(d.states[0].rounded_mean > 2.0, "{:?}", d.states[0]);
+    // Settings outside the root are linked with `..`.
+    std::fs::copy(root.join("report.md"), base.join("paper-sim-report.md")).unwrap();
+    let other = base.join("elsewhere");
+    common::write_synthetic(&other, &[("gpstps", 1.0), ("b", 0.5)], 2, 3, 1.0);
+    let opts = FigureOptions {
+        render_figures: false,
+        ..FigureOptions::default()
+    };
+    report_study(&root, &[("x", other.as_path())], &opts).unwrap();
+    let text = std::fs::read_to_string(root.join("report.md")).unwrap();
+    assert!(text.contains("No figures."), "{text}");
+    gpstps_analysis::plot_dir(&other, &opts).unwrap();
+    report_study(&root, &[("x", other.as_path())], &opts).unwrap();
+    let text = std::fs::read_to_string(root.join("report.md")).unwrap();
+    assert!(
+        text.contains("(../elsewhere/figures/curves-all.png)"),
+        "{text}"
+    );
+    assert!(report_study(&root, &[], &opts).is_err());
+}
