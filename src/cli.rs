@@ -37,6 +37,32 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Run the paper's whole simulation study (both crane settings: GPSTPS, GPPS with fixed
+    /// durations 1..6, NN-STPS with H = 10, 100, 300; 10 seeds) and write figures and a report.
+    Reproduce {
+        /// A reduced smoke-check version (3 seeds, 8 iterations, 50 evaluation episodes).
+        #[arg(long)]
+        quick: bool,
+        /// Results folder (default: results/paper-sim/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Redraw the figures of a results folder (or of each setting folder under it).
+    Plot {
+        /// A results folder, or a study folder holding one results folder per setting.
+        dir: PathBuf,
+    },
+    /// Rewrite the report of a results folder (or one report for a study folder).
+    Report {
+        /// A results folder, or a study folder holding one results folder per setting.
+        dir: PathBuf,
+    },
     /// Evaluate a weighted sparse GP (SE-ARD) on data from a JSON file: bound, gradients, predictions.
     Gp {
         /// JSON with X, y, w, Z, kernel_variance, lengthscales, noise_variance, mean, jitter and optional Xtest.
@@ -55,18 +81,80 @@ pub fn main() -> Result<ExitCode> {
             threads,
             quiet,
         } => run_command(&config, seeds, out, threads, quiet),
+        Command::Reproduce {
+            quick,
+            out,
+            threads,
+            quiet,
+        } => {
+            let out = out.unwrap_or_else(|| Path::new("results").join("paper-sim"));
+            crate::reproduce::reproduce(&out, quick, threads, quiet)
+        }
+        Command::Plot { dir } => {
+            for d in results_folders(&dir)? {
+                let files =
+                    gpstps_analysis::plot_dir(&d, &gpstps_analysis::FigureOptions::default())
+                        .with_context(|| format!("plotting {}", d.display()))?;
+                for f in files {
+                    println!("{}", f.display());
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Report { dir } => {
+            let folders = results_folders(&dir)?;
+            let opts = gpstps_analysis::FigureOptions::default();
+            let path = if folders.len() == 1 && folders[0] == dir {
+                gpstps_analysis::report_dir(&dir, &opts)
+            } else {
+                let names: Vec<String> = folders.iter().map(|f| config_stem(f)).collect();
+                let settings: Vec<(&str, &Path)> = names
+                    .iter()
+                    .map(|n| n.as_str())
+                    .zip(folders.iter().map(|f| f.as_path()))
+                    .collect();
+                gpstps_analysis::report_study(&dir, &settings, &opts)
+            }
+            .with_context(|| format!("writing the report of {}", dir.display()))?;
+            println!("{}", path.display());
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Gp { file } => {
-            let text = std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
-            let value = gpstps_policies::inspect::evaluate_json(&text).with_context(|| format!("evaluating {}", file.display()))?;
+            let text = std::fs::read_to_string(&file)
+                .with_context(|| format!("reading {}", file.display()))?;
+            let value = gpstps_policies::inspect::evaluate_json(&text)
+                .with_context(|| format!("evaluating {}", file.display()))?;
             println!("{}", serde_json::to_string_pretty(&value)?);
             Ok(ExitCode::SUCCESS)
         }
     }
 }
 
+/// The results folders under `dir`: `dir` itself when it holds `curves.csv`, else
+/// each sub-folder that does (a study such as `results/paper-sim/`), in name order.
+pub fn results_folders(dir: &Path) -> Result<Vec<PathBuf>> {
+    if dir.join("curves.csv").exists() {
+        return Ok(vec![dir.to_path_buf()]);
+    }
+    let mut found: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("curves.csv").exists())
+        .collect();
+    found.sort();
+    if found.is_empty() {
+        bail!(
+            "{} is not a results folder (no curves.csv in it or in a sub-folder)",
+            dir.display()
+        );
+    }
+    Ok(found)
+}
+
 /// Read and check a config file.
 pub fn load_config(path: &Path) -> Result<ExperimentConfig> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     ExperimentConfig::from_toml(&text).with_context(|| format!("in {}", path.display()))
 }
 
@@ -77,7 +165,25 @@ pub fn config_stem(path: &Path) -> String {
         .unwrap_or_else(|| "experiment".into())
 }
 
-fn run_command(config: &Path, seeds: Option<usize>, out: Option<PathBuf>, threads: Option<usize>, quiet: bool) -> Result<ExitCode> {
+/// Start a rayon pool with `threads` workers (all cores when `None`).
+pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        if t == 0 {
+            bail!("--threads must be at least 1");
+        }
+        builder = builder.num_threads(t);
+    }
+    builder.build().context("starting worker threads")
+}
+
+fn run_command(
+    config: &Path,
+    seeds: Option<usize>,
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<ExitCode> {
     let mut cfg = load_config(config)?;
     if let Some(s) = seeds {
         if s == 0 {
@@ -112,10 +218,16 @@ pub struct ProgressObserver {
 impl ProgressObserver {
     /// A bar of `total` iterations with a label.
     pub fn new(total: u64, label: &str, quiet: bool) -> Self {
-        let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
+        let bar = if quiet {
+            ProgressBar::hidden()
+        } else {
+            ProgressBar::new(total)
+        };
         bar.set_style(
-            ProgressStyle::with_template("{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} iterations {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            ProgressStyle::with_template(
+                "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} iterations {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
         bar.set_prefix(label.to_string());
         ProgressObserver { bar }
@@ -130,26 +242,27 @@ impl ProgressObserver {
 impl Observer for ProgressObserver {
     fn iteration(&self, method: &str, seed: usize, point: &CurvePoint, _report: &LearnReport) {
         self.bar.inc(1);
-        self.bar
-            .set_message(format!("{method} seed {seed}: return {:.3}", point.mean_return));
+        self.bar.set_message(format!(
+            "{method} seed {seed}: return {:.3}",
+            point.mean_return
+        ));
     }
 }
 
 /// Run an experiment with a progress bar and per-iteration checkpoints under `dir`.
-pub fn run_with_progress(cfg: &ExperimentConfig, dir: &Path, threads: Option<usize>, quiet: bool) -> Result<ExperimentResults> {
+pub fn run_with_progress(
+    cfg: &ExperimentConfig,
+    dir: &Path,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<ExperimentResults> {
     let total = (cfg.methods.len() * cfg.seeds * cfg.iterations) as u64;
     let label = cfg.name.clone().unwrap_or_default();
     let progress = Arc::new(ProgressObserver::new(total, &label, quiet));
     let checkpoints = Arc::new(CheckpointObserver::new(dir));
-    let observers: Arc<dyn Observer> = Arc::new(Observers(vec![progress.clone(), checkpoints.clone()]));
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
-        if t == 0 {
-            bail!("--threads must be at least 1");
-        }
-        builder = builder.num_threads(t);
-    }
-    let pool = builder.build().context("starting worker threads")?;
+    let observers: Arc<dyn Observer> =
+        Arc::new(Observers(vec![progress.clone(), checkpoints.clone()]));
+    let pool = thread_pool(threads)?;
     let results = pool.install(|| run_experiment(cfg, observers))?;
     progress.finish();
     for e in checkpoints.errors() {

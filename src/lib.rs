@@ -6,8 +6,10 @@
 //! - [`kernels`]: covariance kernels with analytic gradients;
 //! - [`policies`]: sparse GPs, GP policies and the variational learner;
 //! - [`envs`]: tasks (the paper's waste crane, ...);
-//! - [`baselines`]: fixed-duration GPPS and NN-based STPS.
+//! - [`baselines`]: fixed-duration GPPS and NN-based STPS;
+//! - [`analysis`]: figures, t-tests and reports from results folders.
 
+pub use gpstps_analysis as analysis;
 pub use gpstps_baselines as baselines;
 pub use gpstps_core as core;
 pub use gpstps_envs as envs;
@@ -15,6 +17,7 @@ pub use gpstps_kernels as kernels;
 pub use gpstps_policies as policies;
 
 pub mod cli;
+pub mod reproduce;
 
 /// Make sure every crate whose types a config can name is linked into the
 /// program (an implementation in a crate that is never linked is not

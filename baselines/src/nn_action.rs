@@ -3,6 +3,7 @@
 use crate::mlp::{
     self, bad, Activation, Head, Init, InputScaling, NetSettings, NetState, TrainData,
 };
+use gpstps_core::rng::derive_seed;
 use gpstps_core::{
     Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, StpsRng, TaskInfo,
 };
@@ -336,7 +337,9 @@ impl Policy for NnActionPolicy {
                 }
             }
             None => {
-                let net = self.settings().init_state(d, &bias, rho);
+                let mut settings = self.settings();
+                settings.seed = derive_seed(self.seed, &[task.seed]);
+                let net = settings.init_state(d, &bias, rho);
                 self.state = Some(ActionState {
                     space: task.action_space.clone(),
                     observation_dim: d,

@@ -5,6 +5,7 @@ use crate::mlp::{
     self, bad, Activation, Head, Init, InputScaling, NetSettings, NetState, TrainData,
 };
 use gpstps_core::policy::round_duration;
+use gpstps_core::rng::derive_seed;
 use gpstps_core::{
     Action, DecisionData, DurationInput, DurationPolicy, FitReport, PolicyError, StpsRng, TaskInfo,
 };
@@ -250,7 +251,9 @@ impl DurationPolicy for NnDurationPolicy {
                 }
             }
             None => {
-                let net = self.settings().init_state(d, &[mean], vec![rho]);
+                let mut settings = self.settings();
+                settings.seed = derive_seed(self.seed, &[task.seed]);
+                let net = settings.init_state(d, &[mean], vec![rho]);
                 self.state = Some(DurationState {
                     tau_max: task.tau_max,
                     input_dim: d,

@@ -12,6 +12,7 @@ fn task() -> TaskInfo {
         observation_dim: 1,
         action_space: ActionSpace::Discrete { n: 2 },
         tau_max: 6,
+        seed: 0,
     }
 }
 

@@ -14,6 +14,7 @@ fn task() -> TaskInfo {
         observation_dim: 1,
         action_space: ActionSpace::Discrete { n: 2 },
         tau_max: 6,
+        seed: 0,
     }
 }
 
@@ -168,6 +169,7 @@ fn continuous_action_fit_learns_a_linear_mean() {
             high: vec![2.0],
         },
         tau_max: 6,
+        seed: 0,
     };
     let mut p = NnActionPolicy {
         hidden: 16,

@@ -31,12 +31,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             if g >= 0.8 * reference {
                 ok += 1;
             }
-            let curve: Vec<String> = r.curve.iter().step_by(5).map(|p| format!("{:.2}", p.mean_return)).collect();
+            let curve: Vec<String> = r
+                .curve
+                .iter()
+                .step_by(5)
+                .map(|p| format!("{:.2}", p.mean_return))
+                .collect();
             let durations: Vec<String> = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
                 .iter()
                 .map(|&s| {
                     let a = r.agent.action.mode(&[s]);
-                    format!("{}{}", if a.index() == Some(1) { "S" } else { "G" }, r.agent.duration.mode(&[s], &a))
+                    format!(
+                        "{}{}",
+                        if a.index() == Some(1) { "S" } else { "G" },
+                        r.agent.duration.mode(&[s], &a)
+                    )
                 })
                 .collect();
             println!(
@@ -47,7 +56,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 curve.join(" ")
             );
         }
-        println!("{m}: {ok}/{} seeds at >= 80% of {reference} ({:.1} s)", runs.len(), elapsed);
+        if let Ok(seed) = std::env::var("DETAIL").map(|v| v.parse::<usize>().unwrap_or(0)) {
+            if let Some(r) = runs.iter().find(|r| r.seed == seed) {
+                for row in r.policy.iter().step_by(2) {
+                    println!(
+                        "  s {:.1} P(scatter) {:.2} tau mean {:.2} std {:.2}",
+                        row.state,
+                        row.p_action1.unwrap_or(f64::NAN),
+                        row.duration_mean,
+                        row.duration_std
+                    );
+                }
+                println!("  last report {:?}", r.last_report);
+            }
+        }
+        println!(
+            "{m}: {ok}/{} seeds at >= 80% of {reference} ({:.1} s)",
+            runs.len(),
+            elapsed
+        );
     }
     Ok(())
 }

@@ -5,7 +5,9 @@
 //! as in the paper.
 
 use crate::model::GpModel;
-use gpstps_core::{Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, StpsRng, TaskInfo};
+use gpstps_core::{
+    Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, StpsRng, TaskInfo,
+};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -44,7 +46,11 @@ impl GpBinaryPolicy {
     /// P(a = 1 | obs).
     pub fn p_action1(&self, obs: &[f64]) -> f64 {
         let (mean, _) = self.model.predict(obs, self.prior_mean);
-        let p = if mean.is_finite() { mean } else { self.prior_mean };
+        let p = if mean.is_finite() {
+            mean
+        } else {
+            self.prior_mean
+        };
         p.clamp(self.min_probability, 1.0 - self.min_probability)
     }
 }
@@ -93,10 +99,13 @@ impl Policy for GpBinaryPolicy {
             .iter()
             .map(|a| match a {
                 Action::Discrete(i) => Ok(*i as f64),
-                Action::Continuous(_) => Err(PolicyError::Fit("gp_binary got a continuous action".into())),
+                Action::Continuous(_) => {
+                    Err(PolicyError::Fit("gp_binary got a continuous action".into()))
+                }
             })
             .collect::<Result<_, _>>()?;
-        self.model.fit(&data.observations, &targets, &data.weights, self.prior_mean)
+        self.model
+            .fit(&data.observations, &targets, &data.weights, self.prior_mean)
     }
 
     fn clone_box(&self) -> Box<dyn Policy> {

@@ -3,7 +3,9 @@
 //! one-dimensional action boxes (every continuous classic-control task).
 
 use crate::model::GpModel;
-use gpstps_core::{Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, StpsRng, TaskInfo};
+use gpstps_core::{
+    Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, StpsRng, TaskInfo,
+};
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
@@ -86,10 +88,13 @@ impl Policy for GpContinuousPolicy {
             .iter()
             .map(|a| match a {
                 Action::Continuous(v) if v.len() == 1 => Ok(v[0]),
-                other => Err(PolicyError::Fit(format!("gp_continuous got action {other}"))),
+                other => Err(PolicyError::Fit(format!(
+                    "gp_continuous got action {other}"
+                ))),
             })
             .collect::<Result<_, _>>()?;
-        self.model.fit(&data.observations, &targets, &data.weights, self.prior_mean)
+        self.model
+            .fit(&data.observations, &targets, &data.weights, self.prior_mean)
     }
 
     fn clone_box(&self) -> Box<dyn Policy> {

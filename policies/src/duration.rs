@@ -4,7 +4,9 @@
 
 use crate::model::GpModel;
 use gpstps_core::policy::round_duration;
-use gpstps_core::{Action, DecisionData, DurationInput, DurationPolicy, FitReport, PolicyError, StpsRng, TaskInfo};
+use gpstps_core::{
+    Action, DecisionData, DurationInput, DurationPolicy, FitReport, PolicyError, StpsRng, TaskInfo,
+};
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
@@ -99,7 +101,10 @@ impl DurationPolicy for GpDurationPolicy {
             DurationInput::State => data.observations.clone(),
             DurationInput::StateAction => {
                 let rows: Vec<Vec<f64>> = (0..data.len())
-                    .map(|i| self.input.input(&data.observation(i).to_vec(), &data.actions[i]))
+                    .map(|i| {
+                        self.input
+                            .input(&data.observation(i).to_vec(), &data.actions[i])
+                    })
                     .collect();
                 let d = rows.first().map(|r| r.len()).unwrap_or(0);
                 ndarray::Array2::from_shape_vec((rows.len(), d), rows.concat())
@@ -107,7 +112,8 @@ impl DurationPolicy for GpDurationPolicy {
             }
         };
         let targets: Vec<f64> = data.durations.iter().map(|&t| t as f64).collect();
-        self.model.fit(&inputs, &targets, &data.weights, self.prior_mean)
+        self.model
+            .fit(&inputs, &targets, &data.weights, self.prior_mean)
     }
 
     fn clone_box(&self) -> Box<dyn DurationPolicy> {

@@ -66,7 +66,12 @@ impl Learner for VariationalLearner {
         Ok(())
     }
 
-    fn update(&mut self, agent: &mut Agent, batch: &[Episode], _iteration: usize) -> Result<LearnReport, LearnError> {
+    fn update(
+        &mut self,
+        agent: &mut Agent,
+        batch: &[Episode],
+        _iteration: usize,
+    ) -> Result<LearnReport, LearnError> {
         if batch.is_empty() {
             return Err(LearnError::BadBatch("the batch has no episodes".into()));
         }

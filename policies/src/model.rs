@@ -51,6 +51,14 @@ pub struct GpModel {
     /// Optimiser settings (iterations, tolerances, bounds).
     #[serde(default)]
     pub optimiser: FitOptions,
+    /// Re-place the pseudo-inputs on each new batch's data before optimising
+    /// (the kernel and noise still warm-start); otherwise they warm-start too.
+    #[serde(default)]
+    pub reinit_inducing: bool,
+    /// Learn the constant prior mean with the other hyperparameters (it starts
+    /// at the policy's `prior_mean`); otherwise it stays fixed, as in the paper.
+    #[serde(default)]
+    pub optimise_mean: bool,
     /// The learned GP (absent before the first fit).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fitted: Option<SparseGp>,
@@ -68,6 +76,8 @@ impl Default for GpModel {
             noise_floor: 0.0,
             jitter: default_jitter(),
             optimiser: FitOptions::default(),
+            reinit_inducing: false,
+            optimise_mean: false,
             fitted: None,
             posterior: None,
         }
@@ -99,7 +109,9 @@ impl GpModel {
         if !(self.jitter.is_finite() && self.jitter >= 0.0) {
             return Err(bad("jitter", "must be a non-negative number"));
         }
-        self.optimiser.validate().map_err(|e| bad("optimiser", &e.to_string()))?;
+        self.optimiser
+            .validate()
+            .map_err(|e| bad("optimiser", &e.to_string()))?;
         if let Some(gp) = &self.fitted {
             // A loaded, fitted model: its dimension must match.
             if gp.input_dim() != input_dim {
@@ -110,7 +122,9 @@ impl GpModel {
             }
             return Ok(());
         }
-        self.kernel.resize(input_dim).map_err(|e| bad("kernel", &e.to_string()))?;
+        self.kernel
+            .resize(input_dim)
+            .map_err(|e| bad("kernel", &e.to_string()))?;
         Ok(())
     }
 
@@ -136,7 +150,13 @@ impl GpModel {
     /// Fit to weighted targets: rows with zero weight are dropped (they carry no
     /// information about the policy), pseudo-inputs are placed on the data at the
     /// first fit, and later fits warm-start from the previous optimum.
-    pub fn fit(&mut self, inputs: &Array2<f64>, targets: &[f64], weights: &[f64], prior_mean: f64) -> Result<FitReport, PolicyError> {
+    pub fn fit(
+        &mut self,
+        inputs: &Array2<f64>,
+        targets: &[f64],
+        weights: &[f64],
+        prior_mean: f64,
+    ) -> Result<FitReport, PolicyError> {
         let keep: Vec<usize> = (0..targets.len()).filter(|&i| weights[i] > 0.0).collect();
         if keep.is_empty() {
             return Ok(FitReport {
@@ -158,28 +178,43 @@ impl GpModel {
                 prior_mean,
                 self.jitter,
             )
+            .map(|mut gp| {
+                gp.set_optimise_mean(self.optimise_mean);
+                gp
+            })
         };
-        let attempt = |mut gp: SparseGp| -> Result<(SparseGp, Posterior, FitReport), crate::sgp::GpError> {
-            let outcome = fit_sparse_gp(&mut gp, &data, &self.optimiser)?;
-            let posterior = gp.posterior(&data)?;
-            let report = FitReport {
-                objective: Some(outcome.bound),
-                iterations: outcome.iterations as usize,
-                points: data.len(),
-                note: outcome.termination,
+        let attempt =
+            |mut gp: SparseGp| -> Result<(SparseGp, Posterior, FitReport), crate::sgp::GpError> {
+                let outcome = fit_sparse_gp(&mut gp, &data, &self.optimiser)?;
+                let posterior = gp.posterior(&data)?;
+                let report = FitReport {
+                    objective: Some(outcome.bound),
+                    iterations: outcome.iterations as usize,
+                    points: data.len(),
+                    note: outcome.termination,
+                };
+                Ok((gp, posterior, report))
             };
-            Ok((gp, posterior, report))
-        };
         // Warm start from the previous optimum; if that point cannot even be
         // evaluated on the new data, start afresh from the configured values.
         let warm = match &self.fitted {
-            Some(gp) => Some(attempt(gp.clone())),
+            Some(gp) => {
+                let mut gp = gp.clone();
+                if self.reinit_inducing {
+                    gp.set_inducing(z.clone())
+                        .map_err(|e| PolicyError::Fit(e.to_string()))?;
+                }
+                Some(attempt(gp))
+            }
             None => None,
         };
         let result = match warm {
             Some(Ok(done)) => Ok(done),
             Some(Err(warm_err)) => fresh().and_then(attempt).map(|(gp, post, mut report)| {
-                report.note = format!("warm start failed ({warm_err}); refitted from the initial values: {}", report.note);
+                report.note = format!(
+                    "warm start failed ({warm_err}); refitted from the initial values: {}",
+                    report.note
+                );
                 (gp, post, report)
             }),
             None => fresh().and_then(attempt),
@@ -200,31 +235,53 @@ impl GpModel {
     }
 }
 
-/// Pseudo-inputs for a first fit: M points spread over the data by farthest-point
-/// selection, starting from the highest-weight point (deterministic). With fewer
-/// distinct inputs than M, the rest are spread evenly between the data's extremes
-/// along the first axis, slightly apart so that K_mm stays well conditioned.
+/// Pseudo-inputs for a first fit: M points spread by farthest-point selection
+/// over the inputs that carry the weight (the highest-weight points holding 99%
+/// of the total weight), starting from the highest-weight point; deterministic.
+/// Points of negligible weight are left out because they barely touch the
+/// bound (their noise sigma²/w is huge) and farthest-point selection would
+/// otherwise spend pseudo-inputs on such outliers. With fewer distinct inputs
+/// than M, the rest are spread evenly between the extremes along the first
+/// axis, slightly apart so that K_mm stays well conditioned.
 pub fn initial_inducing(x: &Array2<f64>, w: &Array1<f64>, m: usize) -> Array2<f64> {
-    let n = x.nrows();
     let d = x.ncols();
+    let mut order: Vec<usize> = (0..x.nrows()).collect();
+    order.sort_by(|&a, &b| {
+        w[b].partial_cmp(&w[a])
+            .unwrap_or(std::cmp::Ordering::Equal)
+            .then(a.cmp(&b))
+    });
+    let total: f64 = w.iter().sum();
+    let mut mass = 0.0;
+    let candidates: Vec<usize> = order
+        .into_iter()
+        .take_while(|&i| {
+            let take = mass < 0.99 * total;
+            mass += w[i];
+            take
+        })
+        .collect();
+    let n = candidates.len();
+    let dist2 =
+        |a: usize, b: usize| -> f64 { (0..d).map(|k| (x[[a, k]] - x[[b, k]]).powi(2)).sum() };
     let mut chosen: Vec<usize> = Vec::with_capacity(m);
-    let first = (0..n)
-        .max_by(|&a, &b| w[a].partial_cmp(&w[b]).unwrap_or(std::cmp::Ordering::Equal).then(b.cmp(&a)))
-        .unwrap_or(0);
-    chosen.push(first);
-    let dist2 = |a: usize, b: usize| -> f64 { (0..d).map(|k| (x[[a, k]] - x[[b, k]]).powi(2)).sum() };
-    let mut nearest: Vec<f64> = (0..n).map(|i| dist2(i, first)).collect();
-    while chosen.len() < m.min(n) {
-        let (best, far) = nearest
-            .iter()
-            .enumerate()
-            .fold((0, -1.0), |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc });
-        if far <= 1e-12 {
-            break;
-        }
-        chosen.push(best);
-        for i in 0..n {
-            nearest[i] = nearest[i].min(dist2(i, best));
+    if let Some(&first) = candidates.first() {
+        chosen.push(first);
+        let mut nearest: Vec<f64> = candidates.iter().map(|&i| dist2(i, first)).collect();
+        while chosen.len() < m.min(n) {
+            let (best, far) =
+                nearest.iter().enumerate().fold(
+                    (0, -1.0),
+                    |acc, (j, &v)| if v > acc.1 { (j, v) } else { acc },
+                );
+            if far <= 1e-12 {
+                break;
+            }
+            let pick = candidates[best];
+            chosen.push(pick);
+            for (j, &i) in candidates.iter().enumerate() {
+                nearest[j] = nearest[j].min(dist2(i, pick));
+            }
         }
     }
     let mut z = Array2::zeros((m, d));
@@ -232,15 +289,17 @@ pub fn initial_inducing(x: &Array2<f64>, w: &Array1<f64>, m: usize) -> Array2<f6
         z.row_mut(row).assign(&x.row(i));
     }
     let extra = m - chosen.len();
-    if extra > 0 {
-        let col = x.column(0);
-        let lo = col.iter().cloned().fold(f64::INFINITY, f64::min);
-        let hi = col.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    if extra > 0 && !chosen.is_empty() {
+        let values: Vec<f64> = chosen.iter().map(|&i| x[[i, 0]]).collect();
+        let lo = values.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = values.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         let span = if hi - lo > 1e-9 { hi - lo } else { 1.0 };
         for k in 0..extra {
             let row = chosen.len() + k;
             z.row_mut(row).assign(&x.row(chosen[k % chosen.len()]));
-            z[[row, 0]] = lo + span * (k as f64 + 1.0) / (extra as f64 + 1.0) + 0.01 * span * (k as f64 + 1.0);
+            z[[row, 0]] = lo
+                + span * (k as f64 + 1.0) / (extra as f64 + 1.0)
+                + 0.01 * span * (k as f64 + 1.0);
         }
     }
     z

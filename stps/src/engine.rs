@@ -82,16 +82,20 @@ pub fn run_episode(
         } else {
             remaining -= 1;
         }
-        let action = held.as_ref().expect("an action is held after the first decision");
+        let action = held
+            .as_ref()
+            .expect("an action is held after the first decision");
         let ctx = TickContext {
             tick,
             starts_segment: decision,
             remaining,
             segment_duration,
         };
-        let step = env
-            .step(action, &ctx)
-            .map_err(|source| EngineError::Env { episode, tick, source })?;
+        let step = env.step(action, &ctx).map_err(|source| EngineError::Env {
+            episode,
+            tick,
+            source,
+        })?;
         if !step.reward.is_finite() {
             return Err(EngineError::NonFiniteReward {
                 episode,
@@ -163,15 +167,29 @@ pub struct BatchSpec {
 /// Episode `i` uses its own stream derived from `(seed, iteration, i, purpose)`
 /// and its own environment built from `spec`, so the batch is identical
 /// whatever the thread count. Episodes are returned in index order.
-pub fn run_batch(spec: &dyn EnvSpec, agent: &Agent, batch: &BatchSpec) -> Result<Vec<Episode>, EngineError> {
+pub fn run_batch(
+    spec: &dyn EnvSpec,
+    agent: &Agent,
+    batch: &BatchSpec,
+) -> Result<Vec<Episode>, EngineError> {
     (0..batch.episodes)
         .into_par_iter()
         .map(|i| {
-            let mut env = spec
-                .make()
-                .map_err(|source| EngineError::Env { episode: i, tick: 0, source })?;
+            let mut env = spec.make().map_err(|source| EngineError::Env {
+                episode: i,
+                tick: 0,
+                source,
+            })?;
             let mut rng = stream_rng(batch.seed, &[batch.iteration, i as u64, batch.purpose]);
-            run_episode(env.as_mut(), agent, batch.tau_max, batch.max_ticks, batch.mode, &mut rng, i)
+            run_episode(
+                env.as_mut(),
+                agent,
+                batch.tau_max,
+                batch.max_ticks,
+                batch.mode,
+                &mut rng,
+                i,
+            )
         })
         .collect()
 }

@@ -98,8 +98,8 @@ pub fn decision_data(episodes: &[&Episode], weights: &[f64]) -> DecisionData {
             w.push(weight);
         }
     }
-    let observations = Array2::from_shape_vec((total, dim), flat)
-        .unwrap_or_else(|_| Array2::zeros((0, dim)));
+    let observations =
+        Array2::from_shape_vec((total, dim), flat).unwrap_or_else(|_| Array2::zeros((0, dim)));
     DecisionData {
         observations,
         actions,

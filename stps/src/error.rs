@@ -83,7 +83,9 @@ pub enum EngineError {
         source: EnvError,
     },
     /// The environment returned a NaN or infinite reward.
-    #[error("episode {episode}, tick {tick}: the environment returned a non-finite reward ({reward})")]
+    #[error(
+        "episode {episode}, tick {tick}: the environment returned a non-finite reward ({reward})"
+    )]
     NonFiniteReward {
         /// Index of the episode in its batch.
         episode: usize,
@@ -93,7 +95,9 @@ pub enum EngineError {
         reward: f64,
     },
     /// The environment returned a non-finite observation.
-    #[error("episode {episode}, tick {tick}: the environment returned a non-finite observation {obs:?}")]
+    #[error(
+        "episode {episode}, tick {tick}: the environment returned a non-finite observation {obs:?}"
+    )]
     NonFiniteObservation {
         /// Index of the episode in its batch.
         episode: usize,

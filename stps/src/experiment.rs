@@ -159,7 +159,8 @@ pub struct ExperimentConfig {
 impl ExperimentConfig {
     /// Parse a TOML config; errors name the offending field by its path.
     pub fn from_toml(text: &str) -> Result<Self, ExperimentError> {
-        let de = toml::Deserializer::parse(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
+        let de =
+            toml::Deserializer::parse(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
         let cfg: ExperimentConfig = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
             let inner = e.into_inner().to_string();
@@ -177,7 +178,11 @@ impl ExperimentConfig {
     /// Check everything that can be checked before a run: schedule, names,
     /// the environment's settings, and each method's policies and learner.
     pub fn validate(&self) -> Result<(), ExperimentError> {
-        let bad = |field: &str, message: &str| Err(ExperimentError::Config(format!("field `{field}`: {message}")));
+        let bad = |field: &str, message: &str| {
+            Err(ExperimentError::Config(format!(
+                "field `{field}`: {message}"
+            )))
+        };
         if self.tau_max == 0 {
             return bad("tau_max", "must be at least 1");
         }
@@ -198,17 +203,28 @@ impl ExperimentConfig {
         }
         if let Some(g) = &self.policy_grid {
             if g.points < 2 || !(g.min.is_finite() && g.max.is_finite() && g.max > g.min) {
-                return bad("policy_grid", "needs finite min < max and at least 2 points");
+                return bad(
+                    "policy_grid",
+                    "needs finite min < max and at least 2 points",
+                );
             }
         }
         for (i, m) in self.methods.iter().enumerate() {
             let valid_name = !m.name.is_empty()
-                && m.name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+                && m.name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
             if !valid_name {
-                return bad(&format!("methods[{i}].name"), "use letters, digits, '-', '_' or '.'");
+                return bad(
+                    &format!("methods[{i}].name"),
+                    "use letters, digits, '-', '_' or '.'",
+                );
             }
             if self.methods[..i].iter().any(|o| o.name == m.name) {
-                return bad(&format!("methods[{i}].name"), &format!("`{}` is used twice", m.name));
+                return bad(
+                    &format!("methods[{i}].name"),
+                    &format!("`{}` is used twice", m.name),
+                );
             }
         }
         let task = self.task()?;
@@ -217,14 +233,18 @@ impl ExperimentConfig {
                 action: m.action.clone(),
                 duration: m.duration.clone(),
             };
-            agent.prepare(&task).map_err(|source| ExperimentError::Policy {
-                method: m.name.clone(),
-                source,
-            })?;
-            m.learner.validate().map_err(|source| ExperimentError::LearnerConfig {
-                method: m.name.clone(),
-                source,
-            })?;
+            agent
+                .prepare(&task)
+                .map_err(|source| ExperimentError::Policy {
+                    method: m.name.clone(),
+                    source,
+                })?;
+            m.learner
+                .validate()
+                .map_err(|source| ExperimentError::LearnerConfig {
+                    method: m.name.clone(),
+                    source,
+                })?;
         }
         Ok(())
     }
@@ -239,6 +259,7 @@ impl ExperimentConfig {
             observation_dim: env.observation_dim(),
             action_space: env.action_space(),
             tau_max: self.tau_max,
+            seed: self.base_seed,
         })
     }
 
@@ -379,7 +400,10 @@ impl Observer for NoObserver {}
 /// Run every method on every seed. Runs are spread over rayon's threads; a
 /// failed run is recorded in [`ExperimentResults::failures`] and does not stop
 /// the others.
-pub fn run_experiment(cfg: &ExperimentConfig, observer: Arc<dyn Observer>) -> Result<ExperimentResults, ExperimentError> {
+pub fn run_experiment(
+    cfg: &ExperimentConfig,
+    observer: Arc<dyn Observer>,
+) -> Result<ExperimentResults, ExperimentError> {
     cfg.validate()?;
     let task = cfg.task()?;
     let grid = cfg.grid();
@@ -424,16 +448,22 @@ pub fn run_one(
 ) -> Result<RunResult, ExperimentError> {
     let method = &cfg.methods[method_index];
     let name = method.name.clone();
+    let run_seed = cfg.run_seed(seed);
+    let task = &TaskInfo {
+        seed: run_seed,
+        ..task.clone()
+    };
     let mut agent = Agent {
         action: method.action.clone(),
         duration: method.duration.clone(),
     };
-    agent.prepare(task).map_err(|source| ExperimentError::Policy {
-        method: name.clone(),
-        source,
-    })?;
+    agent
+        .prepare(task)
+        .map_err(|source| ExperimentError::Policy {
+            method: name.clone(),
+            source,
+        })?;
     let mut learner = method.learner.clone();
-    let run_seed = cfg.run_seed(seed);
     let batch_spec = |iteration: u64, purpose: u64, episodes: usize, mode: EpisodeMode| BatchSpec {
         seed: run_seed,
         iteration,
@@ -446,12 +476,19 @@ pub fn run_one(
     let mut curve = Vec::with_capacity(cfg.iterations);
     let mut last_report = None;
     for iteration in 0..cfg.iterations {
-        let spec = batch_spec(iteration as u64, purpose::TRAIN, cfg.episodes_per_iteration, EpisodeMode::Stochastic);
-        let batch = run_batch(cfg.env.as_ref(), &agent, &spec).map_err(|source| ExperimentError::Engine {
-            method: name.clone(),
-            seed,
-            iteration,
-            source,
+        let spec = batch_spec(
+            iteration as u64,
+            purpose::TRAIN,
+            cfg.episodes_per_iteration,
+            EpisodeMode::Stochastic,
+        );
+        let batch = run_batch(cfg.env.as_ref(), &agent, &spec).map_err(|source| {
+            ExperimentError::Engine {
+                method: name.clone(),
+                seed,
+                iteration,
+                source,
+            }
         })?;
         let point = CurvePoint {
             iteration,
@@ -505,7 +542,10 @@ pub fn tabulate(agent: &Agent, states: &[f64]) -> Vec<PolicyRow> {
             let action = agent.action.mode(&obs);
             PolicyRow {
                 state: s,
-                p_action1: agent.action.probabilities(&obs).and_then(|p| p.get(1).copied()),
+                p_action1: agent
+                    .action
+                    .probabilities(&obs)
+                    .and_then(|p| p.get(1).copied()),
                 duration_mean: agent.duration.mean(&obs, &action),
                 duration_std: agent.duration.std(&obs, &action),
             }

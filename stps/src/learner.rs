@@ -48,7 +48,12 @@ pub trait Learner: Send + Sync + fmt::Debug {
     /// Check the configuration once, before the run starts.
     fn validate(&self) -> Result<(), LearnError>;
     /// Update `agent` from the episodes of `iteration`.
-    fn update(&mut self, agent: &mut Agent, batch: &[Episode], iteration: usize) -> Result<LearnReport, LearnError>;
+    fn update(
+        &mut self,
+        agent: &mut Agent,
+        batch: &[Episode],
+        iteration: usize,
+    ) -> Result<LearnReport, LearnError>;
     /// A boxed copy (fresh state is not required: copies are taken before a run).
     fn clone_box(&self) -> Box<dyn Learner>;
 }

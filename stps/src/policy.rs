@@ -22,6 +22,9 @@ pub struct TaskInfo {
     pub action_space: ActionSpace,
     /// Longest duration a decision may choose (tau_max).
     pub tau_max: u32,
+    /// Seed of the run. Policies that draw random initial values (network
+    /// weights) derive them from it, so that each seed starts differently.
+    pub seed: u64,
 }
 
 /// Which inputs a duration policy conditions on: the paper's pi_tau(tau | s), or the

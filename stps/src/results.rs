@@ -44,13 +44,19 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
     if let Some(dir) = path.parent() {
         fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
     }
-    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let file_name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = path.with_file_name(format!(".{file_name}.tmp{}", std::process::id()));
     fs::write(&tmp, bytes).map_err(|e| io_err(&tmp, e))?;
     fs::rename(&tmp, path).map_err(|e| io_err(path, e))
 }
 
-fn csv_bytes(header: &[&str], rows: impl Iterator<Item = Vec<String>>) -> Result<Vec<u8>, ExperimentError> {
+fn csv_bytes(
+    header: &[&str],
+    rows: impl Iterator<Item = Vec<String>>,
+) -> Result<Vec<u8>, ExperimentError> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let err = |e: csv::Error| ExperimentError::Io {
         path: "csv".into(),
@@ -146,12 +152,24 @@ pub fn summarise(name: &str, results: &ExperimentResults) -> Summary {
 
 /// Render the summary as a short Markdown page.
 pub fn summary_markdown(summary: &Summary) -> String {
-    let mut s = format!("# {}\n\nFinal returns, mean ± std over seeds.\n\n", summary.name);
-    s.push_str("| method | runs | greedy | stochastic | last training batch |\n|---|---|---|---|---|\n");
+    let mut s = format!(
+        "# {}\n\nFinal returns, mean ± std over seeds.\n\n",
+        summary.name
+    );
+    s.push_str(
+        "| method | runs | greedy | stochastic | last training batch |\n|---|---|---|---|---|\n",
+    );
     for m in &summary.methods {
         s.push_str(&format!(
             "| {} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} ± {:.3} |\n",
-            m.method, m.runs, m.greedy_mean, m.greedy_std, m.stochastic_mean, m.stochastic_std, m.final_curve_mean, m.final_curve_std
+            m.method,
+            m.runs,
+            m.greedy_mean,
+            m.greedy_std,
+            m.stochastic_mean,
+            m.stochastic_std,
+            m.final_curve_mean,
+            m.final_curve_std
         ));
     }
     if !summary.failures.is_empty() {
@@ -164,7 +182,11 @@ pub fn summary_markdown(summary: &Summary) -> String {
 }
 
 /// Write the whole results folder for `results` into `dir`.
-pub fn write_results(dir: &Path, name: &str, results: &ExperimentResults) -> Result<Summary, ExperimentError> {
+pub fn write_results(
+    dir: &Path,
+    name: &str,
+    results: &ExperimentResults,
+) -> Result<Summary, ExperimentError> {
     fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
     let curves = csv_bytes(
         &["method", "seed", "iteration", "episodes", "mean_return"],
@@ -182,9 +204,20 @@ pub fn write_results(dir: &Path, name: &str, results: &ExperimentResults) -> Res
     )?;
     write_atomic(&dir.join("curves.csv"), &curves)?;
     let eval = csv_bytes(
-        &["method", "seed", "mode", "mean_return", "std_return", "episodes"],
+        &[
+            "method",
+            "seed",
+            "mode",
+            "mean_return",
+            "std_return",
+            "episodes",
+        ],
         results.runs.iter().flat_map(|r| {
-            [("stochastic", &r.eval_stochastic), ("greedy", &r.eval_greedy)].map(|(mode, e)| {
+            [
+                ("stochastic", &r.eval_stochastic),
+                ("greedy", &r.eval_greedy),
+            ]
+            .map(|(mode, e)| {
                 vec![
                     r.method.clone(),
                     r.seed.to_string(),
@@ -199,7 +232,14 @@ pub fn write_results(dir: &Path, name: &str, results: &ExperimentResults) -> Res
     write_atomic(&dir.join("eval.csv"), &eval)?;
     if results.runs.iter().any(|r| !r.policy.is_empty()) {
         let policy = csv_bytes(
-            &["method", "seed", "state", "p_action1", "duration_mean", "duration_std"],
+            &[
+                "method",
+                "seed",
+                "state",
+                "p_action1",
+                "duration_mean",
+                "duration_std",
+            ],
             results.runs.iter().flat_map(|r| {
                 r.policy.iter().map(move |row| {
                     vec![
@@ -216,14 +256,20 @@ pub fn write_results(dir: &Path, name: &str, results: &ExperimentResults) -> Res
         write_atomic(&dir.join("policy.csv"), &policy)?;
     }
     for r in &results.runs {
-        let path = dir.join("policies").join(format!("{}-seed{}.json", r.method, r.seed));
+        let path = dir
+            .join("policies")
+            .join(format!("{}-seed{}.json", r.method, r.seed));
         let json = serde_json::to_vec_pretty(&r.agent).map_err(|e| io_err(&path, e))?;
         write_atomic(&path, &json)?;
     }
     let summary = summarise(name, results);
-    let json = serde_json::to_vec_pretty(&summary).map_err(|e| io_err(&dir.join("summary.json"), e))?;
+    let json =
+        serde_json::to_vec_pretty(&summary).map_err(|e| io_err(&dir.join("summary.json"), e))?;
     write_atomic(&dir.join("summary.json"), &json)?;
-    write_atomic(&dir.join("summary.md"), summary_markdown(&summary).as_bytes())?;
+    write_atomic(
+        &dir.join("summary.md"),
+        summary_markdown(&summary).as_bytes(),
+    )?;
     Ok(summary)
 }
 

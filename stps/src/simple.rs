@@ -28,7 +28,9 @@ impl Policy for UniformAction {
                 self.n = n;
                 Ok(())
             }
-            _ => Err(PolicyError::Incompatible("uniform_action needs a discrete action space".into())),
+            _ => Err(PolicyError::Incompatible(
+                "uniform_action needs a discrete action space".into(),
+            )),
         }
     }
     fn sample(&self, _obs: &[f64], rng: &mut StpsRng) -> Action {
@@ -102,7 +104,12 @@ impl Learner for NoLearning {
     fn validate(&self) -> Result<(), LearnError> {
         Ok(())
     }
-    fn update(&mut self, _agent: &mut Agent, _batch: &[Episode], _iteration: usize) -> Result<LearnReport, LearnError> {
+    fn update(
+        &mut self,
+        _agent: &mut Agent,
+        _batch: &[Episode],
+        _iteration: usize,
+    ) -> Result<LearnReport, LearnError> {
         Ok(LearnReport::default())
     }
     fn clone_box(&self) -> Box<dyn Learner> {
@@ -147,7 +154,9 @@ impl Environment for CounterEnv {
         5
     }
     fn action_space(&self) -> ActionSpace {
-        ActionSpace::Discrete { n: self.task.actions }
+        ActionSpace::Discrete {
+            n: self.task.actions,
+        }
     }
     fn reset(&mut self, _seed: u64) -> Vec<f64> {
         self.ticks = 0;
@@ -168,7 +177,11 @@ impl Environment for CounterEnv {
                 ctx.segment_duration as f64,
                 a as f64,
             ],
-            reward: if t.nan_at == Some(ctx.tick) { f64::NAN } else { 1.0 },
+            reward: if t.nan_at == Some(ctx.tick) {
+                f64::NAN
+            } else {
+                1.0
+            },
             terminated: t.terminate_after > 0 && self.ticks >= t.terminate_after,
             truncated: t.truncate_after > 0 && self.ticks >= t.truncate_after,
         })
@@ -210,6 +223,7 @@ mod tests {
             observation_dim: 5,
             action_space: ActionSpace::Discrete { n: 3 },
             tau_max: 6,
+            seed: 0,
         })
         .unwrap();
         a
@@ -230,7 +244,16 @@ mod tests {
         for seed in 0..20 {
             let mut env = counter(0, 200).make().unwrap();
             let mut rng = stream_rng(seed, &[0]);
-            let ep = run_episode(env.as_mut(), &agent, 6, 1000, EpisodeMode::Stochastic, &mut rng, 0).unwrap();
+            let ep = run_episode(
+                env.as_mut(),
+                &agent,
+                6,
+                1000,
+                EpisodeMode::Stochastic,
+                &mut rng,
+                0,
+            )
+            .unwrap();
             assert_eq!(ep.len(), 200);
             assert!(ep.ticks[0].decision, "o_1 = 1");
             let mut decisions = 0;
@@ -241,13 +264,21 @@ mod tests {
                     // o_t = 1 iff tau_{t-1} = 1.
                     assert_eq!(tick.decision, prev.remaining == 1, "tick {t}");
                     if !tick.decision {
-                        assert_eq!(tick.remaining, prev.remaining - 1, "tau counts down at tick {t}");
+                        assert_eq!(
+                            tick.remaining,
+                            prev.remaining - 1,
+                            "tau counts down at tick {t}"
+                        );
                         assert_eq!(tick.action, prev.action, "action held at tick {t}");
                     }
                 }
                 assert!((1..=6).contains(&tick.remaining));
                 // The environment saw the same context (echoed in the next observation).
-                let echoed = if t + 1 < ep.len() { &ep.ticks[t + 1].observation } else { &ep.final_observation };
+                let echoed = if t + 1 < ep.len() {
+                    &ep.ticks[t + 1].observation
+                } else {
+                    &ep.final_observation
+                };
                 assert_eq!(echoed[0], t as f64);
                 assert_eq!(echoed[1], if tick.decision { 1.0 } else { 0.0 });
                 assert_eq!(echoed[2], tick.remaining as f64);
@@ -272,7 +303,16 @@ mod tests {
         let mut rng = stream_rng(1, &[0]);
         let run = |task: CounterTask, max_ticks: usize, rng: &mut StpsRng| {
             let mut env = task.make().unwrap();
-            run_episode(env.as_mut(), &agent, 6, max_ticks, EpisodeMode::Stochastic, rng, 0).unwrap()
+            run_episode(
+                env.as_mut(),
+                &agent,
+                6,
+                max_ticks,
+                EpisodeMode::Stochastic,
+                rng,
+                0,
+            )
+            .unwrap()
         };
         let e = run(counter(7, 0), 100, &mut rng);
         assert!(e.terminated && !e.truncated);
@@ -333,7 +373,10 @@ mod tests {
             mode: EpisodeMode::Greedy,
         };
         let err = run_batch(&spec, &agent, &batch).unwrap_err();
-        assert!(matches!(err, EngineError::NonFiniteReward { tick: 3, .. }), "{err}");
+        assert!(
+            matches!(err, EngineError::NonFiniteReward { tick: 3, .. }),
+            "{err}"
+        );
         assert!(err.to_string().contains("episode 0"), "{err}");
     }
 
@@ -342,9 +385,21 @@ mod tests {
         let agent = agent();
         let mut env = counter(0, 30).make().unwrap();
         let mut rng = stream_rng(5, &[0]);
-        let ep = run_episode(env.as_mut(), &agent, 6, 100, EpisodeMode::Greedy, &mut rng, 0).unwrap();
+        let ep = run_episode(
+            env.as_mut(),
+            &agent,
+            6,
+            100,
+            EpisodeMode::Greedy,
+            &mut rng,
+            0,
+        )
+        .unwrap();
         // mode of uniform_duration on 1..=6 is round(3.5) = 4; mode action is 0.
-        assert!(ep.decisions.iter().all(|d| d.duration == 4 && d.action == Action::Discrete(0)));
+        assert!(ep
+            .decisions
+            .iter()
+            .all(|d| d.duration == 4 && d.action == Action::Discrete(0)));
         assert_eq!(ep.decisions.len(), 30usize.div_ceil(4));
     }
 }

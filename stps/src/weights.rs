@@ -67,7 +67,9 @@ impl ReturnTransform {
             })
         };
         match self {
-            ReturnTransform::Exponential { temperature } if !(temperature.is_finite() && *temperature > 0.0) => {
+            ReturnTransform::Exponential { temperature }
+                if !(temperature.is_finite() && *temperature > 0.0) =>
+            {
                 bad("transform.temperature", "must be a positive number")
             }
             ReturnTransform::Reps { epsilon } if !(epsilon.is_finite() && *epsilon > 0.0) => {
@@ -85,7 +87,9 @@ impl ReturnTransform {
             return Err(LearnError::BadBatch("no episodes to weight".into()));
         }
         if let Some((i, r)) = returns.iter().enumerate().find(|(_, r)| !r.is_finite()) {
-            return Err(LearnError::BadBatch(format!("episode {i} has a non-finite return ({r})")));
+            return Err(LearnError::BadBatch(format!(
+                "episode {i} has a non-finite return ({r})"
+            )));
         }
         let n = returns.len() as f64;
         let max = returns.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
@@ -117,7 +121,10 @@ impl ReturnTransform {
         };
         let total: f64 = raw.iter().sum();
         let values = raw.iter().map(|w| w * n / total).collect();
-        Ok(Weights { values, temperature })
+        Ok(Weights {
+            values,
+            temperature,
+        })
     }
 }
 
@@ -194,7 +201,9 @@ mod tests {
             assert!((mean - 1.0).abs() < 1e-12, "{t:?}");
             assert!(w.values.iter().all(|&x| x >= 0.0));
             // Monotone in the return.
-            assert!(w.values[3] > w.values[2] && w.values[2] > w.values[0] && w.values[0] > w.values[1]);
+            assert!(
+                w.values[3] > w.values[2] && w.values[2] > w.values[0] && w.values[0] > w.values[1]
+            );
         }
     }
 
@@ -215,7 +224,9 @@ mod tests {
     #[test]
     fn reps_meets_its_kl_bound() {
         // The dual's optimum makes the KL constraint active (when the bound binds).
-        let r: Vec<f64> = (0..40).map(|i| ((i * 37 % 11) as f64).sin() * 3.0 + i as f64 * 0.1).collect();
+        let r: Vec<f64> = (0..40)
+            .map(|i| ((i * 37 % 11) as f64).sin() * 3.0 + i as f64 * 0.1)
+            .collect();
         for eps in [0.1, 0.5, 1.0, 2.0] {
             let w = ReturnTransform::Reps { epsilon: eps }.weights(&r).unwrap();
             let kl = kl_to_uniform(&w.values);
@@ -235,13 +246,17 @@ mod tests {
 
     #[test]
     fn equal_returns_give_unit_weights() {
-        let w = ReturnTransform::Reps { epsilon: 1.0 }.weights(&[2.0; 4]).unwrap();
+        let w = ReturnTransform::Reps { epsilon: 1.0 }
+            .weights(&[2.0; 4])
+            .unwrap();
         assert_eq!(w.values, vec![1.0; 4]);
     }
 
     #[test]
     fn non_finite_return_is_named() {
-        let e = ReturnTransform::ShiftMin.weights(&[1.0, f64::NAN]).unwrap_err();
+        let e = ReturnTransform::ShiftMin
+            .weights(&[1.0, f64::NAN])
+            .unwrap_err();
         assert!(e.to_string().contains("episode 1"), "{e}");
     }
 }

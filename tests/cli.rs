@@ -1,0 +1,221 @@
+//! End-to-end tests of the `stps` command line: configs in, results folders out.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn stps() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_stps"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("gpstps-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+const SMALL: &str = r#"
+seeds = 2
+iterations = 3
+episodes_per_iteration = 8
+eval_episodes = 10
+tau_max = 6
+
+[env]
+type = "crane"
+setting = 1
+
+[[methods]]
+name = "gpstps"
+action = { type = "gp_binary" }
+duration = { type = "gp_duration", input = "state" }
+learner = { type = "variational" }
+
+[[methods]]
+name = "random"
+action = { type = "uniform_action" }
+duration = { type = "uniform_duration" }
+learner = { type = "none" }
+"#;
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn run_writes_the_results_layout() {
+    let dir = temp_dir("layout");
+    let cfg = write(&dir, "small.toml", SMALL);
+    let out = dir.join("out");
+    let status = stps()
+        .args([
+            "run",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            "2",
+        ])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let curves = read(&out.join("curves.csv"));
+    let mut lines = curves.lines();
+    assert_eq!(
+        lines.next(),
+        Some("method,seed,iteration,episodes,mean_return")
+    );
+    assert_eq!(lines.count(), 2 * 2 * 3);
+    assert!(curves.contains("gpstps,1,2,24,"));
+    let eval = read(&out.join("eval.csv"));
+    assert!(eval.starts_with("method,seed,mode,mean_return,std_return,episodes\n"));
+    assert_eq!(eval.lines().count(), 1 + 2 * 2 * 2);
+    assert!(eval.contains(",greedy,") && eval.contains(",stochastic,"));
+    let policy = read(&out.join("policy.csv"));
+    assert!(policy.starts_with("method,seed,state,p_action1,duration_mean,duration_std\n"));
+    assert_eq!(policy.lines().count(), 1 + 2 * 2 * 81);
+    for m in ["gpstps", "random"] {
+        for s in 0..2 {
+            let p = out.join("policies").join(format!("{m}-seed{s}.json"));
+            let agent: gpstps::core::Agent =
+                serde_json::from_str(&read(&p)).expect("a saved policy loads again");
+            let _ = agent;
+            assert!(out
+                .join("runs")
+                .join(format!("{m}-seed{s}"))
+                .join("iter-00002.json")
+                .exists());
+        }
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    assert_eq!(summary["methods"][0]["method"], "gpstps");
+    assert_eq!(summary["methods"][0]["runs"], 2);
+    assert!(read(&out.join("summary.md")).contains("| gpstps | 2 |"));
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let dir = temp_dir("threads");
+    let cfg = write(&dir, "small.toml", SMALL);
+    let run = |threads: &str| {
+        let out = dir.join(format!("out{threads}"));
+        let status = stps()
+            .args([
+                "run",
+                cfg.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+                "--threads",
+                threads,
+            ])
+            .status()
+            .unwrap();
+        assert!(status.success());
+        (
+            read(&out.join("curves.csv")),
+            read(&out.join("eval.csv")),
+            read(&out.join("policy.csv")),
+        )
+    };
+    assert_eq!(run("1"), run("2"));
+}
+
+#[test]
+fn bad_fields_are_named() {
+    let dir = temp_dir("bad");
+    let cases = [
+        (SMALL.replace("iterations = 3", "iterations = 3\nbogus = 1"), "bogus"),
+        (SMALL.replace("setting = 1", "setting = 7"), "setting"),
+        (SMALL.replace(r#"learner = { type = "variational" }"#, r#"learner = { type = "variational", transform = { type = "reps", epsilon = -1.0 } }"#), "epsilon"),
+        (SMALL.replace(r#"action = { type = "gp_binary" }"#, r#"action = { type = "gp_binary", gp = { inducing_points = 0 } }"#), "inducing_points"),
+        (SMALL.replace(r#"type = "gp_binary""#, r#"type = "gp_bianry""#), "gp_bianry"),
+        (SMALL.replace("episodes_per_iteration = 8", "episodes_per_iteration = \"eight\""), "episodes_per_iteration"),
+    ];
+    for (i, (text, field)) in cases.iter().enumerate() {
+        let cfg = write(&dir, &format!("bad{i}.toml"), text);
+        let output = stps()
+            .args([
+                "run",
+                cfg.to_str().unwrap(),
+                "--quiet",
+                "--out",
+                dir.join("o").to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(!output.status.success(), "case {i} should fail");
+        let err = String::from_utf8_lossy(&output.stderr);
+        assert!(
+            err.contains(field),
+            "case {i}: error does not name `{field}`: {err}"
+        );
+        assert!(!err.contains("panicked"), "case {i} panicked: {err}");
+    }
+    let output = stps()
+        .args(["run", dir.join("missing.toml").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("missing.toml"));
+}
+
+#[test]
+fn gp_command_prints_bound_gradients_and_predictions() {
+    let dir = temp_dir("gp");
+    let json = r#"{
+        "X": [[0.0], [1.0], [2.0], [3.5]], "y": [0.1, 0.9, 2.1, 2.9], "w": [1.0, 0.5, 2.0, 1.0],
+        "Z": [[0.5], [2.5]], "kernel_variance": 1.3, "lengthscales": [1.1], "noise_variance": 0.2,
+        "mean": 0.3, "jitter": 1e-6, "Xtest": [[1.5], [4.0]]
+    }"#;
+    let file = write(&dir, "gp.json", json);
+    let output = stps()
+        .args(["gp", file.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let direct = gpstps::policies::evaluate_json(json).unwrap();
+    assert_eq!(v["bound"], direct["bound"]);
+    assert!(v["bound"].as_f64().unwrap().is_finite());
+    assert_eq!(v["grad"]["Z"].as_array().unwrap().len(), 2);
+    assert_eq!(v["grad"]["lengthscales"].as_array().unwrap().len(), 1);
+    for k in ["kernel_variance", "noise_variance", "mean"] {
+        assert!(v["grad"][k].as_f64().unwrap().is_finite(), "{k}");
+    }
+    assert_eq!(v["predict"]["mean"].as_array().unwrap().len(), 2);
+    assert_eq!(v["predict"]["var_f"].as_array().unwrap().len(), 2);
+    let bad = write(
+        &dir,
+        "bad.json",
+        &json.replace("\"w\": [1.0, 0.5, 2.0, 1.0]", "\"w\": [1.0, 0.5, 2.0]"),
+    );
+    let output = stps().args(["gp", bad.to_str().unwrap()]).output().unwrap();
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains('w'));
+}
+
+#[test]
+fn shipped_configs_parse() {
+    gpstps::link_all();
+    for entry in
+        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments")).unwrap()
+    {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            gpstps::cli::load_config(&p).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+        }
+    }
+}
