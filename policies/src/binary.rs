@@ -70,13 +70,7 @@ impl Policy for GpBinaryPolicy {
                 message: "must be in [0, 0.5)".into(),
             });
         }
-        if !self.prior_mean.is_finite() {
-            return Err(PolicyError::BadConfig {
-                field: "prior_mean".into(),
-                message: "must be a finite number".into(),
-            });
-        }
-        self.model.prepare(task.observation_dim)
+        self.model.prepare(task.observation_dim, self.prior_mean)
     }
 
     fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Action {

@@ -59,13 +59,7 @@ impl Policy for GpContinuousPolicy {
                 )))
             }
         }
-        if !self.prior_mean.is_finite() {
-            return Err(PolicyError::BadConfig {
-                field: "prior_mean".into(),
-                message: "must be a finite number".into(),
-            });
-        }
-        self.model.prepare(task.observation_dim)
+        self.model.prepare(task.observation_dim, self.prior_mean)
     }
 
     fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Action {

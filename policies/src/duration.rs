@@ -64,14 +64,9 @@ impl GpDurationPolicy {
 #[typetag::serde(name = "gp_duration")]
 impl DurationPolicy for GpDurationPolicy {
     fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
-        if !self.prior_mean.is_finite() {
-            return Err(PolicyError::BadConfig {
-                field: "prior_mean".into(),
-                message: "must be a finite number".into(),
-            });
-        }
         self.tau_max = task.tau_max;
-        self.model.prepare(self.input.input_dim(task))
+        self.model
+            .prepare(self.input.input_dim(task), self.prior_mean)
     }
 
     fn input(&self) -> DurationInput {

@@ -92,8 +92,12 @@ fn bad(field: &str, message: &str) -> PolicyError {
 }
 
 impl GpModel {
-    /// Check the settings and size the kernel for inputs of length `input_dim`.
-    pub fn prepare(&mut self, input_dim: usize) -> Result<(), PolicyError> {
+    /// Check the settings (and the owning policy's `prior_mean`) and size the
+    /// kernel for inputs of length `input_dim`.
+    pub fn prepare(&mut self, input_dim: usize, prior_mean: f64) -> Result<(), PolicyError> {
+        if !prior_mean.is_finite() {
+            return Err(bad("prior_mean", "must be a finite number"));
+        }
         if self.inducing_points == 0 {
             return Err(bad("inducing_points", "must be at least 1"));
         }

@@ -1,0 +1,254 @@
+//! The GP policies against what they promise: learned mappings, sampling ranges,
+//! prior behaviour before any fit, zero weights, save/load, config errors.
+
+use gpstps_core::rng::stream_rng;
+use gpstps_core::{
+    Action, ActionSpace, DecisionData, DurationInput, DurationPolicy, Policy, PolicyError, TaskInfo,
+};
+use gpstps_policies::{GpBinaryPolicy, GpContinuousPolicy, GpDurationPolicy};
+use ndarray::Array2;
+
+fn task(action_space: ActionSpace) -> TaskInfo {
+    TaskInfo {
+        observation_dim: 1,
+        action_space,
+        tau_max: 6,
+        seed: 0,
+    }
+}
+
+fn binary_task() -> TaskInfo {
+    task(ActionSpace::Discrete { n: 2 })
+}
+
+/// Decisions on states 0..6: action 1 iff s > 2.5 with weight 3, the opposite choice with weight 0.2,
+/// and duration round(s) + 1 (clipped) for the good rows.
+fn data() -> DecisionData {
+    let mut obs = Vec::new();
+    let mut actions = Vec::new();
+    let mut durations = Vec::new();
+    let mut weights = Vec::new();
+    for i in 0..61 {
+        let s = i as f64 * 0.1;
+        let good = usize::from(s > 2.5);
+        for (a, w) in [(good, 3.0), (1 - good, 0.2)] {
+            obs.push(s);
+            actions.push(Action::Discrete(a));
+            durations.push(if a == good {
+                ((s.round() as u32) + 1).min(6)
+            } else {
+                6
+            });
+            weights.push(w);
+        }
+    }
+    DecisionData {
+        observations: Array2::from_shape_vec((obs.len(), 1), obs).unwrap(),
+        actions,
+        durations,
+        weights,
+    }
+}
+
+#[test]
+fn untrained_policies_follow_their_priors() {
+    let mut a = GpBinaryPolicy::default();
+    a.prepare(&binary_task()).unwrap();
+    assert_eq!(a.probabilities(&[3.0]), Some(vec![0.5, 0.5]));
+    let mut d = GpDurationPolicy::default();
+    d.prepare(&binary_task()).unwrap();
+    assert_eq!(d.mean(&[1.0], &Action::Discrete(0)), 3.5);
+    let mut rng = stream_rng(1, &[]);
+    let mut seen = [0usize; 7];
+    for _ in 0..2000 {
+        let tau = d.sample(&[1.0], &Action::Discrete(0), &mut rng);
+        assert!((1..=6).contains(&tau));
+        seen[tau as usize] += 1;
+    }
+    assert!(
+        seen[1..].iter().all(|&c| c > 50),
+        "the untrained policy explores every duration: {seen:?}"
+    );
+}
+
+#[test]
+fn binary_policy_learns_the_weighted_action() {
+    let mut a = GpBinaryPolicy::default();
+    a.prepare(&binary_task()).unwrap();
+    let report = a.fit(&data()).unwrap();
+    assert!(report.objective.is_some_and(f64::is_finite), "{report:?}");
+    for (s, want) in [(0.5, 0), (1.5, 0), (3.5, 1), (5.5, 1)] {
+        assert_eq!(
+            a.mode(&[s]),
+            Action::Discrete(want),
+            "s = {s}: {:?}",
+            a.probabilities(&[s])
+        );
+    }
+    let p = a.probabilities(&[5.0]).unwrap();
+    assert!(p[1] > 0.8 && (p[0] + p[1] - 1.0).abs() < 1e-12);
+    let mut rng = stream_rng(2, &[]);
+    let ones = (0..1000)
+        .filter(|_| a.sample(&[5.0], &mut rng) == Action::Discrete(1))
+        .count();
+    assert!((ones as f64 / 1000.0 - p[1]).abs() < 0.05);
+}
+
+#[test]
+fn duration_policy_learns_the_weighted_duration() {
+    let mut d = GpDurationPolicy::default();
+    d.prepare(&binary_task()).unwrap();
+    d.fit(&data()).unwrap();
+    for s in [1.0, 2.0, 3.0, 4.0] {
+        let want = (s as u32 + 1) as f64;
+        let got = d.mean(&[s], &Action::Discrete(0));
+        assert!(
+            (got - want).abs() < 0.5,
+            "s = {s}: mean {got}, want about {want}"
+        );
+    }
+    assert!(d.std(&[2.0], &Action::Discrete(0)) > 0.0);
+}
+
+#[test]
+fn state_action_duration_separates_actions() {
+    let mut d = GpDurationPolicy::default();
+    d.input = DurationInput::StateAction;
+    d.prepare(&binary_task()).unwrap();
+    // Action 0 always lasts 1, action 1 always lasts 5, at every state.
+    let n = 40;
+    let obs: Vec<f64> = (0..n).map(|i| (i / 2) as f64 * 0.3).collect();
+    let actions: Vec<Action> = (0..n).map(|i| Action::Discrete(i % 2)).collect();
+    let durations: Vec<u32> = (0..n).map(|i| if i % 2 == 0 { 1 } else { 5 }).collect();
+    let data = DecisionData {
+        observations: Array2::from_shape_vec((n, 1), obs).unwrap(),
+        actions,
+        durations,
+        weights: vec![1.0; n],
+    };
+    d.fit(&data).unwrap();
+    assert_eq!(d.mode(&[2.0], &Action::Discrete(0)), 1);
+    assert_eq!(d.mode(&[2.0], &Action::Discrete(1)), 5);
+}
+
+#[test]
+fn zero_weight_rows_change_nothing() {
+    let mut with = data();
+    with.observations = ndarray::concatenate![
+        ndarray::Axis(0),
+        with.observations,
+        Array2::from_elem((3, 1), 9.0)
+    ];
+    with.actions.extend(vec![Action::Discrete(0); 3]);
+    with.durations.extend([1; 3]);
+    with.weights.extend([0.0; 3]);
+    let mut a1 = GpBinaryPolicy::default();
+    let mut a2 = GpBinaryPolicy::default();
+    a1.prepare(&binary_task()).unwrap();
+    a2.prepare(&binary_task()).unwrap();
+    a1.fit(&data()).unwrap();
+    a2.fit(&with).unwrap();
+    for s in [0.0, 2.0, 4.0, 8.0] {
+        assert_eq!(a1.probabilities(&[s]), a2.probabilities(&[s]));
+    }
+}
+
+#[test]
+fn saved_policies_predict_identically() {
+    let mut a: Box<dyn Policy> = Box::new(GpBinaryPolicy::default());
+    let mut d: Box<dyn DurationPolicy> = Box::new(GpDurationPolicy::default());
+    a.prepare(&binary_task()).unwrap();
+    d.prepare(&binary_task()).unwrap();
+    a.fit(&data()).unwrap();
+    d.fit(&data()).unwrap();
+    let a2: Box<dyn Policy> = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
+    let mut d2: Box<dyn DurationPolicy> =
+        serde_json::from_str(&serde_json::to_string(&d).unwrap()).unwrap();
+    d2.prepare(&binary_task()).unwrap();
+    for s in [0.0, 1.3, 2.7, 4.1, 7.0] {
+        assert_eq!(a.probabilities(&[s]), a2.probabilities(&[s]));
+        let act = Action::Discrete(1);
+        assert_eq!(d.mean(&[s], &act), d2.mean(&[s], &act));
+        assert_eq!(d.std(&[s], &act), d2.std(&[s], &act));
+        let (mut r1, mut r2) = (stream_rng(9, &[]), stream_rng(9, &[]));
+        assert_eq!(
+            d.sample(&[s], &act, &mut r1),
+            d2.sample(&[s], &act, &mut r2)
+        );
+    }
+    // A saved GP refuses a task of another dimension.
+    let wide = TaskInfo {
+        observation_dim: 2,
+        ..binary_task()
+    };
+    assert!(matches!(
+        d2.prepare(&wide),
+        Err(PolicyError::Incompatible(_))
+    ));
+}
+
+#[test]
+fn continuous_policy_learns_and_clips() {
+    let bounds = task(ActionSpace::Continuous {
+        low: vec![-2.0],
+        high: vec![2.0],
+    });
+    let mut p: GpContinuousPolicy = serde_json::from_str("{}").unwrap();
+    p.prepare(&bounds).unwrap();
+    let n = 30;
+    let obs: Vec<f64> = (0..n).map(|i| i as f64 * 0.2).collect();
+    let actions: Vec<Action> = obs
+        .iter()
+        .map(|s| Action::Continuous(vec![0.5 * s - 1.0]))
+        .collect();
+    let data = DecisionData {
+        observations: Array2::from_shape_vec((n, 1), obs).unwrap(),
+        actions,
+        durations: vec![1; n],
+        weights: vec![1.0; n],
+    };
+    p.fit(&data).unwrap();
+    match p.mode(&[2.0]) {
+        Action::Continuous(v) => assert!((v[0] - 0.0).abs() < 0.2, "{v:?}"),
+        other => panic!("{other:?}"),
+    }
+    let mut rng = stream_rng(3, &[]);
+    for s in [0.0, 3.0, 40.0] {
+        match p.sample(&[s], &mut rng) {
+            Action::Continuous(v) => assert!((-2.0..=2.0).contains(&v[0])),
+            other => panic!("{other:?}"),
+        }
+    }
+    assert!(
+        p.prepare(&binary_task()).is_err(),
+        "a continuous policy refuses discrete actions"
+    );
+}
+
+#[test]
+fn bad_settings_are_named() {
+    let cases: [(&str, &str); 5] = [
+        (r#"{"gp": {"inducing_points": 0}}"#, "inducing_points"),
+        (r#"{"gp": {"noise_variance": -1.0}}"#, "noise_variance"),
+        (
+            r#"{"gp": {"noise_variance": 0.1, "noise_floor": 0.5}}"#,
+            "noise_variance",
+        ),
+        (r#"{"min_probability": 0.7}"#, "min_probability"),
+        (
+            r#"{"gp": {"optimiser": {"lengthscale_bounds": [2.0, 1.0]}}}"#,
+            "lengthscale_bounds",
+        ),
+    ];
+    for (json, field) in cases {
+        let mut p: GpBinaryPolicy = serde_json::from_str(json).unwrap();
+        let err = p.prepare(&binary_task()).unwrap_err().to_string();
+        assert!(err.contains(field), "{json}: {err}");
+    }
+    assert!(serde_json::from_str::<GpBinaryPolicy>(r#"{"gp": {"bogus": 1}}"#).is_err());
+    let mut p = GpBinaryPolicy::default();
+    assert!(
+        p.prepare(&task(ActionSpace::Discrete { n: 3 })).is_err(),
+        "gp_binary needs two actions"
+    );
+}
