@@ -219,3 +219,98 @@ fn shipped_configs_parse() {
         }
     }
 }
+
+#[test]
+fn reproduce_quick_writes_study_figures_and_report() {
+    let dir = temp_dir("reproduce");
+    let out = dir.join("paper-sim");
+    let output = stps()
+        .args([
+            "reproduce",
+            "--quick",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let methods = [
+        "gpstps",
+        "gpps-d1",
+        "gpps-d6",
+        "nn-stps-h10",
+        "nn-stps-h100",
+        "nn-stps-h300",
+    ];
+    for setting in ["setting1", "setting2"] {
+        let d = out.join(setting);
+        let curves = read(&d.join("curves.csv"));
+        for m in methods {
+            assert!(
+                curves.contains(&format!("\n{m},2,7,")),
+                "{setting}: {m} missing from curves.csv"
+            );
+        }
+        for f in [
+            "curves-fixed-duration",
+            "curves-nn",
+            "action-policy",
+            "duration-policy",
+        ] {
+            for ext in ["png", "svg"] {
+                let p = d.join("figures").join(format!("{f}.{ext}"));
+                assert!(
+                    std::fs::metadata(&p)
+                        .map(|m| m.len() > 1000)
+                        .unwrap_or(false),
+                    "{}",
+                    p.display()
+                );
+            }
+        }
+    }
+    let report = read(&out.join("report.md"));
+    for needle in [
+        "Paired t-test",
+        "gpps-d3",
+        "nn-stps-h100",
+        "setting1/figures/curves-nn.png",
+        "grasp duration at s = 0",
+    ] {
+        assert!(report.contains(needle), "report lacks `{needle}`");
+    }
+    let timings: serde_json::Value =
+        serde_json::from_str(&read(&out.join("timings.json"))).unwrap();
+    assert_eq!(timings["quick"], true);
+    // plot and report redo the figures and the report without re-running anything.
+    let figure = out
+        .join("setting2")
+        .join("figures")
+        .join("duration-policy.png");
+    std::fs::remove_file(&figure).unwrap();
+    std::fs::remove_file(out.join("report.md")).unwrap();
+    assert!(stps()
+        .args(["plot", out.to_str().unwrap()])
+        .output()
+        .unwrap()
+        .status
+        .success());
+    assert!(figure.exists());
+    assert!(stps()
+        .args(["report", out.to_str().unwrap()])
+        .output()
+        .unwrap()
+        .status
+        .success());
+    assert!(read(&out.join("report.md")).contains("gpps-d3"));
+    let output = stps()
+        .args(["plot", dir.join("nothing").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+}

@@ -10,8 +10,11 @@
 
 #![warn(missing_docs)]
 
+pub mod classic;
 pub mod crane;
+pub mod grid;
 pub mod rollout;
+pub mod wrappers;
 
 pub use crane::{Crane, CraneSpec, GRASP, SCATTER};
 pub use rollout::{fixed_duration_rule, mean_return, run_rule, threshold_rule, Rollout};

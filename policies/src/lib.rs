@@ -10,6 +10,7 @@
 //! - [`inspect`]: the backend of `stps gp FILE.json`.
 
 pub mod binary;
+pub mod categorical;
 pub mod continuous;
 pub mod duration;
 pub mod inspect;

@@ -124,6 +124,19 @@ pub trait Environment: Send {
     fn reset(&mut self, seed: u64) -> Vec<f64>;
     /// Advance one tick with `action`.
     fn step(&mut self, action: &Action, ctx: &TickContext) -> Result<Step, EnvError>;
+    /// Set the full internal state (for replaying recorded trajectories, e.g.
+    /// `stps rollout --init-state`); call after [`Environment::reset`]. Tasks whose
+    /// state cannot be set say so.
+    fn set_state(&mut self, state: &[f64]) -> Result<(), EnvError> {
+        let _ = state;
+        Err(EnvError::Other(
+            "this environment cannot set its state".into(),
+        ))
+    }
+    /// The full internal state, as [`Environment::set_state`] takes it, if the task exposes it.
+    fn state(&self) -> Option<Vec<f64>> {
+        None
+    }
     /// The range of observations worth plotting a policy over, if known.
     fn observation_range(&self) -> Option<(Vec<f64>, Vec<f64>)> {
         None

@@ -1,0 +1,1 @@
+//! Classic-control benchmarks with Gymnasium-faithful dynamics (in progress).
