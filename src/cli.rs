@@ -63,6 +63,25 @@ enum Command {
         /// A results folder, or a study folder holding one results folder per setting.
         dir: PathBuf,
     },
+    /// List the environments a config can name (`[env] type = ...`), one line each.
+    Envs,
+    /// Replay actions in an environment from a given internal state and print one JSON
+    /// object per tick: {"obs": [...], "reward": R, "terminated": B, "truncated": B}.
+    Rollout {
+        /// Environment type (see `stps envs`), built with its default settings, or a TOML
+        /// file whose `[env]` table (or top level) describes it.
+        env: String,
+        /// The full internal state to start from, comma-separated.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        init_state: Option<Vec<f64>>,
+        /// JSON array of actions, one per tick: numbers (a discrete index, or a 1-D
+        /// continuous action) or arrays (vector actions).
+        #[arg(long)]
+        actions: PathBuf,
+        /// Seed passed to reset (before the state is set).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Evaluate a weighted sparse GP (SE-ARD) on data from a JSON file: bound, gradients, predictions.
     Gp {
         /// JSON with X, y, w, Z, kernel_variance, lengthscales, noise_variance, mean, jitter and optional Xtest.
@@ -119,6 +138,18 @@ pub fn main() -> Result<ExitCode> {
             println!("{}", path.display());
             Ok(ExitCode::SUCCESS)
         }
+        Command::Rollout {
+            env,
+            init_state,
+            actions,
+            seed,
+        } => rollout(&env, init_state.as_deref(), &actions, seed),
+        Command::Envs => {
+            for (name, line) in registered_envs() {
+                println!("{name:<28} {line}");
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Gp { file } => {
             let text = std::fs::read_to_string(&file)
                 .with_context(|| format!("reading {}", file.display()))?;
@@ -149,6 +180,127 @@ pub fn results_folders(dir: &Path) -> Result<Vec<PathBuf>> {
         );
     }
     Ok(found)
+}
+
+/// The environment types registered with `typetag`, with a one-line description
+/// (built from the type's default settings, when it has them).
+///
+/// typetag keeps its registry private; the list is read from the error it gives
+/// for an unknown type, which names every registered one, so it never goes stale.
+pub fn registered_envs() -> Vec<(String, String)> {
+    let probe = serde_json::from_str::<Box<dyn gpstps_core::EnvSpec>>(r#"{"type": "\u0000"}"#);
+    let message = probe.err().map(|e| e.to_string()).unwrap_or_default();
+    let names: Vec<String> = message
+        .split("expected one of ")
+        .nth(1)
+        .map(|list| {
+            list.split(", ")
+                .filter_map(|n| n.trim().strip_prefix('`').and_then(|n| n.split('`').next()))
+                .map(str::to_string)
+                .collect()
+        })
+        .unwrap_or_default();
+    names
+        .into_iter()
+        .map(|name| {
+            let json = serde_json::json!({ "type": name });
+            let line = serde_json::from_value::<Box<dyn gpstps_core::EnvSpec>>(json)
+                .map(|spec| spec.describe())
+                .unwrap_or_else(|e| format!("(needs settings: {e})"));
+            (name, line)
+        })
+        .collect()
+}
+
+/// Build an environment spec from a type name (default settings) or a TOML file.
+pub fn env_spec(env: &str) -> Result<Box<dyn gpstps_core::EnvSpec>> {
+    let path = Path::new(env);
+    if path.extension().is_some_and(|e| e == "toml") {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let value: toml::Value =
+            toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        let table = value.get("env").cloned().unwrap_or(value);
+        return table
+            .try_into()
+            .map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {e}", path.display()));
+    }
+    serde_json::from_value(serde_json::json!({ "type": env }))
+        .with_context(|| format!("environment `{env}` (see `stps envs`)"))
+}
+
+fn rollout(env: &str, init_state: Option<&[f64]>, actions: &Path, seed: u64) -> Result<ExitCode> {
+    use gpstps_core::{Action, ActionSpace, TickContext};
+    let spec = env_spec(env)?;
+    let mut environment = spec.make().with_context(|| format!("building `{env}`"))?;
+    let text = std::fs::read_to_string(actions)
+        .with_context(|| format!("reading {}", actions.display()))?;
+    let list: Vec<serde_json::Value> = serde_json::from_str(&text)
+        .with_context(|| format!("{}: expected a JSON array of actions", actions.display()))?;
+    let space = environment.action_space();
+    let parse = |i: usize, v: &serde_json::Value| -> Result<Action> {
+        let bad = || {
+            anyhow::anyhow!(
+                "{}: action {i} ({v}) does not fit the action space {space:?}",
+                actions.display()
+            )
+        };
+        match (&space, v) {
+            (ActionSpace::Discrete { n }, serde_json::Value::Number(x)) => {
+                let k = x.as_u64().filter(|k| (*k as usize) < *n).ok_or_else(bad)?;
+                Ok(Action::Discrete(k as usize))
+            }
+            (ActionSpace::Continuous { .. }, serde_json::Value::Number(x)) => {
+                Ok(Action::Continuous(vec![x.as_f64().ok_or_else(bad)?]))
+            }
+            (ActionSpace::Continuous { low, .. }, serde_json::Value::Array(xs))
+                if xs.len() == low.len() =>
+            {
+                Ok(Action::Continuous(
+                    xs.iter()
+                        .map(|x| x.as_f64().ok_or_else(bad))
+                        .collect::<Result<_>>()?,
+                ))
+            }
+            _ => Err(bad()),
+        }
+    };
+    let parsed: Vec<Action> = list
+        .iter()
+        .enumerate()
+        .map(|(i, v)| parse(i, v))
+        .collect::<Result<_>>()?;
+    environment.reset(seed);
+    if let Some(state) = init_state {
+        environment
+            .set_state(state)
+            .with_context(|| format!("setting the state of `{env}`"))?;
+    }
+    // Each action is its own one-tick segment, as a plain (not self-triggered) rollout.
+    for (tick, action) in parsed.iter().enumerate() {
+        let ctx = TickContext {
+            tick,
+            starts_segment: true,
+            remaining: 1,
+            segment_duration: 1,
+        };
+        let step = environment
+            .step(action, &ctx)
+            .with_context(|| format!("tick {tick}"))?;
+        println!(
+            "{}",
+            serde_json::json!({
+                "obs": step.observation,
+                "reward": step.reward,
+                "terminated": step.terminated,
+                "truncated": step.truncated,
+            })
+        );
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Read and check a config file.

@@ -314,3 +314,76 @@ fn reproduce_quick_writes_study_figures_and_report() {
         .unwrap();
     assert!(!output.status.success());
 }
+
+#[test]
+fn envs_lists_registered_tasks() {
+    let output = stps().arg("envs").output().unwrap();
+    assert!(output.status.success());
+    let text = String::from_utf8_lossy(&output.stdout);
+    let crane = text
+        .lines()
+        .find(|l| l.starts_with("crane "))
+        .expect("crane is listed");
+    assert!(crane.contains("waste crane"), "{crane}");
+    assert!(text.lines().any(|l| l.starts_with("counter ")));
+}
+
+#[test]
+fn rollout_replays_actions_from_a_state() {
+    let dir = temp_dir("rollout");
+    // Scatter from a weight of 2.5 for three one-tick segments: the bucket empties on the
+    // third, which ends the episode (terminated) and pays R = r_tau * sum r_a.
+    let actions = write(&dir, "actions.json", "[1, 1, 1, 1, 1]");
+    let output = stps()
+        .args([
+            "rollout",
+            "crane",
+            "--init-state",
+            "2.5,0",
+            "--actions",
+            actions.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let ticks: Vec<serde_json::Value> = String::from_utf8_lossy(&output.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(ticks.len(), 3, "stops at termination");
+    let obs: Vec<f64> = ticks
+        .iter()
+        .map(|t| t["obs"][0].as_f64().unwrap())
+        .collect();
+    assert_eq!(obs, vec![1.5, 0.5, 0.0]);
+    assert_eq!(ticks[2]["terminated"], true);
+    assert_eq!(ticks[2]["truncated"], false);
+    // r_a per one-tick scatter: min(s0, 1) - 1.5 |s0 - 1| for s0 = 2.5, 1.5, 0.5; u = 15 s.
+    let sum_ra = (1.0 - 1.5 * 1.5) + (1.0 - 1.5 * 0.5) + (0.5 - 1.5 * 0.5);
+    let r_tau = (-0.004f64 * (15.0f64 - 30.0).powi(2)).exp();
+    assert!((ticks[2]["reward"].as_f64().unwrap() - r_tau * sum_ra).abs() < 1e-12);
+    assert_eq!(ticks[0]["reward"], 0.0);
+    let bad = write(&dir, "bad.json", "[0, 7]");
+    let output = stps()
+        .args(["rollout", "crane", "--actions", bad.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("action 1"));
+}
+
+#[test]
+fn readme_config_parses() {
+    gpstps::link_all();
+    let readme = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md"));
+    let block = readme
+        .split("```toml\n")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("README has a TOML config");
+    gpstps::core::experiment::ExperimentConfig::from_toml(block).unwrap();
+}

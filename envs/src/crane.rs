@@ -473,4 +473,42 @@ impl Environment for Crane {
     fn observation_range(&self) -> Option<(Vec<f64>, Vec<f64>)> {
         Some((vec![0.0], vec![PLOT_MAX_WEIGHT]))
     }
+
+    /// The state between segments: `[weight, elapsed seconds, sum of r_a so far, ticks run]`
+    /// (the last three may be left out: they then start at 0). Only between segments:
+    /// a segment in progress is dropped.
+    fn set_state(&mut self, state: &[f64]) -> Result<(), EnvError> {
+        let bad = |message: &str| EnvError::BadConfig {
+            field: "state".into(),
+            message: message.into(),
+        };
+        if state.is_empty() || state.len() > 4 {
+            return Err(bad(
+                "expected 1 to 4 numbers: weight, elapsed seconds, sum of r_a, ticks",
+            ));
+        }
+        if !state.iter().all(|v| v.is_finite()) || state[0] < 0.0 {
+            return Err(bad("the weight must be >= 0 and every value finite"));
+        }
+        let ticks = state.get(3).copied().unwrap_or(0.0);
+        if ticks < 0.0 || ticks.fract() != 0.0 || ticks as usize >= self.max_ticks {
+            return Err(bad("ticks must be a whole number below max_ticks"));
+        }
+        self.weight = state[0];
+        self.seconds = state.get(1).copied().unwrap_or(0.0);
+        self.action_reward_sum = state.get(2).copied().unwrap_or(0.0);
+        self.ticks = ticks as usize;
+        self.segment = None;
+        self.done = false;
+        Ok(())
+    }
+
+    fn state(&self) -> Option<Vec<f64>> {
+        Some(vec![
+            self.weight,
+            self.seconds,
+            self.action_reward_sum,
+            self.ticks as f64,
+        ])
+    }
 }
