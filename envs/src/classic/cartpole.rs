@@ -146,6 +146,7 @@ impl CartPole {
 
     /// Whether `[x, x_dot, theta, theta_dot]` is terminal (outside the position or angle
     /// limits).
+    #[allow(clippy::manual_range_contains)] // Gymnasium's comparisons, verbatim
     pub fn is_terminal(state: &[f64; 4]) -> bool {
         let [x, _, theta, _] = *state;
         x < -X_THRESHOLD || x > X_THRESHOLD || theta < -THETA_THRESHOLD || theta > THETA_THRESHOLD
@@ -191,7 +192,11 @@ impl Environment for CartPole {
 
     fn step(&mut self, action: &Action, _ctx: &TickContext) -> Result<Step, EnvError> {
         self.clock.check_running(ID)?;
-        let a = discrete_action(action, 2, "Discrete(0) (push left) or Discrete(1) (push right)")?;
+        let a = discrete_action(
+            action,
+            2,
+            "Discrete(0) (push left) or Discrete(1) (push right)",
+        )?;
         let force = if a == 1 { FORCE_MAG } else { -FORCE_MAG };
         self.state = Self::dynamics(&self.state, force);
         let terminated = Self::is_terminal(&self.state);

@@ -190,7 +190,10 @@ mod tests {
         assert_eq!(py_mod(5.5, -2.0), -0.5);
         assert!(py_mod(-4.0, 2.0) == 0.0 && py_mod(-4.0, 2.0).is_sign_positive());
         let two_pi = 2.0 * std::f64::consts::PI;
-        assert_eq!(py_mod(-0.1 + std::f64::consts::PI, two_pi), -0.1 + std::f64::consts::PI);
+        assert_eq!(
+            py_mod(-0.1 + std::f64::consts::PI, two_pi),
+            -0.1 + std::f64::consts::PI
+        );
     }
 
     #[test]
