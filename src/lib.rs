@@ -16,6 +16,7 @@ pub use gpstps_envs as envs;
 pub use gpstps_kernels as kernels;
 pub use gpstps_policies as policies;
 
+pub mod ablation;
 pub mod cli;
 pub mod reproduce;
 
