@@ -19,8 +19,13 @@
 //!   sensor [`resolution`](GridBeaconSpec::resolution) and `round` to the nearest integer
 //!   (halves away from zero). `b` is 1 if the tick that produced the observation was a bump,
 //!   else 0 (0 after [`Environment::reset`]).
-//! * **Reward** of a tick: `- tick_cost - decision_cost * [the tick starts a segment]
-//!   - bump_cost * [bump] + progress_reward * (d_before - d_after) + goal_reward * [arrived]`.
+//! * **Reward** of a tick (`[c]` is 1 if `c` holds, else 0; `d` before and after the move):
+//!
+//!   ```text
+//!   r = - tick_cost - decision_cost * [the tick starts a segment] - bump_cost * [bump]
+//!       + progress_reward * (d_before - d_after) + goal_reward * [the goal is entered]
+//!   ```
+//!
 //!   The progress term is potential-based: over an episode it sums to
 //!   `progress_reward * (d_start - d_end)`, the same for every policy that reaches the goal, so
 //!   it only gives partial credit to episodes that do not.

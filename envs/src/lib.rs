@@ -2,6 +2,11 @@
 //!
 //! * [`crane`]: the paper's waste-crane garbage-grasping-scattering simulation
 //!   (`type = "crane"` in a config's `[env]` table).
+//! * [`classic`]: Gymnasium's classic-control tasks (`CartPole-v1`, `Pendulum-v1`,
+//!   `MountainCar-v0`, `MountainCarContinuous-v0`, `Acrobot-v1`), step for step.
+//! * [`grid`]: a grid maze seen only through a noisy, coarse distance sensor (`grid-beacon`).
+//! * [`wrappers`]: weak-observation wrappers around any task (`observation_noise`,
+//!   `quantise`, `drop_dims`, `sample_and_hold`).
 //! * [`rollout`]: policy-free rollouts under plain decision rules, used for the SPEC's
 //!   reference figures.
 //!
@@ -10,6 +15,7 @@
 
 #![warn(missing_docs)]
 
+pub mod bucket;
 pub mod classic;
 pub mod crane;
 pub mod grid;
@@ -17,7 +23,12 @@ pub mod rollout;
 pub mod wrappers;
 
 pub use crane::{Crane, CraneSpec, GRASP, SCATTER};
+pub use grid::{GridBeacon, GridBeaconSpec};
 pub use rollout::{fixed_duration_rule, mean_return, run_rule, threshold_rule, Rollout};
+pub use wrappers::{
+    DropDimsSpec, ObservationNoiseSpec, ObservationWrapper, PerDimension, QuantiseSpec,
+    SampleAndHoldSpec,
+};
 
 /// Does nothing; calling it makes sure this crate (and its `typetag` registrations of
 /// [`gpstps_core::EnvSpec`] implementations) is linked into the binary.

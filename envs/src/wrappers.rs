@@ -193,7 +193,7 @@ impl EnvSpec for ObservationNoiseSpec {
             Transform::Noise {
                 std,
                 key,
-                rng: StdRng::seed_from_u64(0),
+                rng: Box::new(StdRng::seed_from_u64(0)),
             },
         )))
     }
@@ -292,7 +292,7 @@ enum Transform {
     Noise {
         std: Vec<f64>,
         key: u64,
-        rng: StdRng,
+        rng: Box<StdRng>,
     },
     Quantise {
         step: Vec<f64>,
@@ -312,7 +312,7 @@ impl Transform {
     fn reset(&mut self, seed: u64, obs: Vec<f64>) -> Vec<f64> {
         match self {
             Transform::Noise { key, rng, .. } => {
-                *rng = StdRng::seed_from_u64(derive_seed(seed, &[NOISE_STREAM, *key]));
+                **rng = StdRng::seed_from_u64(derive_seed(seed, &[NOISE_STREAM, *key]));
             }
             Transform::Hold { ticks, held, .. } => {
                 *ticks = 0;
@@ -341,7 +341,7 @@ impl Transform {
         match self {
             Transform::Noise { std, rng, .. } => {
                 for (x, s) in obs.iter_mut().zip(std.iter()) {
-                    let z: f64 = StandardNormal.sample(rng);
+                    let z: f64 = StandardNormal.sample(rng.as_mut());
                     *x += s * z;
                 }
                 obs

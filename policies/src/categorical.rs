@@ -22,6 +22,8 @@
 //! places the pseudo-inputs on the data and later fits warm-start. With two classes the
 //! two indicators are complements, so the policy is close to, but not the same as,
 //! `gp_binary` (which fits one GP and clips to `[min_probability, 1 - min_probability]`).
+//! The [`FitReport`] of a fit sums the classes' bounds and iterations (the objective is
+//! `None` if any class has none) and joins their notes.
 //!
 //! # Config
 //!
@@ -55,8 +57,8 @@ pub struct GpCategoricalPolicy {
     /// `[0, 1 / n)`); 0 is the plain clip, a small positive value keeps every action explored.
     #[serde(default)]
     pub min_probability: f64,
-    /// One GP per class (class `k` regresses `[a = k]`): empty until [`Policy::prepare`],
-    /// fitted after [`Policy::fit`].
+    /// One GP per class (class `k` regresses `[a = k]`): empty until [`Policy::prepare`]
+    /// (which rebuilds them from `gp` while none is fitted), fitted after [`Policy::fit`].
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub models: Vec<GpModel>,
 }
@@ -119,8 +121,9 @@ impl Policy for GpCategoricalPolicy {
                 ),
             });
         }
-        if self.models.is_empty() {
-            // Check the template once, so that an error names its field only once.
+        if self.models.iter().all(|m| m.fitted.is_none()) {
+            // Nothing learned yet: (re)build from the template, checked once so that an
+            // error names its field only once.
             let mut template = self.template.clone();
             template.prepare(task.observation_dim, 1.0 / n as f64)?;
             self.models = vec![template; n];

@@ -5,7 +5,8 @@
 //!   gradients, the optimal q(u) and predictions; [`linalg`]: Cholesky with
 //!   jitter escalation; [`optimise`]: L-BFGS (argmin) on the bound.
 //! - [`model`]: the GP shared by every GP policy; [`binary`], [`duration`],
-//!   [`continuous`]: the policies (`gp_binary`, `gp_duration`, `gp_continuous`).
+//!   [`continuous`], [`categorical`]: the policies (`gp_binary`, `gp_duration`,
+//!   `gp_continuous`, `gp_categorical`).
 //! - [`learner`]: return-weighted variational policy search (`variational`).
 //! - [`inspect`]: the backend of `stps gp FILE.json`.
 
@@ -21,6 +22,7 @@ pub mod optimise;
 pub mod sgp;
 
 pub use binary::GpBinaryPolicy;
+pub use categorical::GpCategoricalPolicy;
 pub use continuous::GpContinuousPolicy;
 pub use duration::GpDurationPolicy;
 pub use inspect::evaluate_json;
