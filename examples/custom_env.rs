@@ -93,7 +93,7 @@ impl Environment for Window {
 #[typetag::serde(name = "window-example")]
 impl EnvSpec for WindowTask {
     fn make(&self) -> Result<Box<dyn Environment>, EnvError> {
-        if !(self.half_width > 0.0) {
+        if self.half_width.is_nan() || self.half_width <= 0.0 {
             return Err(EnvError::BadConfig {
                 field: "half_width".into(),
                 message: "must be positive".into(),

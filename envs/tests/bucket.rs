@@ -351,7 +351,8 @@ fn bad_config_fields_are_named() {
     assert_eq!(bad_field(&s), "grasp_gain");
     s.grasp_gain = Some(vec![0.1, -1.0]);
     assert_eq!(bad_field(&s), "grasp_gain");
-    let cases: Vec<(&str, Box<dyn Fn(&mut BucketSpec)>)> = vec![
+    type Edit = Box<dyn Fn(&mut BucketSpec)>;
+    let cases: Vec<(&str, Edit)> = vec![
         ("grasp_leak", Box::new(|s| s.grasp_leak = Some(-0.1))),
         (
             "grasp_noise_sd",
