@@ -60,6 +60,7 @@
 //! # grasp_seconds = 10.0, scatter_seconds = 5.0, max_ticks = 60
 //! ```
 
+use gpstps_core::env::{check_segment, OpenSegment};
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
@@ -343,53 +344,25 @@ impl Crane {
 
     /// Open or continue the segment for this tick, checking the context.
     fn enter_segment(&mut self, action: usize, ctx: &TickContext) -> Result<Segment, EnvError> {
-        if ctx.starts_segment {
-            if let Some(open) = self.segment {
-                return Err(EnvError::Other(format!(
-                    "tick {}: a new segment starts while the previous one has {} ticks left",
-                    self.ticks,
-                    open.remaining - 1
-                )));
-            }
-            if ctx.remaining == 0 || ctx.remaining != ctx.segment_duration {
-                return Err(EnvError::Other(format!(
-                    "tick {}: a segment must start with remaining == segment_duration >= 1 \
-                     (got remaining {}, segment_duration {})",
-                    self.ticks, ctx.remaining, ctx.segment_duration
-                )));
-            }
-            Ok(Segment {
+        let open = self.segment.map(|s| OpenSegment {
+            action: s.action,
+            duration: s.duration,
+            remaining: s.remaining,
+        });
+        let checked = check_segment(open, self.ticks, action, ctx)?;
+        Ok(match self.segment {
+            Some(segment) if !ctx.starts_segment => Segment {
+                remaining: checked.remaining,
+                ..segment
+            },
+            _ => Segment {
                 action,
                 start_weight: self.weight,
-                duration: ctx.segment_duration,
-                remaining: ctx.remaining,
+                duration: checked.duration,
+                remaining: checked.remaining,
                 ticks_run: 0,
-            })
-        } else {
-            let Some(open) = self.segment else {
-                return Err(EnvError::Other(format!(
-                    "tick {}: no segment is running and the context does not start one",
-                    self.ticks
-                )));
-            };
-            if open.action != action {
-                return Err(EnvError::Other(format!(
-                    "tick {}: action {action} changed within a segment of action {}",
-                    self.ticks, open.action
-                )));
-            }
-            if ctx.segment_duration != open.duration || ctx.remaining + 1 != open.remaining {
-                return Err(EnvError::Other(format!(
-                    "tick {}: inconsistent tick context (remaining {}, segment_duration {}) \
-                     after remaining {} of a segment of {}",
-                    self.ticks, ctx.remaining, ctx.segment_duration, open.remaining, open.duration
-                )));
-            }
-            Ok(Segment {
-                remaining: ctx.remaining,
-                ..open
-            })
-        }
+            },
+        })
     }
 }
 

@@ -94,6 +94,7 @@
 //! # progress_reward = 0.5, max_ticks = 80
 //! ```
 
+use gpstps_core::env::{check_segment, OpenSegment};
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
@@ -403,13 +404,8 @@ impl EnvSpec for GridBeaconSpec {
     }
 }
 
-/// The segment in progress: its action, duration and the `remaining` of its last tick.
-#[derive(Clone, Copy, Debug)]
-struct Segment {
-    action: usize,
-    duration: u32,
-    remaining: u32,
-}
+/// The open segment (the core's checked form carries all the grid needs).
+type Segment = OpenSegment;
 
 /// The beacon grid world, built by [`GridBeaconSpec`]. See the [module docs](self).
 #[derive(Debug)]
@@ -485,51 +481,7 @@ impl GridBeacon {
 
     /// Open or continue the segment for this tick, checking the context.
     fn enter_segment(&self, action: usize, ctx: &TickContext) -> Result<Segment, EnvError> {
-        if ctx.starts_segment {
-            if let Some(open) = self.segment {
-                return Err(EnvError::Other(format!(
-                    "tick {}: a new segment starts while the previous one has {} ticks left",
-                    self.ticks,
-                    open.remaining - 1
-                )));
-            }
-            if ctx.remaining == 0 || ctx.remaining != ctx.segment_duration {
-                return Err(EnvError::Other(format!(
-                    "tick {}: a segment must start with remaining == segment_duration >= 1 \
-                     (got remaining {}, segment_duration {})",
-                    self.ticks, ctx.remaining, ctx.segment_duration
-                )));
-            }
-            Ok(Segment {
-                action,
-                duration: ctx.segment_duration,
-                remaining: ctx.remaining,
-            })
-        } else {
-            let Some(open) = self.segment else {
-                return Err(EnvError::Other(format!(
-                    "tick {}: no segment is running and the context does not start one",
-                    self.ticks
-                )));
-            };
-            if open.action != action {
-                return Err(EnvError::Other(format!(
-                    "tick {}: action {action} changed within a segment of action {}",
-                    self.ticks, open.action
-                )));
-            }
-            if ctx.segment_duration != open.duration || ctx.remaining + 1 != open.remaining {
-                return Err(EnvError::Other(format!(
-                    "tick {}: inconsistent tick context (remaining {}, segment_duration {}) \
-                     after remaining {} of a segment of {}",
-                    self.ticks, ctx.remaining, ctx.segment_duration, open.remaining, open.duration
-                )));
-            }
-            Ok(Segment {
-                remaining: ctx.remaining,
-                ..open
-            })
-        }
+        check_segment(self.segment, self.ticks, action, ctx)
     }
 }
 

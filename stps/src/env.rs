@@ -156,3 +156,118 @@ pub trait EnvSpec: Send + Sync + fmt::Debug {
     /// A one-line description, for listings and reports.
     fn describe(&self) -> String;
 }
+
+/// The segment a tick runs in, as [`check_segment`] tracks it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OpenSegment {
+    /// The discrete action held during the segment.
+    pub action: usize,
+    /// The duration chosen when it started.
+    pub duration: u32,
+    /// `remaining` of the last tick stepped in it.
+    pub remaining: u32,
+}
+
+/// Check that `ctx` continues the sequence of tick contexts the engine produces and
+/// return the segment this tick runs in. A segment starts with
+/// `remaining == segment_duration >= 1`, then counts down by one a tick with the same
+/// action; a new one starts only after the previous one's last tick (`open` is `None`
+/// then: tasks drop it when `remaining` reaches 1). `tick` is used in messages.
+///
+/// Tasks that read the segment structure (the crane's rewards need the chosen
+/// duration) call this at every step, so a caller that drives them wrongly gets an
+/// error instead of a silently wrong reward.
+pub fn check_segment(
+    open: Option<OpenSegment>,
+    tick: usize,
+    action: usize,
+    ctx: &TickContext,
+) -> Result<OpenSegment, EnvError> {
+    if ctx.starts_segment {
+        if let Some(open) = open {
+            return Err(EnvError::Other(format!(
+                "tick {tick}: a new segment starts while the previous one has {} ticks left",
+                open.remaining - 1
+            )));
+        }
+        if ctx.remaining == 0 || ctx.remaining != ctx.segment_duration {
+            return Err(EnvError::Other(format!(
+                "tick {tick}: a segment must start with remaining == segment_duration >= 1 \
+                 (got remaining {}, segment_duration {})",
+                ctx.remaining, ctx.segment_duration
+            )));
+        }
+        return Ok(OpenSegment {
+            action,
+            duration: ctx.segment_duration,
+            remaining: ctx.remaining,
+        });
+    }
+    let Some(open) = open else {
+        return Err(EnvError::Other(format!(
+            "tick {tick}: no segment is running and the context does not start one"
+        )));
+    };
+    if open.action != action {
+        return Err(EnvError::Other(format!(
+            "tick {tick}: action {action} changed within a segment of action {}",
+            open.action
+        )));
+    }
+    if ctx.segment_duration != open.duration || ctx.remaining + 1 != open.remaining {
+        return Err(EnvError::Other(format!(
+            "tick {tick}: inconsistent tick context (remaining {}, segment_duration {}) \
+             after remaining {} of a segment of {}",
+            ctx.remaining, ctx.segment_duration, open.remaining, open.duration
+        )));
+    }
+    Ok(OpenSegment {
+        remaining: ctx.remaining,
+        ..open
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ctx(
+        tick: usize,
+        starts_segment: bool,
+        remaining: u32,
+        segment_duration: u32,
+    ) -> TickContext {
+        TickContext {
+            tick,
+            starts_segment,
+            remaining,
+            segment_duration,
+        }
+    }
+
+    #[test]
+    fn segments_follow_the_engine() {
+        let s = check_segment(None, 0, 1, &ctx(0, true, 3, 3)).unwrap();
+        let s = check_segment(Some(s), 1, 1, &ctx(1, false, 2, 3)).unwrap();
+        let s = check_segment(Some(s), 2, 1, &ctx(2, false, 1, 3)).unwrap();
+        assert_eq!(
+            s,
+            OpenSegment {
+                action: 1,
+                duration: 3,
+                remaining: 1
+            }
+        );
+        // Starting while a segment runs, a changed action, a skipped count, no segment.
+        let open = OpenSegment {
+            action: 0,
+            duration: 3,
+            remaining: 2,
+        };
+        assert!(check_segment(Some(open), 5, 0, &ctx(5, true, 2, 2)).is_err());
+        assert!(check_segment(Some(open), 5, 1, &ctx(5, false, 1, 3)).is_err());
+        assert!(check_segment(Some(open), 5, 0, &ctx(5, false, 0, 3)).is_err());
+        assert!(check_segment(None, 5, 0, &ctx(5, false, 1, 3)).is_err());
+        assert!(check_segment(None, 5, 0, &ctx(5, true, 2, 3)).is_err());
+    }
+}
