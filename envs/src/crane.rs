@@ -392,15 +392,11 @@ impl Environment for Crane {
                 "step called after the episode ended; call reset first".into(),
             ));
         }
-        let action = match action {
-            Action::Discrete(a) if *a == GRASP || *a == SCATTER => *a,
-            other => {
-                return Err(EnvError::BadAction {
-                    action: other.to_string(),
-                    message: "the crane takes Discrete(0) (grasp) or Discrete(1) (scatter)".into(),
-                })
-            }
-        };
+        let action = crate::checks::discrete_action(
+            action,
+            2,
+            "Discrete(0) (grasp) or Discrete(1) (scatter)",
+        )?;
         let mut segment = self.enter_segment(action, ctx)?;
         segment.ticks_run += 1;
         self.ticks += 1;

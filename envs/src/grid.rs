@@ -514,15 +514,8 @@ impl Environment for GridBeacon {
                 "step called after the episode ended; call reset first".into(),
             ));
         }
-        let dir = match action {
-            Action::Discrete(a) if *a < 4 => *a,
-            other => {
-                return Err(EnvError::BadAction {
-                    action: other.to_string(),
-                    message: "the grid takes Discrete(0..4): north, east, south, west".into(),
-                })
-            }
-        };
+        let dir =
+            crate::checks::discrete_action(action, 4, "Discrete(0..4): north, east, south, west")?;
         let segment = self.enter_segment(dir, ctx)?;
         self.ticks += 1;
         let before = self.distance();

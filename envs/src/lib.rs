@@ -16,6 +16,7 @@
 #![warn(missing_docs)]
 
 pub mod bucket;
+pub mod checks;
 pub mod classic;
 pub mod crane;
 pub mod grid;

@@ -2,6 +2,7 @@
 //! clock (Gymnasium's `TimeLimit`), and the few numerical primitives whose rounding must
 //! follow Python's and numpy's to reproduce Gymnasium's trajectories bit for bit.
 
+pub(crate) use crate::checks::discrete_action;
 use gpstps_core::{Action, EnvError};
 use rand::rngs::StdRng;
 use rand::RngExt;
@@ -29,18 +30,6 @@ pub(crate) fn check_finite(field: &str, value: f64) -> Result<(), EnvError> {
         Ok(())
     } else {
         Err(bad(field, format!("is {value}; must be finite")))
-    }
-}
-
-/// The index of a discrete action in `0..n`, or a [`EnvError::BadAction`] naming `what` the
-/// environment takes.
-pub(crate) fn discrete_action(action: &Action, n: usize, what: &str) -> Result<usize, EnvError> {
-    match action {
-        Action::Discrete(i) if *i < n => Ok(*i),
-        other => Err(EnvError::BadAction {
-            action: other.to_string(),
-            message: format!("this environment takes {what}"),
-        }),
     }
 }
 
