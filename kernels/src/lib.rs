@@ -90,6 +90,20 @@ pub trait Kernel: Send + Sync + Debug {
         x2: ArrayView2<f64>,
         dk: ArrayView2<f64>,
     ) -> Result<Array2<f64>, KernelError>;
+    /// [`Kernel::param_vjp`] and [`Kernel::input_vjp`] in one pass over the pairs. `values`
+    /// is `K(x1, x2)` as computed by [`Kernel::matrix_into`] for the same inputs, which lets
+    /// a kernel reuse it (the stationary kernels here then evaluate no exponential: this is
+    /// the sparse GP's hot path). The default calls the two separately and ignores `values`.
+    fn fused_vjp(
+        &self,
+        x1: ArrayView2<f64>,
+        x2: ArrayView2<f64>,
+        values: ArrayView2<f64>,
+        dk: ArrayView2<f64>,
+    ) -> Result<(Vec<f64>, Array2<f64>), KernelError> {
+        let _ = values;
+        Ok((self.param_vjp(x1, x2, dk)?, self.input_vjp(x1, x2, dk)?))
+    }
     /// Boxed clone (makes `Box<dyn Kernel>` cloneable).
     fn clone_box(&self) -> Box<dyn Kernel>;
 }
@@ -104,6 +118,7 @@ impl Clone for Box<dyn Kernel> {
 pub(crate) mod testutil {
     //! Shared checks run on every kernel.
     use super::*;
+    use ndarray::ShapeBuilder;
 
     /// Deterministic pseudo-random points in `[-1.5, 1.5]^d`.
     pub fn points(n: usize, d: usize, seed: u64) -> Array2<f64> {
@@ -190,6 +205,49 @@ pub(crate) mod testutil {
                 assert_close(gx[[i, c]], (fp - fm) / (2.0 * h), &format!("x1[{i},{c}]"));
             }
         }
+        // The fused VJP (reusing K's values) agrees with the two separate ones.
+        let values = k.matrix(x1.view(), x2.view()).unwrap();
+        let (fg, fgx) = k
+            .fused_vjp(x1.view(), x2.view(), values.view(), dk.view())
+            .unwrap();
+        for p in 0..theta.len() {
+            assert!(
+                (fg[p] - g[p]).abs() <= 1e-12 * g[p].abs().max(1.0),
+                "fused param {p}"
+            );
+        }
+        for (a, b) in fgx.iter().zip(gx.iter()) {
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+                "fused input: {a} vs {b}"
+            );
+        }
+        assert!(k
+            .fused_vjp(x1.view(), x2.view(), values.t(), dk.view())
+            .is_err());
+        // Column-major values and dk (the sparse GP's layout) take the fast path.
+        let mut values_f = Array2::zeros(values.raw_dim().f());
+        k.matrix_into(x1.view(), x2.view(), values_f.view_mut())
+            .unwrap();
+        assert_eq!(values_f, values, "column-major matrix_into");
+        let mut dk_f = Array2::zeros(dk.raw_dim().f());
+        dk_f.assign(&dk);
+        let (cg, cgx) = k
+            .fused_vjp(x1.view(), x2.view(), values_f.view(), dk_f.view())
+            .unwrap();
+        for p in 0..theta.len() {
+            assert!(
+                (cg[p] - g[p]).abs() <= 1e-12 * g[p].abs().max(1.0),
+                "fused-f param {p}"
+            );
+        }
+        for (a, b) in cgx.iter().zip(gx.iter()) {
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+                "fused-f input: {a} vs {b}"
+            );
+        }
+
         // Inputs, second argument (swapped call, transposed dk).
         let dkt = dk.t().to_owned();
         let gx2 = k.input_vjp(x2.view(), x1.view(), dkt.view()).unwrap();

@@ -49,6 +49,12 @@ impl Profile for Matern52Profile {
         let a = 1.0 + SQRT5 * r;
         ((a + 5.0 / 3.0 * s) * e, -5.0 / 6.0 * a * e)
     }
+    #[inline]
+    fn deriv_from_value(s: f64, g: f64) -> f64 {
+        // g' = -5/6 a e and g = (a + 5/3 s) e, so g' = -5/6 a g / (a + 5/3 s) (denominator >= 1).
+        let a = 1.0 + SQRT5 * s.max(0.0).sqrt();
+        -5.0 / 6.0 * a * g / (a + 5.0 / 3.0 * s)
+    }
 }
 
 impl_stationary_kernel!(Matern52Ard, Matern52Profile, "matern52_ard");

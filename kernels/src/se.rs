@@ -42,6 +42,10 @@ impl Profile for SeProfile {
         let e = (-0.5 * s).exp();
         (e, -0.5 * e)
     }
+    #[inline]
+    fn deriv_from_value(_s: f64, g: f64) -> f64 {
+        -0.5 * g
+    }
 }
 
 impl_stationary_kernel!(SquaredExponentialArd, SeProfile, "se_ard");

@@ -14,6 +14,8 @@ pub(crate) trait Profile {
     fn value(s: f64) -> f64;
     /// `(g(s), dg/ds)` (unit variance).
     fn value_and_deriv(s: f64) -> (f64, f64);
+    /// `dg/ds` given `s` and `g(s)` already known, without transcendental functions.
+    fn deriv_from_value(s: f64, g: f64) -> f64;
 }
 
 /// Serialised form of every stationary ARD kernel: raw (positive) values.
@@ -187,6 +189,27 @@ impl Stationary {
         self.check_inputs(&x1, &x2)?;
         check_dim("output rows", x1.nrows(), out.nrows())?;
         check_dim("output columns", x2.nrows(), out.ncols())?;
+        let dim = self.input_dim();
+        let n1 = x1.nrows();
+        if let (Some(x1s), Some(x2s), Some(outs)) = (
+            x1.as_slice(),
+            x2.as_slice(),
+            out.view_mut().reversed_axes().into_slice(),
+        ) {
+            // Column-major output (the sparse GP's K_mn): fill column by column.
+            for (b, col) in x2s.chunks_exact(dim).zip(outs.chunks_exact_mut(n1)) {
+                for (a, o) in x1s.chunks_exact(dim).zip(col) {
+                    let s: f64 = a
+                        .iter()
+                        .zip(b)
+                        .zip(&self.inv_l2)
+                        .map(|((ad, bd), il)| (ad - bd) * (ad - bd) * il)
+                        .sum();
+                    *o = self.variance * P::value(s);
+                }
+            }
+            return Ok(());
+        }
         for (i, a) in x1.rows().into_iter().enumerate() {
             for (j, b) in x2.rows().into_iter().enumerate() {
                 out[[i, j]] = self.variance * P::value(self.sq_dist(a, b));
@@ -271,6 +294,99 @@ impl Stationary {
             }
         }
         Ok(out)
+    }
+
+    pub fn fused_vjp<P: Profile>(
+        &self,
+        x1: ArrayView2<f64>,
+        x2: ArrayView2<f64>,
+        values: ArrayView2<f64>,
+        dk: ArrayView2<f64>,
+    ) -> Result<(Vec<f64>, Array2<f64>), KernelError> {
+        self.check_inputs(&x1, &x2)?;
+        check_dim("dk rows", x1.nrows(), dk.nrows())?;
+        check_dim("dk columns", x2.nrows(), dk.ncols())?;
+        check_dim("values rows", x1.nrows(), values.nrows())?;
+        check_dim("values columns", x2.nrows(), values.ncols())?;
+        let dim = self.input_dim();
+        let mut g = vec![0.0; 1 + dim];
+        let mut gx = Array2::zeros((x1.nrows(), dim));
+        let v = self.variance;
+        let mut diff = vec![0.0; dim];
+        if let (Some(x1s), Some(x2s), Some(vs), Some(dks)) = (
+            x1.as_slice(),
+            x2.as_slice(),
+            values.t().as_slice(),
+            dk.t().as_slice(),
+        ) {
+            // The sparse GP's case: row-major inputs, column-major K_mn and dF/dK_mn, so
+            // each data point's column is contiguous. Slices, no index checks; the
+            // x1 gradient (M x D) stays in cache.
+            let n1 = x1.nrows();
+            let gxs = gx
+                .as_slice_mut()
+                .expect("a freshly allocated array is contiguous");
+            for ((b, vcol), dkcol) in x2s
+                .chunks_exact(dim)
+                .zip(vs.chunks_exact(n1))
+                .zip(dks.chunks_exact(n1))
+            {
+                for (((a, row), &k), &w) in x1s
+                    .chunks_exact(dim)
+                    .zip(gxs.chunks_exact_mut(dim))
+                    .zip(vcol)
+                    .zip(dkcol)
+                {
+                    if w == 0.0 {
+                        continue;
+                    }
+                    let mut s = 0.0;
+                    for (((e, &ad), &bd), &il) in diff.iter_mut().zip(a).zip(b).zip(&self.inv_l2) {
+                        *e = ad - bd;
+                        s += *e * *e * il;
+                    }
+                    let c = 2.0 * w * v * P::deriv_from_value(s, k / v);
+                    g[0] += w * k;
+                    for (((gd, r), &e), &il) in g[1..]
+                        .iter_mut()
+                        .zip(row.iter_mut())
+                        .zip(&diff)
+                        .zip(&self.inv_l2)
+                    {
+                        let t = c * e * il;
+                        *gd -= t * e;
+                        *r += t;
+                    }
+                }
+            }
+            return Ok((g, gx));
+        }
+        for (i, a) in x1.rows().into_iter().enumerate() {
+            let mut row = gx.row_mut(i);
+            for (j, b) in x2.rows().into_iter().enumerate() {
+                let w = dk[[i, j]];
+                if w == 0.0 {
+                    continue;
+                }
+                let mut s = 0.0;
+                for d in 0..dim {
+                    let e = a[d] - b[d];
+                    diff[d] = e;
+                    s += e * e * self.inv_l2[d];
+                }
+                let k = values[[i, j]];
+                // The same terms as param_vjp and input_vjp, with g(s) = k / v.
+                let dval = P::deriv_from_value(s, k / v);
+                g[0] += w * k;
+                let c = 2.0 * w * v * dval;
+                for d in 0..dim {
+                    let t = c * diff[d] * self.inv_l2[d];
+                    g[1 + d] -= t * diff[d];
+                    row[d] += t;
+                }
+            }
+        }
+        Ok((g, gx))
     }
 }
 
@@ -373,6 +489,15 @@ macro_rules! impl_stationary_kernel {
                 dk: ndarray::ArrayView2<f64>,
             ) -> Result<ndarray::Array2<f64>, crate::KernelError> {
                 self.core.input_vjp::<$profile>(x1, x2, dk)
+            }
+            fn fused_vjp(
+                &self,
+                x1: ndarray::ArrayView2<f64>,
+                x2: ndarray::ArrayView2<f64>,
+                values: ndarray::ArrayView2<f64>,
+                dk: ndarray::ArrayView2<f64>,
+            ) -> Result<(Vec<f64>, ndarray::Array2<f64>), crate::KernelError> {
+                self.core.fused_vjp::<$profile>(x1, x2, values, dk)
             }
             fn clone_box(&self) -> Box<dyn crate::Kernel> {
                 Box::new(self.clone())

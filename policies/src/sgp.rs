@@ -749,7 +749,7 @@ impl SparseGp {
         let du = ws.a.view();
 
         // Kernel parameters.
-        let mut gk = self.kernel.param_vjp(z, x, du)?;
+        let (mut gk, mut gz) = self.kernel.fused_vjp(z, x, ws.kmn.view(), du)?;
         let gkk = self.kernel.param_vjp(z, z, dk.view())?;
         let ddiag = f.p.mapv(|p| -0.5 * p);
         let gkd = self.kernel.diag_param_vjp(x, ddiag.view())?;
@@ -758,7 +758,6 @@ impl SparseGp {
         }
 
         // Pseudo-inputs: through K_mn (first argument) and K_mm (both arguments).
-        let mut gz = self.kernel.input_vjp(z, x, du)?;
         gz += &self.kernel.input_vjp(z, z, dk.view())?;
         gz += &self.kernel.input_vjp(z, z, dk.t())?;
 
