@@ -39,6 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 tau_max: 6,
                 max_ticks: 1000,
                 mode: EpisodeMode::Stochastic,
+                episodes_per_start: cfg.episodes_per_start,
             };
             let batch = run_batch(cfg.env.as_ref(), &agent, &spec)?;
             learner.update(&mut agent, &batch, it)?;
@@ -51,6 +52,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     tau_max: 6,
                     max_ticks: 1000,
                     mode: EpisodeMode::Greedy,
+                    episodes_per_start: 1,
                 };
                 line.push(format!(
                     "{:.2}",

@@ -8,11 +8,20 @@
 //! policies, the weighted collapsed sparse-GP bound by L-BFGS, warm-started from
 //! the previous iteration. The lower bound on log J separates into one term per
 //! policy, so the two fits are independent.
+//!
+//! With `group_by_start`, episodes are weighted only against the episodes that
+//! share their start (the experiment's `episodes_per_start`): each group of
+//! equal reset seeds gets its own transform, normalised to mean 1 within the
+//! group. Where the return depends more on the start than on the policy (a
+//! pendulum that starts upright or hanging), global weights go to the lucky
+//! starts; per-start weights compare like with like. This maximises
+//! E_start[log J(start)] instead of log E_start[J(start)], the group-relative
+//! weighting of GRPO applied to the paper's bound.
 
 use gpstps_core::episode::decision_data;
-use gpstps_core::{Agent, Episode, LearnError, LearnReport, Learner, ReturnTransform};
+use gpstps_core::{Agent, Episode, LearnError, LearnReport, Learner, ReturnTransform, Weights};
 use serde::{Deserialize, Serialize};
-use std::collections::VecDeque;
+use std::collections::{BTreeMap, VecDeque};
 
 fn yes() -> bool {
     true
@@ -31,6 +40,10 @@ pub struct VariationalLearner {
     /// Earlier batches kept and learned from again (0: the current batch only).
     #[serde(default)]
     pub replay_batches: usize,
+    /// Weight each episode against the episodes that share its start (see the
+    /// module docs); needs `episodes_per_start >= 2` in the experiment.
+    #[serde(default)]
+    pub group_by_start: bool,
     /// Fit the action policy (off: an ablation that learns durations only).
     #[serde(default = "yes")]
     pub fit_action: bool,
@@ -46,6 +59,7 @@ impl Default for VariationalLearner {
         VariationalLearner {
             transform: ReturnTransform::default(),
             replay_batches: 0,
+            group_by_start: false,
             fit_action: true,
             fit_duration: true,
             buffer: VecDeque::new(),
@@ -81,7 +95,12 @@ impl Learner for VariationalLearner {
         }
         let episodes: Vec<&Episode> = self.buffer.iter().flatten().collect();
         let returns: Vec<f64> = episodes.iter().map(|e| e.episode_return).collect();
-        let weights = self.transform.weights(&returns)?;
+        let weights = if self.group_by_start {
+            let starts: Vec<u64> = episodes.iter().map(|e| e.reset_seed).collect();
+            grouped_weights(&self.transform, &returns, &starts)?
+        } else {
+            self.transform.weights(&returns)?
+        };
         let data = decision_data(&episodes, &weights.values);
         if data.is_empty() {
             return Err(LearnError::BadBatch("the batch has no decisions".into()));
@@ -104,5 +123,74 @@ impl Learner for VariationalLearner {
 
     fn clone_box(&self) -> Box<dyn Learner> {
         Box::new(self.clone())
+    }
+}
+
+/// `transform` applied within each group of equal `starts`, every group
+/// normalised to mean 1 (so the weights have mean 1 overall). The reported
+/// temperature is the mean over groups that have one.
+fn grouped_weights(
+    transform: &ReturnTransform,
+    returns: &[f64],
+    starts: &[u64],
+) -> Result<Weights, LearnError> {
+    let mut groups: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
+    for (i, &s) in starts.iter().enumerate() {
+        groups.entry(s).or_default().push(i);
+    }
+    if groups.values().all(|g| g.len() < 2) {
+        return Err(LearnError::BadConfig {
+            field: "group_by_start".into(),
+            message: "no two episodes share a start; set episodes_per_start >= 2 in the experiment"
+                .into(),
+        });
+    }
+    let mut values = vec![0.0; returns.len()];
+    let mut temperatures = Vec::new();
+    for members in groups.values() {
+        let group_returns: Vec<f64> = members.iter().map(|&i| returns[i]).collect();
+        let w = transform.weights(&group_returns)?;
+        for (&i, v) in members.iter().zip(w.values) {
+            values[i] = v;
+        }
+        temperatures.extend(w.temperature);
+    }
+    let temperature = (!temperatures.is_empty())
+        .then(|| temperatures.iter().sum::<f64>() / temperatures.len() as f64);
+    Ok(Weights {
+        values,
+        temperature,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grouped_weights_compare_within_starts_only() {
+        let transform = ReturnTransform::ShiftMin;
+        // Start 7 has returns 0 and 2, start 3 has -100 and -90: each group's
+        // better episode takes all of its group's weight, whatever the other group's scale.
+        let returns = [0.0, -100.0, 2.0, -90.0];
+        let starts = [7, 3, 7, 3];
+        let w = grouped_weights(&transform, &returns, &starts).unwrap();
+        assert_eq!(w.values, vec![0.0, 0.0, 2.0, 2.0]);
+        // Globally, the better start-3 episode would get little: (-90 + 100) / mean.
+        let global = transform.weights(&returns).unwrap();
+        assert!((global.values[3] - 10.0 / 53.0).abs() < 1e-12);
+        // REPS within groups: mean 1 in each group.
+        let reps = ReturnTransform::Reps { epsilon: 0.5 };
+        let w = grouped_weights(&reps, &returns, &starts).unwrap();
+        assert!((w.values[0] + w.values[2] - 2.0).abs() < 1e-12);
+        assert!((w.values[1] + w.values[3] - 2.0).abs() < 1e-12);
+        assert!(w.values[2] > w.values[0] && w.values[3] > w.values[1]);
+        assert!(w.temperature.is_some());
+    }
+
+    #[test]
+    fn grouped_weights_need_shared_starts() {
+        let err = grouped_weights(&ReturnTransform::ShiftMin, &[1.0, 2.0], &[1, 2]).unwrap_err();
+        assert!(err.to_string().contains("episodes_per_start"), "{err}");
     }
 }

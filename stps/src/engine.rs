@@ -38,11 +38,31 @@ pub fn run_episode(
     rng: &mut StpsRng,
     episode: usize,
 ) -> Result<Episode, EngineError> {
+    let reset_seed = derive_seed(rng.next_u64(), &[purpose::ENV]);
+    run_episode_from(
+        env, agent, tau_max, max_ticks, mode, reset_seed, rng, episode,
+    )
+}
+
+/// [`run_episode`] with the environment reset from `reset_seed` instead of a
+/// seed drawn from `rng`; `rng` then drives only the policies. Episodes with
+/// the same `reset_seed` share their start (and, for stochastic tasks, the
+/// environment's noise stream), whatever the policies do.
+#[allow(clippy::too_many_arguments)]
+pub fn run_episode_from(
+    env: &mut dyn Environment,
+    agent: &Agent,
+    tau_max: u32,
+    max_ticks: usize,
+    mode: EpisodeMode,
+    reset_seed: u64,
+    rng: &mut StpsRng,
+    episode: usize,
+) -> Result<Episode, EngineError> {
     if tau_max == 0 {
         return Err(EngineError::Config("tau_max must be at least 1".into()));
     }
-    let env_seed = derive_seed(rng.next_u64(), &[purpose::ENV]);
-    let mut observation = env.reset(env_seed);
+    let mut observation = env.reset(reset_seed);
     check_observation(&observation, episode, 0)?;
     let mut ticks = Vec::new();
     let mut decisions = Vec::new();
@@ -128,6 +148,7 @@ pub fn run_episode(
         terminated,
         truncated,
         final_observation: observation,
+        reset_seed,
     })
 }
 
@@ -160,13 +181,19 @@ pub struct BatchSpec {
     pub max_ticks: usize,
     /// Sampled or greedy decisions.
     pub mode: EpisodeMode,
+    /// Consecutive episodes that share a start: episodes `i` with the same
+    /// `i / episodes_per_start` are reset from the same seed. 1 (or 0): every
+    /// episode has its own start.
+    pub episodes_per_start: usize,
 }
 
 /// Run a batch of episodes in parallel (rayon).
 ///
 /// Episode `i` uses its own stream derived from `(seed, iteration, i, purpose)`
 /// and its own environment built from `spec`, so the batch is identical
-/// whatever the thread count. Episodes are returned in index order.
+/// whatever the thread count. Episodes are returned in index order. With
+/// `episodes_per_start = G > 1`, the reset seed of episode `i` is derived from
+/// `(seed, iteration, i / G, purpose)` instead, so each group of `G` shares a start.
 pub fn run_batch(
     spec: &dyn EnvSpec,
     agent: &Agent,
@@ -181,12 +208,24 @@ pub fn run_batch(
                 source,
             })?;
             let mut rng = stream_rng(batch.seed, &[batch.iteration, i as u64, batch.purpose]);
-            run_episode(
+            // Drawn in both cases so that the policies' stream is the same.
+            let own_start = derive_seed(rng.next_u64(), &[purpose::ENV]);
+            let reset_seed = if batch.episodes_per_start > 1 {
+                let group = (i / batch.episodes_per_start) as u64;
+                derive_seed(
+                    batch.seed,
+                    &[batch.iteration, group, batch.purpose, purpose::ENV],
+                )
+            } else {
+                own_start
+            };
+            run_episode_from(
                 env.as_mut(),
                 agent,
                 batch.tau_max,
                 batch.max_ticks,
                 batch.mode,
+                reset_seed,
                 &mut rng,
                 i,
             )

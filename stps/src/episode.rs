@@ -48,6 +48,9 @@ pub struct Episode {
     pub truncated: bool,
     /// Observation after the last tick.
     pub final_observation: Vec<f64>,
+    /// Seed the environment was reset from: episodes with equal seeds share their start.
+    #[serde(default)]
+    pub reset_seed: u64,
 }
 
 impl Episode {

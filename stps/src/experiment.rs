@@ -117,6 +117,9 @@ fn default_eval() -> usize {
 fn default_seeds() -> usize {
     10
 }
+fn one() -> usize {
+    1
+}
 fn default_max_ticks() -> usize {
     100_000
 }
@@ -137,6 +140,12 @@ pub struct ExperimentConfig {
     pub iterations: usize,
     /// Episodes sampled per iteration.
     pub episodes_per_iteration: usize,
+    /// Consecutive training episodes that share a start (reset seed), so that a
+    /// learner can compare episodes from the same start (`group_by_start` of the
+    /// `variational` learner). 1: every episode has its own start. Evaluation
+    /// episodes always have their own starts.
+    #[serde(default = "one")]
+    pub episodes_per_start: usize,
     /// Episodes per final evaluation (each of stochastic and greedy).
     #[serde(default = "default_eval")]
     pub eval_episodes: usize,
@@ -191,6 +200,12 @@ impl ExperimentConfig {
         }
         if self.episodes_per_iteration == 0 {
             return bad("episodes_per_iteration", "must be at least 1");
+        }
+        if self.episodes_per_start == 0 || self.episodes_per_start > self.episodes_per_iteration {
+            return bad(
+                "episodes_per_start",
+                "must be between 1 and episodes_per_iteration",
+            );
         }
         if self.seeds == 0 {
             return bad("seeds", "must be at least 1");
@@ -472,6 +487,11 @@ pub fn run_one(
         tau_max: cfg.tau_max,
         max_ticks: cfg.max_ticks,
         mode,
+        episodes_per_start: if purpose == purpose::TRAIN {
+            cfg.episodes_per_start
+        } else {
+            1
+        },
     };
     let mut curve = Vec::with_capacity(cfg.iterations);
     let mut last_report = None;

@@ -20,11 +20,11 @@ pub mod rng;
 pub mod simple;
 pub mod weights;
 
-pub use engine::{run_batch, run_episode, EpisodeMode};
+pub use engine::{run_batch, run_episode, run_episode_from, EpisodeMode};
 pub use env::{Action, ActionSpace, EnvSpec, Environment, Step, TickContext};
 pub use episode::{Decision, Episode, Tick};
 pub use error::{EngineError, EnvError, LearnError, PolicyError};
 pub use learner::{Agent, LearnReport, Learner};
 pub use policy::{DecisionData, DurationInput, DurationPolicy, FitReport, Policy, TaskInfo};
 pub use rng::{derive_seed, stream_rng, StpsRng};
-pub use weights::ReturnTransform;
+pub use weights::{ReturnTransform, Weights};

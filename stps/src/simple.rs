@@ -341,6 +341,7 @@ mod tests {
             tau_max: 6,
             max_ticks: 1000,
             mode: EpisodeMode::Stochastic,
+            episodes_per_start: 1,
         };
         let on = |threads: usize| {
             rayon::ThreadPoolBuilder::new()
@@ -354,6 +355,37 @@ mod tests {
         assert_eq!(one, two);
         // Episodes differ from each other (streams are not shared).
         assert_ne!(one[0].decisions, one[1].decisions);
+    }
+
+    #[test]
+    fn episodes_per_start_groups_reset_seeds_and_keeps_policy_streams() {
+        let agent = agent();
+        let spec = counter(0, 20);
+        let batch = |episodes_per_start| BatchSpec {
+            seed: 9,
+            iteration: 1,
+            purpose: 1,
+            episodes: 7,
+            tau_max: 6,
+            max_ticks: 1000,
+            mode: EpisodeMode::Stochastic,
+            episodes_per_start,
+        };
+        let own = run_batch(&spec, &agent, &batch(1)).unwrap();
+        let grouped = run_batch(&spec, &agent, &batch(3)).unwrap();
+        let seeds: Vec<u64> = grouped.iter().map(|e| e.reset_seed).collect();
+        assert!(seeds[0] == seeds[1] && seeds[1] == seeds[2]);
+        assert!(seeds[3] == seeds[4] && seeds[4] == seeds[5]);
+        assert!(seeds[2] != seeds[3] && seeds[5] != seeds[6]);
+        let own_seeds: Vec<u64> = own.iter().map(|e| e.reset_seed).collect();
+        let distinct: std::collections::BTreeSet<u64> = own_seeds.iter().copied().collect();
+        assert_eq!(distinct.len(), 7, "own starts are all different");
+        // The policies' draws do not depend on the grouping (the counter's
+        // observations do not depend on the reset seed).
+        for (a, b) in own.iter().zip(&grouped) {
+            assert_eq!(a.decisions, b.decisions);
+        }
+        assert_ne!(grouped[0].decisions, grouped[1].decisions);
     }
 
     #[test]
@@ -371,6 +403,7 @@ mod tests {
             tau_max: 6,
             max_ticks: 100,
             mode: EpisodeMode::Greedy,
+            episodes_per_start: 1,
         };
         let err = run_batch(&spec, &agent, &batch).unwrap_err();
         assert!(
