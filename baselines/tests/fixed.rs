@@ -65,3 +65,42 @@ fn typetag_config_round_trip() {
     )
     .is_err());
 }
+
+const FIXED_SWEEP: &str = r#"
+iterations = 1
+episodes_per_iteration = 2
+tau_max = 4
+fixed_durations = [1, 4]
+[env]
+type = "counter"
+actions = 2
+truncate_after = 5
+[[methods]]
+name = "learned"
+action = { type = "uniform_action" }
+duration = { type = "uniform_duration" }
+learner = { type = "none" }
+"#;
+
+#[test]
+fn fixed_durations_expand_into_fixed_methods() {
+    let cfg = gpstps_core::experiment::ExperimentConfig::from_toml(FIXED_SWEEP).expect("valid");
+    let names: Vec<&str> = cfg.methods.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["learned", "fixed-d1", "fixed-d4"]);
+    assert!(cfg.fixed_durations.is_empty());
+    let a = Action::Discrete(0);
+    assert_eq!(cfg.methods[2].duration.mode(&[0.0], &a), 4);
+    assert_eq!(cfg.methods[1].duration.mode(&[0.0], &a), 1);
+    // The copies keep the first method's action policy and learner.
+    assert_eq!(
+        cfg.methods[1].action.mode(&[0.0]),
+        cfg.methods[0].action.mode(&[0.0])
+    );
+
+    let bad = FIXED_SWEEP.replace("[1, 4]", "[1, 5]");
+    let err = gpstps_core::experiment::ExperimentConfig::from_toml(&bad).unwrap_err();
+    assert!(err.to_string().contains("fixed_durations[1]"), "{err}");
+    let clash = FIXED_SWEEP.replace("name = \"learned\"", "name = \"fixed-d1\"");
+    let err = gpstps_core::experiment::ExperimentConfig::from_toml(&clash).unwrap_err();
+    assert!(err.to_string().contains("used twice"), "{err}");
+}

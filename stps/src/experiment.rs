@@ -163,6 +163,12 @@ pub struct ExperimentConfig {
     pub policy_grid: Option<PolicyGrid>,
     /// The methods to compare.
     pub methods: Vec<MethodConfig>,
+    /// Also run the first method with each of these fixed durations, as methods
+    /// `fixed-d<d>` (its action policy and learner, the `fixed` duration policy of
+    /// gpstps-baselines): the paper's GPPS comparison in one line. Expanded by
+    /// [`ExperimentConfig::from_toml`] (or [`ExperimentConfig::expand_fixed_durations`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fixed_durations: Vec<u32>,
 }
 
 impl ExperimentConfig {
@@ -180,8 +186,48 @@ impl ExperimentConfig {
                 ExperimentError::Config(format!("field `{path}`: {inner}"))
             }
         })?;
+        let mut cfg = cfg;
+        cfg.expand_fixed_durations()?;
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// Turn `fixed_durations` into methods `fixed-d<d>` (copies of the first method
+    /// with `{ type = "fixed", duration = d }`) and empty the list.
+    pub fn expand_fixed_durations(&mut self) -> Result<(), ExperimentError> {
+        if self.fixed_durations.is_empty() {
+            return Ok(());
+        }
+        let Some(first) = self.methods.first() else {
+            return Err(ExperimentError::Config(
+                "field `fixed_durations`: needs a method to copy (the first of `methods`)".into(),
+            ));
+        };
+        let mut added = Vec::new();
+        for (i, &d) in self.fixed_durations.iter().enumerate() {
+            if d == 0 || d > self.tau_max {
+                return Err(ExperimentError::Config(format!(
+                    "field `fixed_durations[{i}]`: must be in 1..={} (tau_max), got {d}",
+                    self.tau_max
+                )));
+            }
+            // Built by name through the registry: the core knows no concrete policy.
+            let table = format!("type = \"fixed\"\nduration = {d}\n");
+            let duration: Box<dyn DurationPolicy> = toml::from_str(&table).map_err(|e| {
+                ExperimentError::Config(format!(
+                    "field `fixed_durations`: the `fixed` duration policy is not available ({e})"
+                ))
+            })?;
+            added.push(MethodConfig {
+                name: format!("fixed-d{d}"),
+                action: first.action.clone(),
+                duration,
+                learner: first.learner.clone(),
+            });
+        }
+        self.methods.extend(added);
+        self.fixed_durations.clear();
+        Ok(())
     }
 
     /// Check everything that can be checked before a run: schedule, names,
@@ -571,4 +617,57 @@ pub fn tabulate(agent: &Agent, states: &[f64]) -> Vec<PolicyRow> {
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CONFIG: &str = r#"
+iterations = 1
+episodes_per_iteration = 4
+tau_max = 3
+[env]
+type = "counter"
+truncate_after = 5
+[[methods]]
+name = "m"
+action = { type = "uniform_action" }
+duration = { type = "uniform_duration" }
+learner = { type = "none" }
+"#;
+
+    #[test]
+    fn episodes_per_start_is_checked() {
+        let cfg = ExperimentConfig::from_toml(CONFIG).unwrap();
+        assert_eq!(cfg.episodes_per_start, 1);
+        let ok = CONFIG.replace("tau_max = 3", "tau_max = 3\nepisodes_per_start = 4");
+        assert_eq!(
+            ExperimentConfig::from_toml(&ok).unwrap().episodes_per_start,
+            4
+        );
+        for bad in ["0", "5"] {
+            let text = CONFIG.replace(
+                "tau_max = 3",
+                &format!("tau_max = 3\nepisodes_per_start = {bad}"),
+            );
+            let err = ExperimentConfig::from_toml(&text).unwrap_err();
+            assert!(err.to_string().contains("episodes_per_start"), "{err}");
+        }
+    }
+
+    #[test]
+    fn fixed_durations_need_the_fixed_policy_registered() {
+        // The core alone does not link gpstps-baselines, where `fixed` lives.
+        let text = CONFIG.replace("tau_max = 3", "tau_max = 3\nfixed_durations = [2]");
+        let err = ExperimentConfig::from_toml(&text).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("`fixed` duration policy is not available"),
+            "{err}"
+        );
+        let text = CONFIG.replace("tau_max = 3", "tau_max = 3\nfixed_durations = [0]");
+        let err = ExperimentConfig::from_toml(&text).unwrap_err();
+        assert!(err.to_string().contains("fixed_durations[0]"), "{err}");
+    }
 }
