@@ -86,7 +86,7 @@ learner = { type = "none" }
 fn fixed_durations_expand_into_fixed_methods() {
     let cfg = gpstps_core::experiment::ExperimentConfig::from_toml(FIXED_SWEEP).expect("valid");
     let names: Vec<&str> = cfg.methods.iter().map(|m| m.name.as_str()).collect();
-    assert_eq!(names, ["learned", "fixed-d1", "fixed-d4"]);
+    assert_eq!(names, ["learned", "gpps-d1", "gpps-d4"]);
     assert!(cfg.fixed_durations.is_empty());
     let a = Action::Discrete(0);
     assert_eq!(cfg.methods[2].duration.mode(&[0.0], &a), 4);
@@ -100,7 +100,7 @@ fn fixed_durations_expand_into_fixed_methods() {
     let bad = FIXED_SWEEP.replace("[1, 4]", "[1, 5]");
     let err = gpstps_core::experiment::ExperimentConfig::from_toml(&bad).unwrap_err();
     assert!(err.to_string().contains("fixed_durations[1]"), "{err}");
-    let clash = FIXED_SWEEP.replace("name = \"learned\"", "name = \"fixed-d1\"");
+    let clash = FIXED_SWEEP.replace("name = \"learned\"", "name = \"gpps-d1\"");
     let err = gpstps_core::experiment::ExperimentConfig::from_toml(&clash).unwrap_err();
     assert!(err.to_string().contains("used twice"), "{err}");
 }

@@ -164,7 +164,7 @@ pub struct ExperimentConfig {
     /// The methods to compare.
     pub methods: Vec<MethodConfig>,
     /// Also run the first method with each of these fixed durations, as methods
-    /// `fixed-d<d>` (its action policy and learner, the `fixed` duration policy of
+    /// `gpps-d<d>` (its action policy and learner, the `fixed` duration policy of
     /// gpstps-baselines): the paper's GPPS comparison in one line. Expanded by
     /// [`ExperimentConfig::from_toml`] (or [`ExperimentConfig::expand_fixed_durations`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -192,7 +192,7 @@ impl ExperimentConfig {
         Ok(cfg)
     }
 
-    /// Turn `fixed_durations` into methods `fixed-d<d>` (copies of the first method
+    /// Turn `fixed_durations` into methods `gpps-d<d>` (copies of the first method
     /// with `{ type = "fixed", duration = d }`) and empty the list.
     pub fn expand_fixed_durations(&mut self) -> Result<(), ExperimentError> {
         if self.fixed_durations.is_empty() {
@@ -219,7 +219,7 @@ impl ExperimentConfig {
                 ))
             })?;
             added.push(MethodConfig {
-                name: format!("fixed-d{d}"),
+                name: format!("gpps-d{d}"),
                 action: first.action.clone(),
                 duration,
                 learner: first.learner.clone(),
