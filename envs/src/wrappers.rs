@@ -59,6 +59,41 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
+/// One line per wrapper `type` for listings such as `stps envs`: what it does to the inner
+/// task's observation and the settings it needs (a wrapper has no default settings, so it
+/// cannot be described by building it).
+pub const WRAPPERS: [(&str, &str); 4] = [
+    (
+        "observation_noise",
+        "wrapper: adds Gaussian noise std * N(0, 1) to each observation dimension; \
+         settings: std (a number, or one per dimension), inner (the wrapped [env] table)",
+    ),
+    (
+        "quantise",
+        "wrapper: rounds each observation dimension to a multiple of step (0 leaves it \
+         unchanged); settings: step (a number, or one per dimension), inner (the wrapped [env] \
+         table)",
+    ),
+    (
+        "drop_dims",
+        "wrapper: reports only the observation dimensions listed in keep, in that order; \
+         settings: keep (a list of dimension indices), inner (the wrapped [env] table)",
+    ),
+    (
+        "sample_and_hold",
+        "wrapper: a slow sensor, a fresh observation every `every` ticks and the last one \
+         repeated in between; settings: every (ticks, >= 1), inner (the wrapped [env] table)",
+    ),
+];
+
+/// The [`WRAPPERS`] line of wrapper `type` `name`, if `name` is a wrapper.
+pub fn wrapper_description(name: &str) -> Option<&'static str> {
+    WRAPPERS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, line)| *line)
+}
+
 /// Stream tag of `observation_noise`'s generator (see the module docs).
 pub const NOISE_STREAM: u64 = 0x6f62_735f_6e6f_6973;
 

@@ -214,7 +214,8 @@ pub fn check_segment(
             open.action
         )));
     }
-    if ctx.segment_duration != open.duration || ctx.remaining + 1 != open.remaining {
+    if ctx.segment_duration != open.duration || ctx.remaining.checked_add(1) != Some(open.remaining)
+    {
         return Err(EnvError::Other(format!(
             "tick {tick}: inconsistent tick context (remaining {}, segment_duration {}) \
              after remaining {} of a segment of {}",
@@ -267,6 +268,7 @@ mod tests {
         assert!(check_segment(Some(open), 5, 0, &ctx(5, true, 2, 2)).is_err());
         assert!(check_segment(Some(open), 5, 1, &ctx(5, false, 1, 3)).is_err());
         assert!(check_segment(Some(open), 5, 0, &ctx(5, false, 0, 3)).is_err());
+        assert!(check_segment(Some(open), 5, 0, &ctx(5, false, u32::MAX, 3)).is_err());
         assert!(check_segment(None, 5, 0, &ctx(5, false, 1, 3)).is_err());
         assert!(check_segment(None, 5, 0, &ctx(5, true, 2, 3)).is_err());
     }

@@ -29,8 +29,10 @@
 //! whether the velocity hit its bound. This port follows those rules exactly (a small
 //! model of numpy's scalar kinds), so its states are float32 values after every step,
 //! bit-identical to Gymnasium's; [`Environment::state`] and the observation return them
-//! widened to f64. [`Environment::set_state`] and [`Environment::reset`] give a float64
-//! state, like Gymnasium's `reset`.
+//! widened to f64. [`Environment::reset`] gives a float64 state, like Gymnasium's `reset`;
+//! [`Environment::set_state`] takes a state of float32 values (both entries exactly
+//! representable in float32, as every state after a step is) as Gymnasium's float32 state and
+//! any other as a float64 one, so that `set_state(state())` changes nothing.
 //!
 //! # Config
 //!
@@ -309,11 +311,13 @@ impl Environment for MountainCarContinuous {
         })
     }
 
-    /// Sets `[position, velocity]` (as a float64 state, like Gymnasium's `reset`); the step
-    /// count of the episode is kept.
+    /// Sets `[position, velocity]`; the step count of the episode is kept. A state of float32
+    /// values (what [`Environment::state`] reports after a step) is held as Gymnasium's
+    /// float32 state, any other as a float64 one (like Gymnasium's `reset`), so that
+    /// `set_state(state())` leaves the next steps unchanged.
     fn set_state(&mut self, state: &[f64]) -> Result<(), EnvError> {
         self.state = state_array(state, "position, velocity")?;
-        self.state_is_f32 = false;
+        self.state_is_f32 = self.state.iter().all(|&v| f64::from(v as f32) == v);
         Ok(())
     }
 
@@ -321,11 +325,14 @@ impl Environment for MountainCarContinuous {
         Some(self.state.to_vec())
     }
 
-    /// Gymnasium's observation box: `[-1.2, -0.07]` to `[0.6, 0.07]`.
+    /// Gymnasium's observation box: `[-1.2, -0.07]` to `[0.6, 0.07]` in float32, as the
+    /// observations are (float32 `-1.2` is just below `-1.2`, which the clipped position
+    /// reaches).
     fn observation_range(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        let f32_of = |v: f64| f64::from(v as f32);
         Some((
-            vec![MIN_POSITION, -MAX_SPEED],
-            vec![MAX_POSITION, MAX_SPEED],
+            vec![f32_of(MIN_POSITION), f32_of(-MAX_SPEED)],
+            vec![f32_of(MAX_POSITION), f32_of(MAX_SPEED)],
         ))
     }
 }
