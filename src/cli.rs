@@ -27,6 +27,10 @@ enum Command {
         /// Number of seeds (overrides the config's `seeds`).
         #[arg(long)]
         seeds: Option<usize>,
+        /// Run only this method of the config (repeat for several). Each (method, seed)
+        /// run is independent, so its results are the same as in a run of every method.
+        #[arg(long = "method", value_name = "NAME")]
+        methods: Vec<String>,
         /// Results folder (default: results/<config file stem>/).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -96,10 +100,11 @@ pub fn main() -> Result<ExitCode> {
         Command::Run {
             config,
             seeds,
+            methods,
             out,
             threads,
             quiet,
-        } => run_command(&config, seeds, out, threads, quiet),
+        } => run_command(&config, seeds, &methods, out, threads, quiet),
         Command::Reproduce {
             quick,
             out,
@@ -183,7 +188,9 @@ pub fn results_folders(dir: &Path) -> Result<Vec<PathBuf>> {
 }
 
 /// The environment types registered with `typetag`, with a one-line description
-/// (built from the type's default settings, when it has them).
+/// (built from the type's default settings, when it has them; for the weak-observation
+/// wrappers, which have none, what they do and the settings they need, from
+/// [`gpstps_envs::wrappers::WRAPPERS`]).
 ///
 /// typetag keeps its registry private; the list is read from the error it gives
 /// for an unknown type, which names every registered one, so it never goes stale.
@@ -206,7 +213,12 @@ pub fn registered_envs() -> Vec<(String, String)> {
             let json = serde_json::json!({ "type": name });
             let line = serde_json::from_value::<Box<dyn gpstps_core::EnvSpec>>(json)
                 .map(|spec| spec.describe())
-                .unwrap_or_else(|e| format!("(needs settings: {e})"));
+                .unwrap_or_else(
+                    |e| match gpstps_envs::wrappers::wrapper_description(&name) {
+                        Some(line) => line.to_string(),
+                        None => format!("(needs settings: {e})"),
+                    },
+                );
             (name, line)
         })
         .collect()
@@ -332,6 +344,7 @@ pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 fn run_command(
     config: &Path,
     seeds: Option<usize>,
+    methods: &[String],
     out: Option<PathBuf>,
     threads: Option<usize>,
     quiet: bool,
@@ -342,6 +355,16 @@ fn run_command(
             bail!("--seeds must be at least 1");
         }
         cfg.seeds = s;
+    }
+    if !methods.is_empty() {
+        let known: Vec<String> = cfg.methods.iter().map(|m| m.name.clone()).collect();
+        if let Some(missing) = methods.iter().find(|m| !known.contains(m)) {
+            bail!(
+                "--method {missing}: the config has no such method (it has: {})",
+                known.join(", ")
+            );
+        }
+        cfg.methods.retain(|m| methods.contains(&m.name));
     }
     let stem = config_stem(config);
     let name = cfg.name.clone().unwrap_or_else(|| stem.clone());

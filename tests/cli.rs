@@ -130,6 +130,43 @@ fn results_do_not_depend_on_the_thread_count() {
 }
 
 #[test]
+fn method_option_runs_only_the_named_methods_with_the_same_results() {
+    let dir = temp_dir("method");
+    let cfg = write(&dir, "small.toml", SMALL);
+    let run = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            cfg.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        stps().args(&args).output().unwrap()
+    };
+    let all = dir.join("all");
+    assert!(run(&all, &[]).status.success());
+    let only = dir.join("only");
+    assert!(run(&only, &["--method", "gpstps"]).status.success());
+    let rows = |p: &Path, method: &str| -> Vec<String> {
+        read(&p.join("eval.csv"))
+            .lines()
+            .filter(|l| l.starts_with(&format!("{method},")))
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(rows(&only, "gpstps"), rows(&all, "gpstps"));
+    assert!(rows(&only, "random").is_empty());
+    let output = run(&dir.join("bad"), &["--method", "gpstsp"]);
+    assert!(!output.status.success());
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        err.contains("gpstsp") && err.contains("gpstps, random"),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_fields_are_named() {
     let dir = temp_dir("bad");
     let cases = [
@@ -326,6 +363,16 @@ fn envs_lists_registered_tasks() {
         .expect("crane is listed");
     assert!(crane.contains("waste crane"), "{crane}");
     assert!(text.lines().any(|l| l.starts_with("counter ")));
+    // Wrappers have no default settings: their line says what they do and what they need.
+    let hold = text
+        .lines()
+        .find(|l| l.starts_with("sample_and_hold "))
+        .expect("sample_and_hold is listed");
+    assert!(
+        hold.contains("wrapper: a slow sensor") && hold.contains("settings: every"),
+        "{hold}"
+    );
+    assert!(!text.contains("needs settings"), "{text}");
 }
 
 #[test]
