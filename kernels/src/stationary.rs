@@ -158,14 +158,54 @@ impl Stationary {
         Ok(())
     }
 
+    /// The scaled squared distance `s` of two points (rows or slices).
     #[inline]
-    fn sq_dist(&self, a: ArrayView1<f64>, b: ArrayView1<f64>) -> f64 {
+    fn sq_dist<'a>(
+        &self,
+        a: impl IntoIterator<Item = &'a f64>,
+        b: impl IntoIterator<Item = &'a f64>,
+    ) -> f64 {
         let mut s = 0.0;
-        for ((&ai, &bi), &il) in a.iter().zip(b.iter()).zip(self.inv_l2.iter()) {
+        for ((&ai, &bi), &il) in a.into_iter().zip(b).zip(self.inv_l2.iter()) {
             let d = ai - bi;
             s += d * d * il;
         }
         s
+    }
+
+    /// One pair's share of [`Stationary::fused_vjp`]: writes `a - b` into `diff` and adds
+    /// `w dK/dtheta` to `g` and `w dK/da` to `row`, from `k = K(a, b)` (no exponential).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn add_pair_vjp<'a, P: Profile>(
+        &self,
+        a: impl IntoIterator<Item = &'a f64>,
+        b: impl IntoIterator<Item = &'a f64>,
+        k: f64,
+        w: f64,
+        diff: &mut [f64],
+        g: &mut [f64],
+        row: &mut [f64],
+    ) {
+        let mut s = 0.0;
+        for (((e, &ad), &bd), &il) in diff.iter_mut().zip(a).zip(b).zip(&self.inv_l2) {
+            *e = ad - bd;
+            s += *e * *e * il;
+        }
+        // The terms of param_vjp and input_vjp, with g(s) = k / v.
+        let v = self.variance;
+        let c = 2.0 * w * v * P::deriv_from_value(s, k / v);
+        g[0] += w * k;
+        for (((gd, r), &e), &il) in g[1..]
+            .iter_mut()
+            .zip(row.iter_mut())
+            .zip(diff.iter())
+            .zip(&self.inv_l2)
+        {
+            let t = c * e * il;
+            *gd -= t * e;
+            *r += t;
+        }
     }
 
     fn check_inputs(&self, x1: &ArrayView2<f64>, x2: &ArrayView2<f64>) -> Result<(), KernelError> {
@@ -176,7 +216,7 @@ impl Stationary {
     pub fn eval<P: Profile>(&self, a: &[f64], b: &[f64]) -> Result<f64, KernelError> {
         check_dim("first point length", self.input_dim(), a.len())?;
         check_dim("second point length", self.input_dim(), b.len())?;
-        let s = self.sq_dist(ArrayView1::from(a), ArrayView1::from(b));
+        let s = self.sq_dist(a, b);
         Ok(self.variance * P::value(s))
     }
 
@@ -199,13 +239,7 @@ impl Stationary {
             // Column-major output (the sparse GP's K_mn): fill column by column.
             for (b, col) in x2s.chunks_exact(dim).zip(outs.chunks_exact_mut(n1)) {
                 for (a, o) in x1s.chunks_exact(dim).zip(col) {
-                    let s: f64 = a
-                        .iter()
-                        .zip(b)
-                        .zip(&self.inv_l2)
-                        .map(|((ad, bd), il)| (ad - bd) * (ad - bd) * il)
-                        .sum();
-                    *o = self.variance * P::value(s);
+                    *o = self.variance * P::value(self.sq_dist(a, b));
                 }
             }
             return Ok(());
@@ -309,10 +343,13 @@ impl Stationary {
         check_dim("values rows", x1.nrows(), values.nrows())?;
         check_dim("values columns", x2.nrows(), values.ncols())?;
         let dim = self.input_dim();
+        let n1 = x1.nrows();
         let mut g = vec![0.0; 1 + dim];
-        let mut gx = Array2::zeros((x1.nrows(), dim));
-        let v = self.variance;
+        let mut gx = Array2::zeros((n1, dim));
         let mut diff = vec![0.0; dim];
+        let gxs = gx
+            .as_slice_mut()
+            .expect("a freshly allocated array is contiguous");
         if let (Some(x1s), Some(x2s), Some(vs), Some(dks)) = (
             x1.as_slice(),
             x2.as_slice(),
@@ -322,10 +359,6 @@ impl Stationary {
             // The sparse GP's case: row-major inputs, column-major K_mn and dF/dK_mn, so
             // each data point's column is contiguous. Slices, no index checks; the
             // x1 gradient (M x D) stays in cache.
-            let n1 = x1.nrows();
-            let gxs = gx
-                .as_slice_mut()
-                .expect("a freshly allocated array is contiguous");
             for ((b, vcol), dkcol) in x2s
                 .chunks_exact(dim)
                 .zip(vs.chunks_exact(n1))
@@ -337,52 +370,22 @@ impl Stationary {
                     .zip(vcol)
                     .zip(dkcol)
                 {
-                    if w == 0.0 {
-                        continue;
-                    }
-                    let mut s = 0.0;
-                    for (((e, &ad), &bd), &il) in diff.iter_mut().zip(a).zip(b).zip(&self.inv_l2) {
-                        *e = ad - bd;
-                        s += *e * *e * il;
-                    }
-                    let c = 2.0 * w * v * P::deriv_from_value(s, k / v);
-                    g[0] += w * k;
-                    for (((gd, r), &e), &il) in g[1..]
-                        .iter_mut()
-                        .zip(row.iter_mut())
-                        .zip(&diff)
-                        .zip(&self.inv_l2)
-                    {
-                        let t = c * e * il;
-                        *gd -= t * e;
-                        *r += t;
+                    if w != 0.0 {
+                        self.add_pair_vjp::<P>(a, b, k, w, &mut diff, &mut g, row);
                     }
                 }
             }
-            return Ok((g, gx));
-        }
-        for (i, a) in x1.rows().into_iter().enumerate() {
-            let mut row = gx.row_mut(i);
-            for (j, b) in x2.rows().into_iter().enumerate() {
-                let w = dk[[i, j]];
-                if w == 0.0 {
-                    continue;
-                }
-                let mut s = 0.0;
-                for d in 0..dim {
-                    let e = a[d] - b[d];
-                    diff[d] = e;
-                    s += e * e * self.inv_l2[d];
-                }
-                let k = values[[i, j]];
-                // The same terms as param_vjp and input_vjp, with g(s) = k / v.
-                let dval = P::deriv_from_value(s, k / v);
-                g[0] += w * k;
-                let c = 2.0 * w * v * dval;
-                for d in 0..dim {
-                    let t = c * diff[d] * self.inv_l2[d];
-                    g[1 + d] -= t * diff[d];
-                    row[d] += t;
+        } else {
+            for ((a, row), (vrow, dkrow)) in x1
+                .rows()
+                .into_iter()
+                .zip(gxs.chunks_exact_mut(dim))
+                .zip(values.rows().into_iter().zip(dk.rows()))
+            {
+                for ((b, &k), &w) in x2.rows().into_iter().zip(vrow).zip(dkrow) {
+                    if w != 0.0 {
+                        self.add_pair_vjp::<P>(a, b, k, w, &mut diff, &mut g, row);
+                    }
                 }
             }
         }
