@@ -38,10 +38,15 @@ pub fn run_episode(
     rng: &mut StpsRng,
     episode: usize,
 ) -> Result<Episode, EngineError> {
-    let reset_seed = derive_seed(rng.next_u64(), &[purpose::ENV]);
+    let reset_seed = own_reset_seed(rng);
     run_episode_from(
         env, agent, tau_max, max_ticks, mode, reset_seed, rng, episode,
     )
+}
+
+/// The reset seed an episode draws from its own stream (the first draw).
+fn own_reset_seed(rng: &mut StpsRng) -> u64 {
+    derive_seed(rng.next_u64(), &[purpose::ENV])
 }
 
 /// [`run_episode`] with the environment reset from `reset_seed` instead of a
@@ -209,7 +214,7 @@ pub fn run_batch(
             })?;
             let mut rng = stream_rng(batch.seed, &[batch.iteration, i as u64, batch.purpose]);
             // Drawn in both cases so that the policies' stream is the same.
-            let own_start = derive_seed(rng.next_u64(), &[purpose::ENV]);
+            let own_start = own_reset_seed(&mut rng);
             let reset_seed = if batch.episodes_per_start > 1 {
                 let group = (i / batch.episodes_per_start) as u64;
                 derive_seed(
