@@ -32,8 +32,8 @@
 //! ```
 
 use super::common::{
-    check_max_episode_steps, discrete_action, py_min_max, py_square, state_array, uniform,
-    EpisodeClock,
+    check_max_episode_steps, discrete_action, py_min_max, py_square, round_f32, state_array,
+    uniform, EpisodeClock,
 };
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
 use rand::rngs::StdRng;
@@ -215,7 +215,7 @@ impl Environment for Acrobot {
         let mut rng = StdRng::seed_from_u64(seed);
         for v in &mut self.state {
             let x = uniform(&mut rng, -RESET_HALF_WIDTH, RESET_HALF_WIDTH);
-            *v = f64::from(x as f32);
+            *v = round_f32(x);
         }
         self.clock.reset();
         self.observation()

@@ -121,6 +121,11 @@ impl EpisodeClock {
     }
 }
 
+/// `x` rounded to the nearest float32 (numpy's cast to `np.float32`), widened back to f64.
+pub(crate) fn round_f32(x: f64) -> f64 {
+    f64::from(x as f32)
+}
+
 /// `x ** 2` as Python and numpy compute it for a float64: the C library's `pow(x, 2.0)`.
 ///
 /// glibc's `pow` is not correctly rounded, so for about one argument in a thousand it differs

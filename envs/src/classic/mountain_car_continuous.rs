@@ -44,8 +44,8 @@
 //! ```
 
 use super::common::{
-    check_finite, check_max_episode_steps, py_min_max, py_square, scalar_action, state_array,
-    uniform, EpisodeClock,
+    check_finite, check_max_episode_steps, py_min_max, py_square, round_f32, scalar_action,
+    state_array, uniform, EpisodeClock,
 };
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
 use rand::rngs::StdRng;
@@ -163,7 +163,7 @@ impl Num {
 
     fn of(value: f64, kind: Kind) -> Self {
         let value = if kind == Kind::F32 {
-            f64::from(value as f32)
+            round_f32(value)
         } else {
             value
         };
@@ -199,7 +199,7 @@ impl Num {
     /// Compare with a Python float: a float32 compares with the float converted to float32.
     fn cmp(self, literal: f64, test: fn(f64, f64) -> bool) -> bool {
         if self.kind == Kind::F32 {
-            test(self.value, f64::from(literal as f32))
+            test(self.value, round_f32(literal))
         } else {
             test(self.value, literal)
         }
@@ -267,10 +267,7 @@ impl MountainCarContinuous {
         }
         let terminated = position.cmp(GOAL_POSITION, |a, b| a >= b)
             && velocity.cmp(self.goal_velocity, |a, b| a >= b);
-        let state = [
-            f64::from(position.value as f32),
-            f64::from(velocity.value as f32),
-        ];
+        let state = [round_f32(position.value), round_f32(velocity.value)];
         (state, terminated)
     }
 }
@@ -317,7 +314,7 @@ impl Environment for MountainCarContinuous {
     /// `set_state(state())` leaves the next steps unchanged.
     fn set_state(&mut self, state: &[f64]) -> Result<(), EnvError> {
         self.state = state_array(state, "position, velocity")?;
-        self.state_is_f32 = self.state.iter().all(|&v| f64::from(v as f32) == v);
+        self.state_is_f32 = self.state.iter().all(|&v| round_f32(v) == v);
         Ok(())
     }
 
@@ -329,10 +326,9 @@ impl Environment for MountainCarContinuous {
     /// observations are (float32 `-1.2` is just below `-1.2`, which the clipped position
     /// reaches).
     fn observation_range(&self) -> Option<(Vec<f64>, Vec<f64>)> {
-        let f32_of = |v: f64| f64::from(v as f32);
         Some((
-            vec![f32_of(MIN_POSITION), f32_of(-MAX_SPEED)],
-            vec![f32_of(MAX_POSITION), f32_of(MAX_SPEED)],
+            vec![round_f32(MIN_POSITION), round_f32(-MAX_SPEED)],
+            vec![round_f32(MAX_POSITION), round_f32(MAX_SPEED)],
         ))
     }
 }
