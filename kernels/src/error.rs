@@ -13,6 +13,16 @@ pub enum KernelError {
         /// The value that was refused.
         value: f64,
     },
+    /// A saved exact log value disagrees with the raw value beside it (one was edited).
+    #[error("kernel field `{field}` = {log} is not the log of its raw value {raw}; remove it or fix the raw value")]
+    InconsistentLog {
+        /// The log field, e.g. `log_lengthscales[0]`.
+        field: String,
+        /// The log value found.
+        log: f64,
+        /// The raw value beside it.
+        raw: f64,
+    },
     /// An unconstrained (log) parameter is not finite or its exponential is 0 or infinite.
     #[error(
         "unconstrained kernel parameter `{name}` = {value} does not map to a positive finite value"

@@ -321,9 +321,16 @@ pub(crate) mod testutil {
         let back: Box<dyn Kernel> = serde_json::from_str(&json).unwrap();
         assert_eq!(back.variance(), k.variance());
         assert_eq!(back.lengthscales(), k.lengthscales());
-        let p0 = k.params();
-        let p1 = back.params();
-        assert!(p0.iter().zip(&p1).all(|(a, b)| (a - b).abs() < 1e-15));
+        assert_eq!(back.params(), k.params());
+        // After an optimiser step the logs are kept exactly, though ln(exp(t)) != t.
+        let mut stepped = k.clone();
+        let p: Vec<f64> = k.params().iter().map(|t| t + 0.1).collect();
+        stepped.set_params(&p).unwrap();
+        let json = serde_json::to_string(&stepped).unwrap();
+        let back: Box<dyn Kernel> = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.params(), p, "{json}");
+        assert_eq!(back.variance(), stepped.variance());
+        assert_eq!(back.lengthscales(), stepped.lengthscales());
         let cloned = k.clone();
         assert_eq!(cloned.params(), k.params());
     }

@@ -112,5 +112,12 @@ mod tests {
         let neg = r#"{"type":"se_ard","variance":-2.0,"lengthscales":[0.5]}"#;
         let err = serde_json::from_str::<Box<dyn Kernel>>(neg).unwrap_err();
         assert!(err.to_string().contains("variance"), "{err}");
+        // A config carries no logs; a saved kernel's log must agree with its raw value.
+        assert!(!serde_json::to_string(&k).unwrap().contains("log_"));
+        let stale = r#"{"type":"se_ard","variance":2.0,"lengthscales":[0.5],"log_variance":0.1}"#;
+        let err = serde_json::from_str::<Box<dyn Kernel>>(stale).unwrap_err();
+        assert!(err.to_string().contains("log_variance"), "{err}");
+        let ok = r#"{"type":"se_ard","variance":2.0,"lengthscales":[0.5],"log_lengthscales":[-0.6931471805599453]}"#;
+        assert!(serde_json::from_str::<Box<dyn Kernel>>(ok).is_ok());
     }
 }

@@ -18,7 +18,14 @@ pub(crate) trait Profile {
     fn deriv_from_value(s: f64, g: f64) -> f64;
 }
 
-/// Serialised form of every stationary ARD kernel: raw (positive) values.
+/// Serialised form of every stationary ARD kernel: raw (positive) values, plus the exact
+/// unconstrained values where `ln` of the raw value would not give them back bit for bit.
+///
+/// The optimiser works on `log v` and `log l_d`; `ln(exp(t))` can differ from `t` in the
+/// last bit, so a kernel saved after a fit and loaded again would warm-start the next fit
+/// from a slightly different point. Keeping the logs makes a save and load exact (resumed
+/// runs equal uninterrupted ones). A config never needs them: they are written only when
+/// they differ from `ln` of the raw values.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct StationaryRaw {
@@ -26,6 +33,12 @@ pub(crate) struct StationaryRaw {
     pub variance: f64,
     /// Lengthscales `l_d` (one, to be broadcast, or one per input dimension).
     pub lengthscales: Vec<f64>,
+    /// `log v` exactly, when it is not `ln(variance)` bit for bit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log_variance: Option<f64>,
+    /// `log l_d` exactly, when one of them is not `ln(lengthscales[d])` bit for bit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log_lengthscales: Option<Vec<f64>>,
 }
 
 /// Hyperparameters of a stationary ARD kernel, held unconstrained (logs) with cached raw values.
@@ -93,10 +106,52 @@ impl Stationary {
         })
     }
 
+    /// Builds from the serialised form, taking the exact logs where it has them; each must
+    /// agree with its raw value (to 1e-12, relative), so an edited raw value with a stale log
+    /// is refused rather than silently overridden.
+    pub fn from_raw(raw: &StationaryRaw) -> Result<Self, KernelError> {
+        let mut k = Self::new(raw.variance, &raw.lengthscales)?;
+        let agrees = |log: f64, value: f64| {
+            log.is_finite() && (log.exp() / value - 1.0).abs() <= 1e-12
+        };
+        if let Some(lv) = raw.log_variance {
+            if !agrees(lv, k.variance) {
+                return Err(KernelError::InconsistentLog {
+                    field: "log_variance".into(),
+                    log: lv,
+                    raw: k.variance,
+                });
+            }
+            k.log_variance = lv;
+        }
+        if let Some(ll) = &raw.log_lengthscales {
+            check_dim("log_lengthscales", k.lengthscales.len(), ll.len())?;
+            for (d, (&t, &l)) in ll.iter().zip(&k.lengthscales).enumerate() {
+                if !agrees(t, l) {
+                    return Err(KernelError::InconsistentLog {
+                        field: format!("log_lengthscales[{d}]"),
+                        log: t,
+                        raw: l,
+                    });
+                }
+            }
+            k.log_lengthscales.copy_from_slice(ll);
+        }
+        Ok(k)
+    }
+
     pub fn to_raw(&self) -> StationaryRaw {
+        let exact = |t: f64, v: f64| t.to_bits() == v.ln().to_bits();
+        let logs_exact = self
+            .log_lengthscales
+            .iter()
+            .zip(&self.lengthscales)
+            .all(|(&t, &l)| exact(t, l));
         StationaryRaw {
             variance: self.variance,
             lengthscales: self.lengthscales.clone(),
+            log_variance: (!exact(self.log_variance, self.variance)).then_some(self.log_variance),
+            log_lengthscales: (!logs_exact).then(|| self.log_lengthscales.clone()),
         }
     }
 
@@ -411,7 +466,9 @@ macro_rules! impl_stationary_kernel {
         impl TryFrom<crate::stationary::StationaryRaw> for $ty {
             type Error = crate::KernelError;
             fn try_from(raw: crate::stationary::StationaryRaw) -> Result<Self, Self::Error> {
-                Self::new(raw.variance, raw.lengthscales)
+                Ok(Self {
+                    core: crate::stationary::Stationary::from_raw(&raw)?,
+                })
             }
         }
 
