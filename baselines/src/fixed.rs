@@ -42,20 +42,25 @@ impl DurationPolicy for FixedDuration {
         DurationInput::State
     }
 
-    fn sample(&self, _obs: &[f64], _action: &Action, _rng: &mut StpsRng) -> u32 {
-        self.duration
+    fn sample(
+        &self,
+        _obs: &[f64],
+        _action: &Action,
+        _rng: &mut StpsRng,
+    ) -> Result<u32, PolicyError> {
+        Ok(self.duration)
     }
 
-    fn mean(&self, _obs: &[f64], _action: &Action) -> f64 {
-        f64::from(self.duration)
+    fn mean(&self, _obs: &[f64], _action: &Action) -> Result<f64, PolicyError> {
+        Ok(f64::from(self.duration))
     }
 
-    fn std(&self, _obs: &[f64], _action: &Action) -> f64 {
-        0.0
+    fn std(&self, _obs: &[f64], _action: &Action) -> Result<f64, PolicyError> {
+        Ok(0.0)
     }
 
-    fn mode(&self, _obs: &[f64], _action: &Action) -> u32 {
-        self.duration
+    fn mode(&self, _obs: &[f64], _action: &Action) -> Result<u32, PolicyError> {
+        Ok(self.duration)
     }
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {
@@ -64,6 +69,7 @@ impl DurationPolicy for FixedDuration {
             iterations: 0,
             points: data.weights.iter().filter(|w| **w > 0.0).count(),
             note: format!("fixed duration {}: nothing to fit", self.duration),
+            fell_back: false,
         })
     }
 

@@ -82,6 +82,9 @@ pub struct NnActionPolicy {
     pub state: Option<ActionState>,
 }
 
+/// Per-dimension mean and standard deviation of a continuous action.
+pub type MeanStd = (Vec<f64>, Vec<f64>);
+
 /// The learned part of an [`NnActionPolicy`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -272,24 +275,30 @@ impl NnActionPolicy {
         }
     }
 
-    /// Network output at `obs` with the state, or `None` before `prepare`.
-    fn output(&self, obs: &[f64]) -> Option<(&ActionState, Vec<f64>)> {
-        let st = self.state.as_ref()?;
-        Some((st, st.net.output(obs, self.activation)))
+    /// Network output at `obs` with the state; an error before `prepare` or for an
+    /// observation of the wrong length.
+    fn output(&self, obs: &[f64]) -> Result<(&ActionState, Vec<f64>), PolicyError> {
+        let st = self
+            .state
+            .as_ref()
+            .ok_or_else(|| gpstps_core::policy::not_prepared("nn_action"))?;
+        gpstps_core::policy::check_input_len("the observation", st.observation_dim, obs.len())?;
+        Ok((st, st.net.output(obs, self.activation)))
     }
 
-    /// Mean and standard deviation per dimension of a continuous policy at `obs`.
-    pub fn gaussian(&self, obs: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
+    /// Mean and standard deviation per dimension of a continuous policy at `obs`
+    /// (`None` for a discrete one).
+    pub fn gaussian(&self, obs: &[f64]) -> Result<Option<MeanStd>, PolicyError> {
         let (st, out) = self.output(obs)?;
         let ActionSpace::Continuous { low, high } = &st.space else {
-            return None;
+            return Ok(None);
         };
         let (mid, half) = mid_half(low, high);
         let mean = (0..out.len()).map(|k| mid[k] + half[k] * out[k]).collect();
         let sd = (0..out.len())
             .map(|k| half[k] * (self.min_std + mlp::softplus(f64::from(st.net.rho[k]))))
             .collect();
-        Some((mean, sd))
+        Ok(Some((mean, sd)))
     }
 }
 
@@ -350,58 +359,58 @@ impl Policy for NnActionPolicy {
         Ok(())
     }
 
-    fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Action {
-        if let Some(p) = self.probabilities(obs) {
+    fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError> {
+        if let Some(p) = self.probabilities(obs)? {
             let u: f64 = rng.random();
             let mut acc = 0.0;
             for (i, pi) in p.iter().enumerate() {
                 acc += pi;
                 if u < acc {
-                    return Action::Discrete(i);
+                    return Ok(Action::Discrete(i));
                 }
             }
-            return Action::Discrete(p.len().saturating_sub(1));
+            return Ok(Action::Discrete(p.len().saturating_sub(1)));
         }
-        match (self.gaussian(obs), &self.state) {
-            (Some((mean, sd)), Some(st)) => {
-                let v = mean
-                    .iter()
-                    .zip(&sd)
-                    .map(|(m, s)| {
-                        let e: f64 = rng.sample(StandardNormal);
-                        m + s * e
-                    })
-                    .collect();
-                Action::Continuous(clip(v, &st.space))
-            }
-            _ => Action::Discrete(0),
-        }
+        let (st, _) = self.output(obs)?;
+        let (mean, sd) = self
+            .gaussian(obs)?
+            .ok_or_else(|| gpstps_core::policy::not_prepared("nn_action"))?;
+        let v = mean
+            .iter()
+            .zip(&sd)
+            .map(|(m, s)| {
+                let e: f64 = rng.sample(StandardNormal);
+                m + s * e
+            })
+            .collect();
+        Ok(Action::Continuous(clip(v, &st.space)))
     }
 
-    fn mode(&self, obs: &[f64]) -> Action {
-        if let Some(p) = self.probabilities(obs) {
+    fn mode(&self, obs: &[f64]) -> Result<Action, PolicyError> {
+        if let Some(p) = self.probabilities(obs)? {
             let mut best = 0;
             for (i, pi) in p.iter().enumerate() {
                 if *pi > p[best] {
                     best = i;
                 }
             }
-            return Action::Discrete(best);
+            return Ok(Action::Discrete(best));
         }
-        match (self.gaussian(obs), &self.state) {
-            (Some((mean, _)), Some(st)) => Action::Continuous(clip(mean, &st.space)),
-            _ => Action::Discrete(0),
-        }
+        let (st, _) = self.output(obs)?;
+        let (mean, _) = self
+            .gaussian(obs)?
+            .ok_or_else(|| gpstps_core::policy::not_prepared("nn_action"))?;
+        Ok(Action::Continuous(clip(mean, &st.space)))
     }
 
-    fn probabilities(&self, obs: &[f64]) -> Option<Vec<f64>> {
+    fn probabilities(&self, obs: &[f64]) -> Result<Option<Vec<f64>>, PolicyError> {
         let (st, out) = self.output(obs)?;
-        match st.space {
+        Ok(match st.space {
             ActionSpace::Discrete { .. } => {
                 Some(mlp::categorical_probs(&out, self.min_probability))
             }
             ActionSpace::Continuous { .. } => None,
-        }
+        })
     }
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {
@@ -470,6 +479,7 @@ impl Policy for NnActionPolicy {
                 iterations: 0,
                 points: 0,
                 note: "no positive weights: unchanged".into(),
+                fell_back: true,
             });
         }
         let head = self.head(&st.space);
@@ -494,6 +504,7 @@ impl Policy for NnActionPolicy {
                 "adam {} steps ({} epochs); weighted mean log-lik {:.4} -> {:.4}",
                 outcome.steps, self.epochs, outcome.before, outcome.after
             ),
+            fell_back: false,
         })
     }
 

@@ -206,11 +206,15 @@ impl NnDurationPolicy {
         Ok((mean, mlp::softplus_inv(sd - self.min_std) as f32))
     }
 
-    fn g(&self, obs: &[f64], action: &Action) -> Option<(&DurationState, f64)> {
-        let st = self.state.as_ref()?;
+    fn g(&self, obs: &[f64], action: &Action) -> Result<(&DurationState, f64), PolicyError> {
+        let st = self
+            .state
+            .as_ref()
+            .ok_or_else(|| gpstps_core::policy::not_prepared("nn_duration"))?;
         let x = self.input.input(obs, action);
+        gpstps_core::policy::check_input_len("the duration input", st.input_dim, x.len())?;
         let out = st.net.output(&x, self.activation);
-        Some((st, out.first().copied().unwrap_or(f64::NAN)))
+        Ok((st, out.first().copied().unwrap_or(f64::NAN)))
     }
 
     fn sigma(&self, st: &DurationState) -> f64 {
@@ -268,27 +272,24 @@ impl DurationPolicy for NnDurationPolicy {
         self.input
     }
 
-    fn sample(&self, obs: &[f64], action: &Action, rng: &mut StpsRng) -> u32 {
-        match self.g(obs, action) {
-            Some((st, g)) => {
-                let e: f64 = rng.sample(StandardNormal);
-                round_duration(g + self.sigma(st) * e, st.tau_max)
-            }
-            None => 1,
-        }
+    fn sample(&self, obs: &[f64], action: &Action, rng: &mut StpsRng) -> Result<u32, PolicyError> {
+        let (st, g) = self.g(obs, action)?;
+        let e: f64 = rng.sample(StandardNormal);
+        Ok(round_duration(g + self.sigma(st) * e, st.tau_max))
     }
 
-    fn mean(&self, obs: &[f64], action: &Action) -> f64 {
-        self.g(obs, action).map_or(f64::NAN, |(_, g)| g)
+    fn mean(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError> {
+        Ok(self.g(obs, action)?.1)
     }
 
-    fn std(&self, _obs: &[f64], _action: &Action) -> f64 {
-        self.state.as_ref().map_or(f64::NAN, |st| self.sigma(st))
+    fn std(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError> {
+        let (st, _) = self.g(obs, action)?;
+        Ok(self.sigma(st))
     }
 
-    fn mode(&self, obs: &[f64], action: &Action) -> u32 {
-        self.g(obs, action)
-            .map_or(1, |(st, g)| round_duration(g, st.tau_max))
+    fn mode(&self, obs: &[f64], action: &Action) -> Result<u32, PolicyError> {
+        let (st, g) = self.g(obs, action)?;
+        Ok(round_duration(g, st.tau_max))
     }
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {
@@ -343,6 +344,7 @@ impl DurationPolicy for NnDurationPolicy {
                 iterations: 0,
                 points: 0,
                 note: "no positive weights: unchanged".into(),
+                fell_back: true,
             });
         }
         let settings = self.settings();
@@ -366,6 +368,7 @@ impl DurationPolicy for NnDurationPolicy {
                 "adam {} steps ({} epochs); weighted mean log-lik {:.4} -> {:.4}",
                 outcome.steps, self.epochs, outcome.before, outcome.after
             ),
+            fell_back: false,
         })
     }
 

@@ -23,10 +23,10 @@ fn always_the_same_duration() {
     let mut rng = StpsRng::seed_from_u64(1);
     let a = Action::Discrete(1);
     for s in [0.0, 2.0, 7.5] {
-        assert_eq!(p.sample(&[s], &a, &mut rng), 3);
-        assert_eq!(p.mode(&[s], &a), 3);
-        assert_eq!(p.mean(&[s], &a), 3.0);
-        assert_eq!(p.std(&[s], &a), 0.0);
+        assert_eq!(p.sample(&[s], &a, &mut rng).unwrap(), 3);
+        assert_eq!(p.mode(&[s], &a).unwrap(), 3);
+        assert_eq!(p.mean(&[s], &a).unwrap(), 3.0);
+        assert_eq!(p.std(&[s], &a).unwrap(), 0.0);
     }
     let data = DecisionData {
         observations: Array2::zeros((2, 1)),
@@ -57,7 +57,7 @@ fn refuses_durations_outside_one_to_tau_max() {
 fn typetag_config_round_trip() {
     let p: Box<dyn DurationPolicy> =
         serde_json::from_str(r#"{"type": "fixed", "duration": 2}"#).expect("parses");
-    assert_eq!(p.mode(&[0.0], &Action::Discrete(0)), 2);
+    assert_eq!(p.mode(&[0.0], &Action::Discrete(0)).unwrap(), 2);
     let json = serde_json::to_string(&p).expect("serialises");
     assert_eq!(json, r#"{"type":"fixed","duration":2}"#);
     assert!(serde_json::from_str::<Box<dyn DurationPolicy>>(
@@ -89,12 +89,16 @@ fn fixed_durations_expand_into_fixed_methods() {
     assert_eq!(names, ["learned", "gpps-d1", "gpps-d4"]);
     assert!(cfg.fixed_durations.is_empty());
     let a = Action::Discrete(0);
-    assert_eq!(cfg.methods[2].duration.mode(&[0.0], &a), 4);
-    assert_eq!(cfg.methods[1].duration.mode(&[0.0], &a), 1);
+    assert_eq!(cfg.methods[2].duration.mode(&[0.0], &a).unwrap(), 4);
+    assert_eq!(cfg.methods[1].duration.mode(&[0.0], &a).unwrap(), 1);
     // The copies keep the first method's action policy and learner.
     assert_eq!(
-        cfg.methods[1].action.mode(&[0.0]),
-        cfg.methods[0].action.mode(&[0.0])
+        serde_json::to_string(&cfg.methods[1].action).unwrap(),
+        serde_json::to_string(&cfg.methods[0].action).unwrap()
+    );
+    assert_eq!(
+        serde_json::to_string(&cfg.methods[1].learner).unwrap(),
+        serde_json::to_string(&cfg.methods[0].learner).unwrap()
     );
 
     let bad = FIXED_SWEEP.replace("[1, 4]", "[1, 5]");

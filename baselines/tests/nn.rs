@@ -58,6 +58,7 @@ fn action_log_lik(p: &dyn Policy, d: &DecisionData) -> f64 {
     for i in 0..d.len() {
         let probs = p
             .probabilities(&[d.observations[[i, 0]]])
+            .unwrap()
             .expect("discrete");
         total += d.weights[i] * probs[d.actions[i].index().expect("discrete")].ln();
     }
@@ -87,7 +88,7 @@ fn field_of(e: Result<(), PolicyError>) -> String {
 fn untrained_action_policy_is_uniform() {
     let p = prepared_action(100);
     for s in [0.0, 1.0, 5.0, 20.0] {
-        let probs = p.probabilities(&[s]).expect("discrete");
+        let probs = p.probabilities(&[s]).unwrap().expect("discrete");
         assert!((probs[0] - 0.5).abs() < 0.02, "{probs:?}");
     }
     let mut q = NnActionPolicy {
@@ -95,7 +96,7 @@ fn untrained_action_policy_is_uniform() {
         ..NnActionPolicy::default()
     };
     q.prepare(&task()).expect("valid");
-    let probs = q.probabilities(&[1.0]).expect("discrete");
+    let probs = q.probabilities(&[1.0]).unwrap().expect("discrete");
     assert!((probs[0] - 0.8).abs() < 0.02, "{probs:?}");
 }
 
@@ -115,24 +116,24 @@ fn weighted_action_fit_learns_the_threshold_and_raises_the_likelihood() {
     assert!((report.objective.expect("has an objective") - after).abs() < 1e-9);
     for s in [0.3, 1.0, 1.5] {
         assert!(
-            p.probabilities(&[s]).expect("discrete")[1] < 0.2,
+            p.probabilities(&[s]).unwrap().expect("discrete")[1] < 0.2,
             "P(1 | {s}) too high"
         );
-        assert_eq!(p.mode(&[s]), Action::Discrete(0));
+        assert_eq!(p.mode(&[s]).unwrap(), Action::Discrete(0));
     }
     for s in [2.7, 3.5, 4.8] {
         assert!(
-            p.probabilities(&[s]).expect("discrete")[1] > 0.8,
+            p.probabilities(&[s]).unwrap().expect("discrete")[1] > 0.8,
             "P(1 | {s}) too low"
         );
-        assert_eq!(p.mode(&[s]), Action::Discrete(1));
+        assert_eq!(p.mode(&[s]).unwrap(), Action::Discrete(1));
     }
     // Sampling follows the probabilities.
     let mut rng = StpsRng::seed_from_u64(9);
     let ones = (0..2000)
-        .filter(|_| p.sample(&[4.0], &mut rng) == Action::Discrete(1))
+        .filter(|_| p.sample(&[4.0], &mut rng).unwrap() == Action::Discrete(1))
         .count();
-    let p1 = p.probabilities(&[4.0]).expect("discrete")[1];
+    let p1 = p.probabilities(&[4.0]).unwrap().expect("discrete")[1];
     assert!((ones as f64 / 2000.0 - p1).abs() < 0.04);
 }
 
@@ -176,8 +177,8 @@ fn continuous_action_fit_learns_a_linear_mean() {
         ..NnActionPolicy::default()
     };
     p.prepare(&t).expect("valid");
-    assert!(p.probabilities(&[1.0]).is_none());
-    let Action::Continuous(a0) = p.mode(&[1.0]) else {
+    assert!(p.probabilities(&[1.0]).unwrap().is_none());
+    let Action::Continuous(a0) = p.mode(&[1.0]).unwrap() else {
         panic!("continuous")
     };
     assert!(
@@ -200,16 +201,16 @@ fn continuous_action_fit_learns_a_linear_mean() {
         p.fit(&d).expect("fits");
     }
     for x in [-1.5, 0.0, 1.2] {
-        let Action::Continuous(a) = p.mode(&[x]) else {
+        let Action::Continuous(a) = p.mode(&[x]).unwrap() else {
             panic!("continuous")
         };
         assert!((a[0] - 0.5 * x).abs() < 0.15, "mean at {x}: {}", a[0]);
     }
-    let (_, sd) = p.gaussian(&[0.0]).expect("continuous");
+    let (_, sd) = p.gaussian(&[0.0]).unwrap().expect("continuous");
     assert!(sd[0] < 0.5, "std did not shrink: {}", sd[0]);
     assert!(sd[0] >= 0.05 * 2.0 - 1e-12, "std below its floor");
     for _ in 0..200 {
-        let Action::Continuous(a) = p.sample(&[1.9], &mut rng) else {
+        let Action::Continuous(a) = p.sample(&[1.9], &mut rng).unwrap() else {
             panic!("continuous")
         };
         assert!((-2.0..=2.0).contains(&a[0]));
@@ -220,12 +221,12 @@ fn continuous_action_fit_learns_a_linear_mean() {
 fn untrained_duration_policy_explores_broadly() {
     let p = prepared_duration(100);
     let a = Action::Discrete(0);
-    assert!((p.mean(&[1.0], &a) - 3.5).abs() < 0.05);
-    assert!((p.std(&[1.0], &a) - 6.0 / 12f64.sqrt()).abs() < 1e-6);
+    assert!((p.mean(&[1.0], &a).unwrap() - 3.5).abs() < 0.05);
+    assert!((p.std(&[1.0], &a).unwrap() - 6.0 / 12f64.sqrt()).abs() < 1e-6);
     let mut rng = StpsRng::seed_from_u64(5);
     let mut counts = [0usize; 7];
     for _ in 0..3000 {
-        counts[p.sample(&[2.0], &a, &mut rng) as usize] += 1;
+        counts[p.sample(&[2.0], &a, &mut rng).unwrap() as usize] += 1;
     }
     assert_eq!(counts[0], 0);
     for (tau, c) in counts.iter().enumerate().skip(1) {
@@ -250,13 +251,13 @@ fn duration_fit_learns_a_linear_target() {
     let a = Action::Discrete(0);
     // Away from the rounding steps of the target.
     for s in [0.9, 1.1, 2.0, 2.9, 3.1, 3.9] {
-        let g = p.mean(&[s], &a);
+        let g = p.mean(&[s], &a).unwrap();
         assert!((g - (1.0 + s)).abs() < 0.35, "g({s}) = {g}");
-        assert_eq!(p.mode(&[s], &a), (1.0 + s).round() as u32);
+        assert_eq!(p.mode(&[s], &a).unwrap(), (1.0 + s).round() as u32);
     }
     // The noise shrinks (slowly: rho moves about learning_rate per Adam step) towards the
     // rounding noise (std of U(-0.5, 0.5) ~ 0.29), never below its floor.
-    let sd = p.std(&[1.0], &a);
+    let sd = p.std(&[1.0], &a).unwrap();
     assert!((0.3..1.0).contains(&sd), "sigma = {sd}");
 }
 
@@ -289,7 +290,7 @@ fn duration_fit_raises_the_weighted_likelihood() {
         r2.note
     );
     let a = Action::Discrete(0);
-    assert!(p.mean(&[0.5], &a) < 3.0 && p.mean(&[4.5], &a) > 4.0);
+    assert!(p.mean(&[0.5], &a).unwrap() < 3.0 && p.mean(&[4.5], &a).unwrap() > 4.0);
 }
 
 /// One decision with zero weight: nothing to fit.
@@ -324,8 +325,8 @@ fn state_action_duration_input() {
         p.fit(&d).expect("fits");
     }
     for s in [0.5, 2.0, 4.5] {
-        assert_eq!(p.mode(&[s], &Action::Discrete(0)), 1);
-        assert_eq!(p.mode(&[s], &Action::Discrete(1)), 5);
+        assert_eq!(p.mode(&[s], &Action::Discrete(0)).unwrap(), 1);
+        assert_eq!(p.mode(&[s], &Action::Discrete(1)).unwrap(), 5);
     }
 }
 
@@ -353,19 +354,25 @@ fn serde_round_trip_predicts_identically() {
     for i in 0..50 {
         let s = i as f64 * 0.11;
         let a = Action::Discrete(i % 2);
-        assert_eq!(action.probabilities(&[s]), action2.probabilities(&[s]));
-        assert_eq!(action.sample(&[s], &mut r1), action2.sample(&[s], &mut r2));
         assert_eq!(
-            duration.mean(&[s], &a).to_bits(),
-            duration2.mean(&[s], &a).to_bits()
+            action.probabilities(&[s]).unwrap(),
+            action2.probabilities(&[s]).unwrap()
         );
         assert_eq!(
-            duration.std(&[s], &a).to_bits(),
-            duration2.std(&[s], &a).to_bits()
+            action.sample(&[s], &mut r1).unwrap(),
+            action2.sample(&[s], &mut r2).unwrap()
         );
         assert_eq!(
-            duration.sample(&[s], &a, &mut r1),
-            duration2.sample(&[s], &a, &mut r2)
+            duration.mean(&[s], &a).unwrap().to_bits(),
+            duration2.mean(&[s], &a).unwrap().to_bits()
+        );
+        assert_eq!(
+            duration.std(&[s], &a).unwrap().to_bits(),
+            duration2.std(&[s], &a).unwrap().to_bits()
+        );
+        assert_eq!(
+            duration.sample(&[s], &a, &mut r1).unwrap(),
+            duration2.sample(&[s], &a, &mut r2).unwrap()
         );
     }
     // A saved policy refuses a task it was not built for.
@@ -630,8 +637,8 @@ fn fit_timing() {
         let ticks = 2000;
         for i in 0..ticks {
             let s = [i as f64 * 0.002];
-            let act = a.sample(&s, &mut rng);
-            t.sample(&s, &act, &mut rng);
+            let act = a.sample(&s, &mut rng).unwrap();
+            t.sample(&s, &act, &mut rng).unwrap();
         }
         let tick = start.elapsed() / ticks;
         eprintln!(

@@ -569,6 +569,10 @@ impl Bucket {
 }
 
 impl Environment for Bucket {
+    fn action_names(&self) -> Vec<String> {
+        ["grasp", "scatter"].map(String::from).to_vec()
+    }
+
     fn observation_dim(&self) -> usize {
         1
     }

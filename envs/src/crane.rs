@@ -367,6 +367,10 @@ impl Crane {
 }
 
 impl Environment for Crane {
+    fn action_names(&self) -> Vec<String> {
+        ["grasp", "scatter"].map(String::from).to_vec()
+    }
+
     fn observation_dim(&self) -> usize {
         1
     }

@@ -486,6 +486,12 @@ impl GridBeacon {
 }
 
 impl Environment for GridBeacon {
+    fn action_names(&self) -> Vec<String> {
+        ["north", "east", "south", "west"]
+            .map(String::from)
+            .to_vec()
+    }
+
     fn observation_dim(&self) -> usize {
         if self.spec.bump_sensor {
             2

@@ -435,6 +435,10 @@ impl Environment for ObservationWrapper {
         self.inner.action_space()
     }
 
+    fn action_names(&self) -> Vec<String> {
+        self.inner.action_names()
+    }
+
     fn reset(&mut self, seed: u64) -> Vec<f64> {
         let obs = self.inner.reset(seed);
         self.transform.reset(seed, obs)

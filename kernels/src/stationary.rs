@@ -111,9 +111,8 @@ impl Stationary {
     /// is refused rather than silently overridden.
     pub fn from_raw(raw: &StationaryRaw) -> Result<Self, KernelError> {
         let mut k = Self::new(raw.variance, &raw.lengthscales)?;
-        let agrees = |log: f64, value: f64| {
-            log.is_finite() && (log.exp() / value - 1.0).abs() <= 1e-12
-        };
+        let agrees =
+            |log: f64, value: f64| log.is_finite() && (log.exp() / value - 1.0).abs() <= 1e-12;
         if let Some(lv) = raw.log_variance {
             if !agrees(lv, k.variance) {
                 return Err(KernelError::InconsistentLog {

@@ -26,7 +26,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let runs: Vec<_> = results.runs.iter().filter(|r| &r.method == m).collect();
         let mut ok = 0;
         for r in &runs {
-            let tau0 = r.agent.duration.mode(&[0.0], &r.agent.action.mode(&[0.0]));
+            let tau0 = r
+                .agent
+                .duration
+                .mode(&[0.0], &r.agent.action.mode(&[0.0]).unwrap())
+                .unwrap();
             let g = r.eval_greedy.mean_return;
             if g >= 0.8 * reference {
                 ok += 1;
@@ -40,11 +44,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let durations: Vec<String> = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
                 .iter()
                 .map(|&s| {
-                    let a = r.agent.action.mode(&[s]);
+                    let a = r.agent.action.mode(&[s]).unwrap();
                     format!(
                         "{}{}",
                         if a.index() == Some(1) { "S" } else { "G" },
-                        r.agent.duration.mode(&[s], &a)
+                        r.agent.duration.mode(&[s], &a).unwrap()
                     )
                 })
                 .collect();

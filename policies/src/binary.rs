@@ -44,14 +44,14 @@ impl Default for GpBinaryPolicy {
 
 impl GpBinaryPolicy {
     /// P(a = 1 | obs).
-    pub fn p_action1(&self, obs: &[f64]) -> f64 {
-        let (mean, _) = self.model.predict(obs, self.prior_mean);
+    pub fn p_action1(&self, obs: &[f64]) -> Result<f64, PolicyError> {
+        let (mean, _) = self.model.predict(obs, self.prior_mean)?;
         let p = if mean.is_finite() {
             mean
         } else {
             self.prior_mean
         };
-        p.clamp(self.min_probability, 1.0 - self.min_probability)
+        Ok(p.clamp(self.min_probability, 1.0 - self.min_probability))
     }
 }
 
@@ -73,18 +73,18 @@ impl Policy for GpBinaryPolicy {
         self.model.prepare(task.observation_dim, self.prior_mean)
     }
 
-    fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Action {
-        let p = self.p_action1(obs);
-        Action::Discrete(usize::from(rng.random::<f64>() < p))
+    fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError> {
+        let p = self.p_action1(obs)?;
+        Ok(Action::Discrete(usize::from(rng.random::<f64>() < p)))
     }
 
-    fn mode(&self, obs: &[f64]) -> Action {
-        Action::Discrete(usize::from(self.p_action1(obs) > 0.5))
+    fn mode(&self, obs: &[f64]) -> Result<Action, PolicyError> {
+        Ok(Action::Discrete(usize::from(self.p_action1(obs)? > 0.5)))
     }
 
-    fn probabilities(&self, obs: &[f64]) -> Option<Vec<f64>> {
-        let p = self.p_action1(obs);
-        Some(vec![1.0 - p, p])
+    fn probabilities(&self, obs: &[f64]) -> Result<Option<Vec<f64>>, PolicyError> {
+        let p = self.p_action1(obs)?;
+        Ok(Some(vec![1.0 - p, p]))
     }
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {

@@ -74,26 +74,29 @@ impl GpCategoricalPolicy {
         1.0 / self.models.len().max(1) as f64
     }
 
-    /// The action probabilities at `obs` (see the [module docs](self)); empty before
+    /// The action probabilities at `obs` (see the [module docs](self)); an error before
     /// [`Policy::prepare`].
-    pub fn class_probabilities(&self, obs: &[f64]) -> Vec<f64> {
+    pub fn class_probabilities(&self, obs: &[f64]) -> Result<Vec<f64>, PolicyError> {
         let n = self.models.len();
+        if n == 0 {
+            return Err(gpstps_core::policy::not_prepared("gp_categorical"));
+        }
         let prior = self.prior_mean();
         let clipped: Vec<f64> = self
             .models
             .iter()
             .map(|m| {
-                let (mean, _) = m.predict(obs, prior);
+                let (mean, _) = m.predict(obs, prior)?;
                 let mean = if mean.is_finite() { mean } else { prior };
-                mean.clamp(self.min_probability, 1.0)
+                Ok(mean.clamp(self.min_probability, 1.0))
             })
-            .collect();
+            .collect::<Result<_, PolicyError>>()?;
         let total: f64 = clipped.iter().sum();
-        if total > 0.0 && total.is_finite() {
+        Ok(if total > 0.0 && total.is_finite() {
             clipped.iter().map(|c| c / total).collect()
         } else {
             vec![prior; n]
-        }
+        })
     }
 }
 
@@ -142,22 +145,24 @@ impl Policy for GpCategoricalPolicy {
         Ok(())
     }
 
-    fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Action {
-        let p = self.class_probabilities(obs);
+    fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError> {
+        let p = self.class_probabilities(obs)?;
         let u: f64 = rng.random();
         let mut cumulative = 0.0;
         for (k, pk) in p.iter().enumerate() {
             cumulative += pk;
             if u < cumulative {
-                return Action::Discrete(k);
+                return Ok(Action::Discrete(k));
             }
         }
         // Rounding left the sum just below u: the last class with positive probability.
-        Action::Discrete(p.iter().rposition(|&pk| pk > 0.0).unwrap_or(0))
+        Ok(Action::Discrete(
+            p.iter().rposition(|&pk| pk > 0.0).unwrap_or(0),
+        ))
     }
 
-    fn mode(&self, obs: &[f64]) -> Action {
-        let p = self.class_probabilities(obs);
+    fn mode(&self, obs: &[f64]) -> Result<Action, PolicyError> {
+        let p = self.class_probabilities(obs)?;
         let best = p
             .iter()
             .enumerate()
@@ -168,11 +173,11 @@ impl Policy for GpCategoricalPolicy {
                     acc
                 }
             });
-        Action::Discrete(best.0)
+        Ok(Action::Discrete(best.0))
     }
 
-    fn probabilities(&self, obs: &[f64]) -> Option<Vec<f64>> {
-        Some(self.class_probabilities(obs))
+    fn probabilities(&self, obs: &[f64]) -> Result<Option<Vec<f64>>, PolicyError> {
+        Ok(Some(self.class_probabilities(obs)?))
     }
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {
@@ -209,6 +214,7 @@ impl Policy for GpCategoricalPolicy {
                 _ => None,
             };
             total.iterations += report.iterations;
+            total.fell_back |= report.fell_back;
             total.points = total.points.max(report.points);
             if !report.note.is_empty() {
                 notes.push(format!("class {k}: {}", report.note));

@@ -26,23 +26,28 @@ pub struct GpContinuousPolicy {
     /// Whether samples include the GP's latent uncertainty as well as sigma_f².
     #[serde(default = "yes")]
     pub sample_latent: bool,
-    #[serde(skip)]
-    bounds: (f64, f64),
+    /// The action bounds `[low, high]` of the task it was prepared for (set by
+    /// `prepare`; absent before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub action_bounds: Option<[f64; 2]>,
 }
 
 impl GpContinuousPolicy {
-    fn moments(&self, obs: &[f64]) -> (f64, f64) {
-        let (mean, var_f) = self.model.predict(obs, self.prior_mean);
+    fn moments(&self, obs: &[f64]) -> Result<(f64, f64), PolicyError> {
+        let (mean, var_f) = self.model.predict(obs, self.prior_mean)?;
         let var = self.model.noise() + if self.sample_latent { var_f } else { 0.0 };
-        (mean, var.max(0.0))
+        Ok((mean, var.max(0.0)))
     }
 
-    fn clip(&self, a: f64) -> f64 {
-        if a.is_finite() {
-            a.clamp(self.bounds.0, self.bounds.1)
+    fn clip(&self, a: f64) -> Result<f64, PolicyError> {
+        let [low, high] = self
+            .action_bounds
+            .ok_or_else(|| gpstps_core::policy::not_prepared("gp_continuous"))?;
+        Ok(if a.is_finite() {
+            a.clamp(low, high)
         } else {
-            self.prior_mean.clamp(self.bounds.0, self.bounds.1)
-        }
+            self.prior_mean.clamp(low, high)
+        })
     }
 }
 
@@ -51,7 +56,14 @@ impl Policy for GpContinuousPolicy {
     fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
         match &task.action_space {
             ActionSpace::Continuous { low, high } if low.len() == 1 && high.len() == 1 && low[0] <= high[0] => {
-                self.bounds = (low[0], high[0]);
+                let bounds = [low[0], high[0]];
+                if self.action_bounds.is_some_and(|b| b != bounds) {
+                    return Err(PolicyError::Incompatible(format!(
+                        "gp_continuous was prepared for actions in {:?}, the task has {bounds:?}",
+                        self.action_bounds.unwrap_or_default()
+                    )));
+                }
+                self.action_bounds = Some(bounds);
             }
             other => {
                 return Err(PolicyError::Incompatible(format!(
@@ -62,18 +74,19 @@ impl Policy for GpContinuousPolicy {
         self.model.prepare(task.observation_dim, self.prior_mean)
     }
 
-    fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Action {
-        let (mean, var) = self.moments(obs);
+    fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError> {
+        let (mean, var) = self.moments(obs)?;
         let z: f64 = StandardNormal.sample(rng);
-        Action::Continuous(vec![self.clip(mean + var.sqrt() * z)])
+        Ok(Action::Continuous(vec![self.clip(mean + var.sqrt() * z)?]))
     }
 
-    fn mode(&self, obs: &[f64]) -> Action {
-        Action::Continuous(vec![self.clip(self.moments(obs).0)])
+    fn mode(&self, obs: &[f64]) -> Result<Action, PolicyError> {
+        Ok(Action::Continuous(vec![self.clip(self.moments(obs)?.0)?]))
     }
 
-    fn probabilities(&self, _obs: &[f64]) -> Option<Vec<f64>> {
-        None
+    fn probabilities(&self, obs: &[f64]) -> Result<Option<Vec<f64>>, PolicyError> {
+        self.moments(obs)?;
+        Ok(None)
     }
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {

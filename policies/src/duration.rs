@@ -36,8 +36,13 @@ pub struct GpDurationPolicy {
     /// the marginal under q) or only the likelihood noise (N(mu, sigma²)).
     #[serde(default = "yes")]
     pub sample_latent: bool,
-    #[serde(skip)]
-    tau_max: u32,
+    /// tau_max of the task it was prepared for (set by `prepare`; 0 before).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub tau_max: u32,
+}
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }
 
 impl Default for GpDurationPolicy {
@@ -47,24 +52,31 @@ impl Default for GpDurationPolicy {
             input: DurationInput::State,
             prior_mean: default_prior_mean(),
             sample_latent: true,
-            tau_max: 6,
+            tau_max: 0,
         }
     }
 }
 
 impl GpDurationPolicy {
-    fn moments(&self, obs: &[f64], action: &Action) -> (f64, f64) {
+    fn moments(&self, obs: &[f64], action: &Action) -> Result<(f64, f64), PolicyError> {
         let x = self.input.input(obs, action);
-        let (mean, var_f) = self.model.predict(&x, self.prior_mean);
+        let (mean, var_f) = self.model.predict(&x, self.prior_mean)?;
         let var = self.model.noise() + if self.sample_latent { var_f } else { 0.0 };
-        (mean, var.max(0.0))
+        Ok((mean, var.max(0.0)))
+    }
+
+    fn tau_max(&self) -> Result<u32, PolicyError> {
+        match self.tau_max {
+            0 => Err(gpstps_core::policy::not_prepared("gp_duration")),
+            t => Ok(t),
+        }
     }
 }
 
 #[typetag::serde(name = "gp_duration")]
 impl DurationPolicy for GpDurationPolicy {
     fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
-        self.tau_max = task.tau_max;
+        gpstps_core::policy::prepare_tau_max(&mut self.tau_max, task, "gp_duration")?;
         self.model
             .prepare(self.input.input_dim(task), self.prior_mean)
     }
@@ -73,22 +85,23 @@ impl DurationPolicy for GpDurationPolicy {
         self.input
     }
 
-    fn sample(&self, obs: &[f64], action: &Action, rng: &mut StpsRng) -> u32 {
-        let (mean, var) = self.moments(obs, action);
+    fn sample(&self, obs: &[f64], action: &Action, rng: &mut StpsRng) -> Result<u32, PolicyError> {
+        let tau_max = self.tau_max()?;
+        let (mean, var) = self.moments(obs, action)?;
         let z: f64 = StandardNormal.sample(rng);
-        round_duration(mean + var.sqrt() * z, self.tau_max)
+        Ok(round_duration(mean + var.sqrt() * z, tau_max))
     }
 
-    fn mean(&self, obs: &[f64], action: &Action) -> f64 {
-        self.moments(obs, action).0
+    fn mean(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError> {
+        Ok(self.moments(obs, action)?.0)
     }
 
-    fn std(&self, obs: &[f64], action: &Action) -> f64 {
-        self.moments(obs, action).1.sqrt()
+    fn std(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError> {
+        Ok(self.moments(obs, action)?.1.sqrt())
     }
 
-    fn mode(&self, obs: &[f64], action: &Action) -> u32 {
-        round_duration(self.mean(obs, action), self.tau_max)
+    fn mode(&self, obs: &[f64], action: &Action) -> Result<u32, PolicyError> {
+        Ok(round_duration(self.mean(obs, action)?, self.tau_max()?))
     }
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {

@@ -89,7 +89,9 @@ impl Learner for VariationalLearner {
         if batch.is_empty() {
             return Err(LearnError::BadBatch("the batch has no episodes".into()));
         }
-        self.buffer.push_back(batch.to_vec());
+        // The ticks are not needed: decisions are weighted by their episode's return.
+        self.buffer
+            .push_back(batch.iter().map(Episode::without_ticks).collect());
         while self.buffer.len() > self.replay_batches + 1 {
             self.buffer.pop_front();
         }
@@ -123,6 +125,21 @@ impl Learner for VariationalLearner {
 
     fn clone_box(&self) -> Box<dyn Learner> {
         Box::new(self.clone())
+    }
+
+    fn state(&self) -> Result<serde_json::Value, LearnError> {
+        serde_json::to_value(&self.buffer).map_err(|e| LearnError::State {
+            message: "the replay buffer".into(),
+            source: Some(e),
+        })
+    }
+
+    fn restore(&mut self, state: serde_json::Value) -> Result<(), LearnError> {
+        self.buffer = serde_json::from_value(state).map_err(|e| LearnError::State {
+            message: "the replay buffer".into(),
+            source: Some(e),
+        })?;
+        Ok(())
     }
 }
 

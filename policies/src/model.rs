@@ -23,6 +23,9 @@ fn default_noise() -> f64 {
 fn default_jitter() -> f64 {
     1e-6
 }
+fn is_zero(v: &usize) -> bool {
+    *v == 0
+}
 
 /// Configuration and learned state of one sparse GP policy model.
 ///
@@ -59,6 +62,9 @@ pub struct GpModel {
     /// at the policy's `prior_mean`); otherwise it stays fixed, as in the paper.
     #[serde(default)]
     pub optimise_mean: bool,
+    /// Length of the inputs it was prepared for (set by [`GpModel::prepare`]; 0 before).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub input_dim: usize,
     /// The learned GP (absent before the first fit).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fitted: Option<SparseGp>,
@@ -78,6 +84,7 @@ impl Default for GpModel {
             optimiser: FitOptions::default(),
             reinit_inducing: false,
             optimise_mean: false,
+            input_dim: 0,
             fitted: None,
             posterior: None,
         }
@@ -116,6 +123,12 @@ impl GpModel {
         self.optimiser
             .validate()
             .map_err(|e| bad("optimiser", &e.to_string()))?;
+        if self.input_dim != 0 && self.input_dim != input_dim {
+            return Err(PolicyError::Incompatible(format!(
+                "the GP was prepared for inputs of length {}, the task gives {input_dim}",
+                self.input_dim
+            )));
+        }
         if let Some(gp) = &self.fitted {
             // A loaded, fitted model: its dimension must match.
             if gp.input_dim() != input_dim {
@@ -124,22 +137,34 @@ impl GpModel {
                     gp.input_dim()
                 )));
             }
-            return Ok(());
+            if self.posterior.is_none() {
+                return Err(PolicyError::Incompatible(
+                    "the saved GP is fitted but has no posterior".into(),
+                ));
+            }
+        } else {
+            self.kernel
+                .resize(input_dim)
+                .map_err(|e| bad("kernel", &e.to_string()))?;
         }
-        self.kernel
-            .resize(input_dim)
-            .map_err(|e| bad("kernel", &e.to_string()))?;
+        self.input_dim = input_dim;
         Ok(())
     }
 
     /// The latent predictive mean and variance at one input; the prior
-    /// (`prior_mean`, kernel variance) before the first fit.
-    pub fn predict(&self, x: &[f64], prior_mean: f64) -> (f64, f64) {
+    /// (`prior_mean`, kernel variance) before the first fit. Fails on an input of
+    /// the wrong length, before [`GpModel::prepare`], or if the prediction fails.
+    pub fn predict(&self, x: &[f64], prior_mean: f64) -> Result<(f64, f64), PolicyError> {
+        if self.input_dim == 0 {
+            return Err(gpstps_core::policy::not_prepared("the GP model"));
+        }
+        gpstps_core::policy::check_input_len("the GP input", self.input_dim, x.len())?;
         match (&self.fitted, &self.posterior) {
-            (Some(_), Some(post)) => post
-                .predict_point(x)
-                .unwrap_or((prior_mean, self.kernel.variance())),
-            _ => (prior_mean, self.kernel.variance()),
+            (Some(_), Some(post)) => post.predict_point(x).map_err(|e| PolicyError::Act {
+                message: "the GP prediction failed".into(),
+                source: Some(Box::new(e)),
+            }),
+            _ => Ok((prior_mean, self.kernel.variance())),
         }
     }
 
@@ -165,6 +190,7 @@ impl GpModel {
         if keep.is_empty() {
             return Ok(FitReport {
                 note: "no decision has a positive weight; policy unchanged".into(),
+                fell_back: true,
                 ..FitReport::default()
             });
         }
@@ -196,6 +222,7 @@ impl GpModel {
                     iterations: outcome.iterations as usize,
                     points: data.len(),
                     note: outcome.termination,
+                    fell_back: false,
                 };
                 Ok((gp, posterior, report))
             };
@@ -232,6 +259,7 @@ impl GpModel {
             // Keep the previous policy: one failed fit must not end a run.
             Err(e) => Ok(FitReport {
                 note: format!("fit failed ({e}); policy unchanged"),
+                fell_back: true,
                 points: data.len(),
                 ..FitReport::default()
             }),

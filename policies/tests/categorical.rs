@@ -65,13 +65,13 @@ fn untrained_policy_is_uniform() {
     p.prepare(&task(3)).unwrap();
     assert_eq!(p.classes(), 3);
     assert_eq!(p.prior_mean(), 1.0 / 3.0);
-    let probs = p.probabilities(&[1.0]).unwrap();
+    let probs = p.probabilities(&[1.0]).unwrap().unwrap();
     assert_distribution(&probs, 3);
     assert!(probs.iter().all(|&q| (q - 1.0 / 3.0).abs() < 1e-15));
     let mut rng = stream_rng(4, &[]);
     let mut seen = [0usize; 3];
     for _ in 0..3000 {
-        seen[p.sample(&[1.0], &mut rng).index().unwrap()] += 1;
+        seen[p.sample(&[1.0], &mut rng).unwrap().index().unwrap()] += 1;
     }
     assert!(seen.iter().all(|&c| (800..1200).contains(&c)), "{seen:?}");
 }
@@ -80,29 +80,29 @@ fn untrained_policy_is_uniform() {
 fn learns_a_weighted_four_class_mapping() {
     let p = fitted();
     for s in [0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5] {
-        let probs = p.probabilities(&[s]).unwrap();
+        let probs = p.probabilities(&[s]).unwrap().unwrap();
         assert_distribution(&probs, 4);
         assert_eq!(
-            p.mode(&[s]),
+            p.mode(&[s]).unwrap(),
             Action::Discrete(good(s)),
             "s = {s}: {probs:?}"
         );
     }
     for s in [1.0, 3.0, 5.0, 7.0] {
-        let probs = p.probabilities(&[s]).unwrap();
+        let probs = p.probabilities(&[s]).unwrap().unwrap();
         assert!(probs[good(s)] > 0.6, "s = {s}: {probs:?}");
     }
     // Far outside the data the GPs fall back to the prior: close to uniform.
-    let far = p.probabilities(&[60.0]).unwrap();
+    let far = p.probabilities(&[60.0]).unwrap().unwrap();
     assert_distribution(&far, 4);
     assert!(far.iter().all(|&q| (q - 0.25).abs() < 0.05), "{far:?}");
     // Sampling follows the probabilities.
-    let probs = p.probabilities(&[5.0]).unwrap();
+    let probs = p.probabilities(&[5.0]).unwrap().unwrap();
     let mut rng = stream_rng(2, &[]);
     let mut seen = [0usize; 4];
     let n = 4000;
     for _ in 0..n {
-        seen[p.sample(&[5.0], &mut rng).index().unwrap()] += 1;
+        seen[p.sample(&[5.0], &mut rng).unwrap().index().unwrap()] += 1;
     }
     for k in 0..4 {
         let freq = seen[k] as f64 / n as f64;
@@ -121,7 +121,7 @@ fn probabilities_always_sum_to_one() {
         p.min_probability = min_probability;
         for i in -20..120 {
             let s = i as f64 * 0.1;
-            let probs = p.probabilities(&[s]).unwrap();
+            let probs = p.probabilities(&[s]).unwrap().unwrap();
             assert_distribution(&probs, 4);
             if min_probability > 0.0 {
                 // Each clipped mean is in [m, 1], so p_k >= m / (m + 3) at worst.
@@ -148,7 +148,10 @@ fn zero_weight_rows_change_nothing() {
     b.prepare(&task(4)).unwrap();
     b.fit(&with).unwrap();
     for s in [0.0, 2.0, 3.0, 5.0, 9.0] {
-        assert_eq!(a.probabilities(&[s]), b.probabilities(&[s]));
+        assert_eq!(
+            a.probabilities(&[s]).unwrap(),
+            b.probabilities(&[s]).unwrap()
+        );
     }
 }
 
@@ -161,13 +164,16 @@ fn saved_policy_predicts_identically() {
     let mut prepared: Box<dyn Policy> = serde_json::from_str(&json).unwrap();
     prepared.prepare(&task(4)).unwrap();
     for s in [0.0, 1.3, 2.7, 4.1, 6.6, 9.0] {
-        let want = boxed.probabilities(&[s]);
-        assert_eq!(want, loaded.probabilities(&[s]));
-        assert_eq!(want, prepared.probabilities(&[s]));
-        assert_eq!(boxed.mode(&[s]), loaded.mode(&[s]));
+        let want = boxed.probabilities(&[s]).unwrap();
+        assert_eq!(want, loaded.probabilities(&[s]).unwrap());
+        assert_eq!(want, prepared.probabilities(&[s]).unwrap());
+        assert_eq!(boxed.mode(&[s]).unwrap(), loaded.mode(&[s]).unwrap());
         let (mut r1, mut r2) = (stream_rng(9, &[]), stream_rng(9, &[]));
         for _ in 0..20 {
-            assert_eq!(boxed.sample(&[s], &mut r1), loaded.sample(&[s], &mut r2));
+            assert_eq!(
+                boxed.sample(&[s], &mut r1).unwrap(),
+                loaded.sample(&[s], &mut r2).unwrap()
+            );
         }
     }
     // A saved policy refuses a task with another number of actions or dimension.
@@ -200,7 +206,7 @@ fn config_by_type_name_and_bad_settings_named() {
     .unwrap();
     let mut p = cfg.action_policy;
     p.prepare(&task(4)).unwrap();
-    assert_eq!(p.probabilities(&[0.0]).unwrap(), vec![0.25; 4]);
+    assert_eq!(p.probabilities(&[0.0]).unwrap().unwrap(), vec![0.25; 4]);
 
     let cases: [(&str, usize, &str); 5] = [
         (r#"{"min_probability": 0.25}"#, 4, "min_probability"),

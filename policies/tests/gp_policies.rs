@@ -54,14 +54,14 @@ fn data() -> DecisionData {
 fn untrained_policies_follow_their_priors() {
     let mut a = GpBinaryPolicy::default();
     a.prepare(&binary_task()).unwrap();
-    assert_eq!(a.probabilities(&[3.0]), Some(vec![0.5, 0.5]));
+    assert_eq!(a.probabilities(&[3.0]).unwrap(), Some(vec![0.5, 0.5]));
     let mut d = GpDurationPolicy::default();
     d.prepare(&binary_task()).unwrap();
-    assert_eq!(d.mean(&[1.0], &Action::Discrete(0)), 3.5);
+    assert_eq!(d.mean(&[1.0], &Action::Discrete(0)).unwrap(), 3.5);
     let mut rng = stream_rng(1, &[]);
     let mut seen = [0usize; 7];
     for _ in 0..2000 {
-        let tau = d.sample(&[1.0], &Action::Discrete(0), &mut rng);
+        let tau = d.sample(&[1.0], &Action::Discrete(0), &mut rng).unwrap();
         assert!((1..=6).contains(&tau));
         seen[tau as usize] += 1;
     }
@@ -79,17 +79,17 @@ fn binary_policy_learns_the_weighted_action() {
     assert!(report.objective.is_some_and(f64::is_finite), "{report:?}");
     for (s, want) in [(0.5, 0), (1.5, 0), (3.5, 1), (5.5, 1)] {
         assert_eq!(
-            a.mode(&[s]),
+            a.mode(&[s]).unwrap(),
             Action::Discrete(want),
             "s = {s}: {:?}",
-            a.probabilities(&[s])
+            a.probabilities(&[s]).unwrap()
         );
     }
-    let p = a.probabilities(&[5.0]).unwrap();
+    let p = a.probabilities(&[5.0]).unwrap().unwrap();
     assert!(p[1] > 0.8 && (p[0] + p[1] - 1.0).abs() < 1e-12);
     let mut rng = stream_rng(2, &[]);
     let ones = (0..1000)
-        .filter(|_| a.sample(&[5.0], &mut rng) == Action::Discrete(1))
+        .filter(|_| a.sample(&[5.0], &mut rng).unwrap() == Action::Discrete(1))
         .count();
     assert!((ones as f64 / 1000.0 - p[1]).abs() < 0.05);
 }
@@ -101,19 +101,21 @@ fn duration_policy_learns_the_weighted_duration() {
     d.fit(&data()).unwrap();
     for s in [1.0, 2.0, 3.0, 4.0] {
         let want = (s as u32 + 1) as f64;
-        let got = d.mean(&[s], &Action::Discrete(0));
+        let got = d.mean(&[s], &Action::Discrete(0)).unwrap();
         assert!(
             (got - want).abs() < 0.5,
             "s = {s}: mean {got}, want about {want}"
         );
     }
-    assert!(d.std(&[2.0], &Action::Discrete(0)) > 0.0);
+    assert!(d.std(&[2.0], &Action::Discrete(0)).unwrap() > 0.0);
 }
 
 #[test]
 fn state_action_duration_separates_actions() {
-    let mut d = GpDurationPolicy::default();
-    d.input = DurationInput::StateAction;
+    let mut d = GpDurationPolicy {
+        input: DurationInput::StateAction,
+        ..GpDurationPolicy::default()
+    };
     d.prepare(&binary_task()).unwrap();
     // Action 0 always lasts 1, action 1 always lasts 5, at every state.
     let n = 40;
@@ -127,8 +129,8 @@ fn state_action_duration_separates_actions() {
         weights: vec![1.0; n],
     };
     d.fit(&data).unwrap();
-    assert_eq!(d.mode(&[2.0], &Action::Discrete(0)), 1);
-    assert_eq!(d.mode(&[2.0], &Action::Discrete(1)), 5);
+    assert_eq!(d.mode(&[2.0], &Action::Discrete(0)).unwrap(), 1);
+    assert_eq!(d.mode(&[2.0], &Action::Discrete(1)).unwrap(), 5);
 }
 
 #[test]
@@ -149,7 +151,10 @@ fn zero_weight_rows_change_nothing() {
     a1.fit(&data()).unwrap();
     a2.fit(&with).unwrap();
     for s in [0.0, 2.0, 4.0, 8.0] {
-        assert_eq!(a1.probabilities(&[s]), a2.probabilities(&[s]));
+        assert_eq!(
+            a1.probabilities(&[s]).unwrap(),
+            a2.probabilities(&[s]).unwrap()
+        );
     }
 }
 
@@ -166,14 +171,17 @@ fn saved_policies_predict_identically() {
         serde_json::from_str(&serde_json::to_string(&d).unwrap()).unwrap();
     d2.prepare(&binary_task()).unwrap();
     for s in [0.0, 1.3, 2.7, 4.1, 7.0] {
-        assert_eq!(a.probabilities(&[s]), a2.probabilities(&[s]));
+        assert_eq!(
+            a.probabilities(&[s]).unwrap(),
+            a2.probabilities(&[s]).unwrap()
+        );
         let act = Action::Discrete(1);
-        assert_eq!(d.mean(&[s], &act), d2.mean(&[s], &act));
-        assert_eq!(d.std(&[s], &act), d2.std(&[s], &act));
+        assert_eq!(d.mean(&[s], &act).unwrap(), d2.mean(&[s], &act).unwrap());
+        assert_eq!(d.std(&[s], &act).unwrap(), d2.std(&[s], &act).unwrap());
         let (mut r1, mut r2) = (stream_rng(9, &[]), stream_rng(9, &[]));
         assert_eq!(
-            d.sample(&[s], &act, &mut r1),
-            d2.sample(&[s], &act, &mut r2)
+            d.sample(&[s], &act, &mut r1).unwrap(),
+            d2.sample(&[s], &act, &mut r2).unwrap()
         );
     }
     // A saved GP refuses a task of another dimension.
@@ -208,13 +216,13 @@ fn continuous_policy_learns_and_clips() {
         weights: vec![1.0; n],
     };
     p.fit(&data).unwrap();
-    match p.mode(&[2.0]) {
+    match p.mode(&[2.0]).unwrap() {
         Action::Continuous(v) => assert!((v[0] - 0.0).abs() < 0.2, "{v:?}"),
         other => panic!("{other:?}"),
     }
     let mut rng = stream_rng(3, &[]);
     for s in [0.0, 3.0, 40.0] {
-        match p.sample(&[s], &mut rng) {
+        match p.sample(&[s], &mut rng).unwrap() {
             Action::Continuous(v) => assert!((-2.0..=2.0).contains(&v[0])),
             other => panic!("{other:?}"),
         }

@@ -67,8 +67,9 @@ pub fn run_episode_from(
     if tau_max == 0 {
         return Err(EngineError::Config("tau_max must be at least 1".into()));
     }
+    let observation_dim = env.observation_dim();
     let mut observation = env.reset(reset_seed);
-    check_observation(&observation, episode, 0)?;
+    check_observation(&observation, observation_dim, episode, 0)?;
     let mut ticks = Vec::new();
     let mut decisions = Vec::new();
     let mut episode_return = 0.0;
@@ -80,14 +81,24 @@ pub fn run_episode_from(
     for tick in 0..max_ticks {
         let decision = remaining <= 1 || held.is_none();
         if decision {
+            let failed = |part: &'static str| {
+                move |source| EngineError::PolicyFailed {
+                    episode,
+                    tick,
+                    part,
+                    source,
+                }
+            };
             let action = match mode {
                 EpisodeMode::Stochastic => agent.action.sample(&observation, rng),
                 EpisodeMode::Greedy => agent.action.mode(&observation),
-            };
+            }
+            .map_err(failed("action"))?;
             let duration = match mode {
                 EpisodeMode::Stochastic => agent.duration.sample(&observation, &action, rng),
                 EpisodeMode::Greedy => agent.duration.mode(&observation, &action),
-            };
+            }
+            .map_err(failed("duration"))?;
             if !(1..=tau_max).contains(&duration) {
                 return Err(EngineError::Policy {
                     episode,
@@ -128,7 +139,7 @@ pub fn run_episode_from(
                 reward: step.reward,
             });
         }
-        check_observation(&step.observation, episode, tick)?;
+        check_observation(&step.observation, observation_dim, episode, tick)?;
         ticks.push(Tick {
             observation: std::mem::replace(&mut observation, step.observation),
             action: action.clone(),
@@ -157,7 +168,20 @@ pub fn run_episode_from(
     })
 }
 
-fn check_observation(obs: &[f64], episode: usize, tick: usize) -> Result<(), EngineError> {
+fn check_observation(
+    obs: &[f64],
+    observation_dim: usize,
+    episode: usize,
+    tick: usize,
+) -> Result<(), EngineError> {
+    if obs.len() != observation_dim {
+        return Err(EngineError::ObservationLength {
+            episode,
+            tick,
+            expected: observation_dim,
+            found: obs.len(),
+        });
+    }
     if obs.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {

@@ -141,6 +141,23 @@ pub trait Environment: Send {
     fn observation_range(&self) -> Option<(Vec<f64>, Vec<f64>)> {
         None
     }
+    /// Names of the actions, for figures and reports: one per discrete action, or one
+    /// per dimension of a continuous action (default: [`default_action_names`]).
+    fn action_names(&self) -> Vec<String> {
+        default_action_names(&self.action_space())
+    }
+}
+
+/// `action 0`, `action 1`, ... for discrete actions; `action` (one dimension) or
+/// `action[0]`, `action[1]`, ... for continuous ones.
+pub fn default_action_names(space: &ActionSpace) -> Vec<String> {
+    match space {
+        ActionSpace::Discrete { n } => (0..*n).map(|i| format!("action {i}")).collect(),
+        ActionSpace::Continuous { low, .. } if low.len() == 1 => vec!["action".into()],
+        ActionSpace::Continuous { low, .. } => {
+            (0..low.len()).map(|i| format!("action[{i}]")).collect()
+        }
+    }
 }
 
 /// A serialisable description of an environment: what a config's `[env]` table

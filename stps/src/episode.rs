@@ -63,6 +63,20 @@ impl Episode {
     pub fn is_empty(&self) -> bool {
         self.ticks.is_empty()
     }
+
+    /// A copy without the ticks (decisions, return, flags and start kept): what a
+    /// learner that weights decisions by episode returns needs to keep.
+    pub fn without_ticks(&self) -> Episode {
+        Episode {
+            ticks: Vec::new(),
+            decisions: self.decisions.clone(),
+            episode_return: self.episode_return,
+            terminated: self.terminated,
+            truncated: self.truncated,
+            final_observation: self.final_observation.clone(),
+            reset_seed: self.reset_seed,
+        }
+    }
 }
 
 /// Mean of the returns of `episodes` (0 for none).
@@ -76,7 +90,7 @@ pub fn mean_return(episodes: &[Episode]) -> f64 {
 /// Sample standard deviation of the returns (0 for fewer than two).
 pub fn std_return(episodes: &[Episode]) -> f64 {
     let values: Vec<f64> = episodes.iter().map(|e| e.episode_return).collect();
-    crate::results::mean_std(&values).1
+    crate::stats::mean_std(&values).1
 }
 
 /// The decisions of `episodes`, each weighted by its episode's weight.

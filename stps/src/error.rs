@@ -45,6 +45,16 @@ pub enum PolicyError {
     /// Fitting to data failed (numerical failure that could not be recovered).
     #[error("policy fit failed: {0}")]
     Fit(String),
+    /// The policy could not act (an input of the wrong length, a failed prediction,
+    /// a policy used before `prepare`).
+    #[error("policy cannot act: {message}")]
+    Act {
+        /// What failed.
+        message: String,
+        /// The underlying error, if any.
+        #[source]
+        source: Option<Box<dyn std::error::Error + Send + Sync>>,
+    },
 }
 
 /// Errors raised by a learner.
@@ -65,6 +75,15 @@ pub enum LearnError {
     /// A policy failed to fit.
     #[error(transparent)]
     Policy(#[from] PolicyError),
+    /// A learner's saved state could not be written or restored.
+    #[error("learner state: {message}")]
+    State {
+        /// What failed.
+        message: String,
+        /// The underlying error, if any.
+        #[source]
+        source: Option<serde_json::Error>,
+    },
 }
 
 /// Errors raised while running episodes.
@@ -106,6 +125,34 @@ pub enum EngineError {
         /// The observation.
         obs: Vec<f64>,
     },
+    /// The environment returned an observation of another length than its
+    /// `observation_dim`.
+    #[error(
+        "episode {episode}, tick {tick}: the environment returned an observation of length {found}, its observation_dim is {expected}"
+    )]
+    ObservationLength {
+        /// Index of the episode in its batch.
+        episode: usize,
+        /// Tick at which it happened (0 for the observation from `reset`).
+        tick: usize,
+        /// The environment's `observation_dim`.
+        expected: usize,
+        /// The length returned.
+        found: usize,
+    },
+    /// A policy failed to act.
+    #[error("episode {episode}, tick {tick}: the {part} policy: {source}")]
+    PolicyFailed {
+        /// Index of the episode in its batch.
+        episode: usize,
+        /// Tick at which it happened.
+        tick: usize,
+        /// `action` or `duration`.
+        part: &'static str,
+        /// The policy's error.
+        #[source]
+        source: PolicyError,
+    },
     /// A policy produced something outside its contract.
     #[error("episode {episode}, tick {tick}: {message}")]
     Policy {
@@ -119,4 +166,119 @@ pub enum EngineError {
     /// The engine was configured wrongly.
     #[error("engine: {0}")]
     Config(String),
+}
+
+/// Errors of an experiment: its config, its runs, and its results folder.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum ExperimentError {
+    /// The config could not be read or is invalid.
+    #[error("config: {0}")]
+    Config(String),
+    /// A policy refused the task or its configuration.
+    #[error("method `{method}`: {source}")]
+    Policy {
+        /// The method.
+        method: String,
+        /// The policy's error.
+        #[source]
+        source: PolicyError,
+    },
+    /// A learner's configuration is invalid.
+    #[error("method `{method}`: {source}")]
+    LearnerConfig {
+        /// The method.
+        method: String,
+        /// The learner's error.
+        #[source]
+        source: LearnError,
+    },
+    /// Running episodes failed.
+    #[error("method `{method}`, seed {seed}, iteration {iteration}: {source}")]
+    Engine {
+        /// The method.
+        method: String,
+        /// Seed index.
+        seed: usize,
+        /// Iteration (the number of iterations for the final evaluation).
+        iteration: usize,
+        /// The engine's error.
+        #[source]
+        source: EngineError,
+    },
+    /// A learner update failed.
+    #[error("method `{method}`, seed {seed}, iteration {iteration}: {source}")]
+    Learn {
+        /// The method.
+        method: String,
+        /// Seed index.
+        seed: usize,
+        /// Iteration.
+        iteration: usize,
+        /// The learner's error.
+        #[source]
+        source: LearnError,
+    },
+    /// Reading or writing a file failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or folder.
+        path: std::path::PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file of a results folder is malformed (or of another format version).
+    #[error("{}: {message}", path.display())]
+    Format {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong with it.
+        message: String,
+        /// The parser's error, if any.
+        #[source]
+        source: Option<Box<dyn std::error::Error + Send + Sync>>,
+    },
+    /// The results folder holds runs of another config.
+    #[error(
+        "{} holds runs of a different config: `{field}` is {there} there and {here} here \
+         (use --restart to discard them, or another --out)",
+        dir.display()
+    )]
+    ForeignResults {
+        /// The results folder.
+        dir: std::path::PathBuf,
+        /// The first field that differs, by its path.
+        field: String,
+        /// Its value in the folder's `config.toml` (or `absent`).
+        there: String,
+        /// Its value in the config given (or `absent`).
+        here: String,
+    },
+    /// The run was interrupted (Ctrl-C) at a safe point; it can be resumed.
+    #[error("interrupted")]
+    Interrupted,
+}
+
+impl ExperimentError {
+    /// An I/O error on `path`.
+    pub fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
+        ExperimentError::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    /// A malformed file `path`.
+    pub fn format(
+        path: impl Into<std::path::PathBuf>,
+        message: impl Into<String>,
+        source: Option<Box<dyn std::error::Error + Send + Sync>>,
+    ) -> Self {
+        ExperimentError::Format {
+            path: path.into(),
+            message: message.into(),
+            source,
+        }
+    }
 }

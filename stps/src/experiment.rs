@@ -1,452 +1,40 @@
-//! Experiments: the config file, and the loop that learns every method on every
-//! seed (the "executor" of gpstps).
+//! The experiment loop (the "executor" of gpstps): learn every method on every seed,
+//! evaluate the final policies and tabulate them.
 //!
-//! A config names the environment, the methods (each an action policy, a
-//! duration policy and a learner, by `type`), and the schedule. Each
-//! (method, seed) run is independent: it gets its own seed derived from
-//! `base_seed`, its own copies of the policies and learner, and its own RNG
-//! streams, so runs are parallel and bit-identical whatever the thread count.
-//! Every method sees the same episode streams for a given seed (common random
-//! numbers), which is what makes paired comparisons between methods fair.
+//! Each (method, seed) run is independent ([`crate::config`] says why), so runs are spread
+//! over rayon's threads and are bit-identical whatever the thread count. With a
+//! [`RunStore`] the loop checkpoints every run after every iteration and records each
+//! finished run, so that a killed process, run again on the same folder, continues each
+//! run from its last checkpoint and skips finished ones: the results equal those of an
+//! uninterrupted run. A stop flag (Ctrl-C) ends every run at its next checkpoint.
 
 use crate::engine::{run_batch, BatchSpec, EpisodeMode};
 use crate::env::EnvSpec;
-use crate::episode::{mean_return, std_return, Episode};
-use crate::error::{EngineError, LearnError, PolicyError};
-use crate::learner::{Agent, LearnReport, Learner};
-use crate::policy::{DurationPolicy, Policy, TaskInfo};
-use crate::rng::{derive_seed, purpose};
+use crate::learner::{Agent, LearnReport};
+use crate::policy::TaskInfo;
+use crate::rng::purpose;
+use crate::store::{Checkpoint, RunStore, RUN_FILE_FORMAT};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use thiserror::Error;
 
-/// Errors of an experiment.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum ExperimentError {
-    /// The config could not be read or is invalid.
-    #[error("config: {0}")]
-    Config(String),
-    /// A policy refused the task or its configuration.
-    #[error("method `{method}`: {source}")]
-    Policy {
-        /// The method.
-        method: String,
-        /// The policy's error.
-        #[source]
-        source: PolicyError,
-    },
-    /// A learner's configuration is invalid.
-    #[error("method `{method}`: {source}")]
-    LearnerConfig {
-        /// The method.
-        method: String,
-        /// The learner's error.
-        #[source]
-        source: LearnError,
-    },
-    /// Running episodes failed.
-    #[error("method `{method}`, seed {seed}, iteration {iteration}: {source}")]
-    Engine {
-        /// The method.
-        method: String,
-        /// Seed index.
-        seed: usize,
-        /// Iteration.
-        iteration: usize,
-        /// The engine's error.
-        #[source]
-        source: EngineError,
-    },
-    /// A learner update failed.
-    #[error("method `{method}`, seed {seed}, iteration {iteration}: {source}")]
-    Learn {
-        /// The method.
-        method: String,
-        /// Seed index.
-        seed: usize,
-        /// Iteration.
-        iteration: usize,
-        /// The learner's error.
-        #[source]
-        source: LearnError,
-    },
-    /// Writing results failed.
-    #[error("writing {path}: {message}")]
-    Io {
-        /// The file.
-        path: String,
-        /// What failed.
-        message: String,
-    },
-}
+pub use crate::config::{ExperimentConfig, MethodConfig, PolicyGrid};
+pub use crate::error::ExperimentError;
+pub use crate::run::{
+    CurvePoint, Evaluation, ExperimentResults, FitFallback, FitTally, PolicyRow, RunFailure, RunId,
+    RunResult, RunStatus,
+};
 
-/// One method of an experiment: a pair of policies and the learner that updates them.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MethodConfig {
-    /// Name used in results (letters, digits, `-`, `_`, `.`).
-    pub name: String,
-    /// The action policy, by `type`.
-    pub action: Box<dyn Policy>,
-    /// The duration policy, by `type`.
-    pub duration: Box<dyn DurationPolicy>,
-    /// The learner, by `type`.
-    pub learner: Box<dyn Learner>,
-}
-
-/// A grid of 1-D states on which learned policies are tabulated (`policy.csv`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PolicyGrid {
-    /// First state.
-    pub min: f64,
-    /// Last state.
-    pub max: f64,
-    /// Number of states (at least 2).
-    pub points: usize,
-}
-
-fn default_tau_max() -> u32 {
-    6
-}
-fn default_eval() -> usize {
-    100
-}
-fn default_seeds() -> usize {
-    10
-}
-fn one() -> usize {
-    1
-}
-fn default_max_ticks() -> usize {
-    100_000
-}
-
-/// An experiment config (a TOML file). Unknown fields are errors.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ExperimentConfig {
-    /// Name of the experiment (defaults to the config file's stem).
-    #[serde(default)]
-    pub name: Option<String>,
-    /// The environment, by `type`.
-    pub env: Box<dyn EnvSpec>,
-    /// Longest duration a decision may choose (paper: 6).
-    #[serde(default = "default_tau_max")]
-    pub tau_max: u32,
-    /// Learning iterations per run.
-    pub iterations: usize,
-    /// Episodes sampled per iteration.
-    pub episodes_per_iteration: usize,
-    /// Consecutive training episodes that share a start (reset seed), so that a
-    /// learner can compare episodes from the same start (`group_by_start` of the
-    /// `variational` learner). 1: every episode has its own start. Evaluation
-    /// episodes always have their own starts.
-    #[serde(default = "one")]
-    pub episodes_per_start: usize,
-    /// Episodes per final evaluation (each of stochastic and greedy).
-    #[serde(default = "default_eval")]
-    pub eval_episodes: usize,
-    /// Number of seeds (runs per method).
-    #[serde(default = "default_seeds")]
-    pub seeds: usize,
-    /// Base seed from which each run's seed is derived.
-    #[serde(default)]
-    pub base_seed: u64,
-    /// Safety cap on ticks per episode, on top of the environment's own limit.
-    #[serde(default = "default_max_ticks")]
-    pub max_ticks: usize,
-    /// States on which to tabulate 1-D policies (default: the environment's range, 81 points).
-    #[serde(default)]
-    pub policy_grid: Option<PolicyGrid>,
-    /// The methods to compare.
-    pub methods: Vec<MethodConfig>,
-    /// Also run the first method with each of these fixed durations, as methods
-    /// `gpps-d<d>` (its action policy and learner, the `fixed` duration policy of
-    /// gpstps-baselines): the paper's GPPS comparison in one line. Expanded by
-    /// [`ExperimentConfig::from_toml`] (or [`ExperimentConfig::expand_fixed_durations`]).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub fixed_durations: Vec<u32>,
-}
-
-impl ExperimentConfig {
-    /// Parse a TOML config; errors name the offending field by its path.
-    pub fn from_toml(text: &str) -> Result<Self, ExperimentError> {
-        let de =
-            toml::Deserializer::parse(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
-        let cfg: ExperimentConfig = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let inner = e.into_inner().to_string();
-            let inner = inner.trim();
-            if path.is_empty() || path == "." {
-                ExperimentError::Config(inner.to_string())
-            } else {
-                ExperimentError::Config(format!("field `{path}`: {inner}"))
-            }
-        })?;
-        let mut cfg = cfg;
-        cfg.expand_fixed_durations()?;
-        cfg.validate()?;
-        Ok(cfg)
-    }
-
-    /// Turn `fixed_durations` into methods `gpps-d<d>` (copies of the first method
-    /// with `{ type = "fixed", duration = d }`) and empty the list.
-    pub fn expand_fixed_durations(&mut self) -> Result<(), ExperimentError> {
-        if self.fixed_durations.is_empty() {
-            return Ok(());
-        }
-        let Some(first) = self.methods.first() else {
-            return Err(ExperimentError::Config(
-                "field `fixed_durations`: needs a method to copy (the first of `methods`)".into(),
-            ));
-        };
-        let mut added = Vec::new();
-        for (i, &d) in self.fixed_durations.iter().enumerate() {
-            if d == 0 || d > self.tau_max {
-                return Err(ExperimentError::Config(format!(
-                    "field `fixed_durations[{i}]`: must be in 1..={} (tau_max), got {d}",
-                    self.tau_max
-                )));
-            }
-            // Built by name through the registry: the core knows no concrete policy.
-            let table = format!("type = \"fixed\"\nduration = {d}\n");
-            let duration: Box<dyn DurationPolicy> = toml::from_str(&table).map_err(|e| {
-                ExperimentError::Config(format!(
-                    "field `fixed_durations`: the `fixed` duration policy is not available ({e})"
-                ))
-            })?;
-            added.push(MethodConfig {
-                name: format!("gpps-d{d}"),
-                action: first.action.clone(),
-                duration,
-                learner: first.learner.clone(),
-            });
-        }
-        self.methods.extend(added);
-        self.fixed_durations.clear();
-        Ok(())
-    }
-
-    /// Check everything that can be checked before a run: schedule, names,
-    /// the environment's settings, and each method's policies and learner.
-    pub fn validate(&self) -> Result<(), ExperimentError> {
-        let bad = |field: &str, message: &str| {
-            Err(ExperimentError::Config(format!(
-                "field `{field}`: {message}"
-            )))
-        };
-        if self.tau_max == 0 {
-            return bad("tau_max", "must be at least 1");
-        }
-        if self.iterations == 0 {
-            return bad("iterations", "must be at least 1");
-        }
-        if self.episodes_per_iteration == 0 {
-            return bad("episodes_per_iteration", "must be at least 1");
-        }
-        if self.episodes_per_start == 0 || self.episodes_per_start > self.episodes_per_iteration {
-            return bad(
-                "episodes_per_start",
-                "must be between 1 and episodes_per_iteration",
-            );
-        }
-        if self.seeds == 0 {
-            return bad("seeds", "must be at least 1");
-        }
-        if self.max_ticks == 0 {
-            return bad("max_ticks", "must be at least 1");
-        }
-        if self.methods.is_empty() {
-            return bad("methods", "at least one method is needed");
-        }
-        if let Some(g) = &self.policy_grid {
-            if g.points < 2 || !(g.min.is_finite() && g.max.is_finite() && g.max > g.min) {
-                return bad(
-                    "policy_grid",
-                    "needs finite min < max and at least 2 points",
-                );
-            }
-        }
-        for (i, m) in self.methods.iter().enumerate() {
-            let valid_name = !m.name.is_empty()
-                && m.name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
-            if !valid_name {
-                return bad(
-                    &format!("methods[{i}].name"),
-                    "use letters, digits, '-', '_' or '.'",
-                );
-            }
-            if self.methods[..i].iter().any(|o| o.name == m.name) {
-                return bad(
-                    &format!("methods[{i}].name"),
-                    &format!("`{}` is used twice", m.name),
-                );
-            }
-        }
-        let task = self.task()?;
-        for m in &self.methods {
-            let mut agent = Agent {
-                action: m.action.clone(),
-                duration: m.duration.clone(),
-            };
-            agent
-                .prepare(&task)
-                .map_err(|source| ExperimentError::Policy {
-                    method: m.name.clone(),
-                    source,
-                })?;
-            m.learner
-                .validate()
-                .map_err(|source| ExperimentError::LearnerConfig {
-                    method: m.name.clone(),
-                    source,
-                })?;
-        }
-        Ok(())
-    }
-
-    /// The task as the policies see it (builds one environment to ask).
-    pub fn task(&self) -> Result<TaskInfo, ExperimentError> {
-        let env = self
-            .env
-            .make()
-            .map_err(|e| ExperimentError::Config(format!("field `env`: {e}")))?;
-        Ok(TaskInfo {
-            observation_dim: env.observation_dim(),
-            action_space: env.action_space(),
-            tau_max: self.tau_max,
-            seed: self.base_seed,
-        })
-    }
-
-    /// The seed of run `seed_index` (shared by all methods).
-    pub fn run_seed(&self, seed_index: usize) -> u64 {
-        derive_seed(self.base_seed, &[seed_index as u64])
-    }
-
-    /// The policy grid to tabulate, if the task has 1-D observations.
-    pub fn grid(&self) -> Option<Vec<f64>> {
-        let env = self.env.make().ok()?;
-        if env.observation_dim() != 1 {
-            return None;
-        }
-        let g = match &self.policy_grid {
-            Some(g) => g.clone(),
-            None => {
-                let (lo, hi) = env.observation_range()?;
-                PolicyGrid {
-                    min: lo[0],
-                    max: hi[0],
-                    points: 81,
-                }
-            }
-        };
-        let step = (g.max - g.min) / (g.points - 1) as f64;
-        Some((0..g.points).map(|i| g.min + step * i as f64).collect())
-    }
-}
-
-/// One row of a learning curve.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CurvePoint {
-    /// Iteration (0 = the initial policies).
-    pub iteration: usize,
-    /// Cumulative episodes sampled, this iteration's included.
-    pub episodes: usize,
-    /// Mean return of the iteration's batch.
-    pub mean_return: f64,
-}
-
-/// Evaluation of final policies on fresh episodes.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Evaluation {
-    /// Mean return.
-    pub mean_return: f64,
-    /// Sample standard deviation of the returns.
-    pub std_return: f64,
-    /// Episodes evaluated.
-    pub episodes: usize,
-    /// Every return, in episode order (for paired tests).
-    pub returns: Vec<f64>,
-}
-
-impl Evaluation {
-    fn of(episodes: &[Episode]) -> Self {
-        Evaluation {
-            mean_return: mean_return(episodes),
-            std_return: std_return(episodes),
-            episodes: episodes.len(),
-            returns: episodes.iter().map(|e| e.episode_return).collect(),
-        }
-    }
-}
-
-/// A learned policy on one grid state.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PolicyRow {
-    /// The state.
-    pub state: f64,
-    /// P(a = 1 | s), for discrete policies with at least two actions.
-    pub p_action1: Option<f64>,
-    /// Mean duration before rounding (at the greedy action for pi_tau(tau | s, a)).
-    pub duration_mean: f64,
-    /// Standard deviation of the sampled duration before rounding.
-    pub duration_std: f64,
-}
-
-/// Everything one (method, seed) run produced.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct RunResult {
-    /// The method.
-    pub method: String,
-    /// Seed index.
-    pub seed: usize,
-    /// The learning curve.
-    pub curve: Vec<CurvePoint>,
-    /// Final policies evaluated with sampled decisions.
-    pub eval_stochastic: Evaluation,
-    /// Final policies evaluated greedily.
-    pub eval_greedy: Evaluation,
-    /// The learned policies on the grid (1-D tasks).
-    pub policy: Vec<PolicyRow>,
-    /// The learned agent.
-    pub agent: Agent,
-    /// The last learner report.
-    pub last_report: Option<LearnReport>,
-}
-
-/// A run that failed, kept so that the others are still written.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct RunFailure {
-    /// The method.
-    pub method: String,
-    /// Seed index.
-    pub seed: usize,
-    /// The error, printed.
-    pub error: String,
-}
-
-/// All runs of an experiment.
-#[derive(Debug)]
-pub struct ExperimentResults {
-    /// Method names, in config order.
-    pub methods: Vec<String>,
-    /// Successful runs, ordered by method (config order) then seed.
-    pub runs: Vec<RunResult>,
-    /// Failed runs.
-    pub failures: Vec<RunFailure>,
-}
-
-/// Something that watches a run: progress bars, logs, checkpoints.
+/// Something that watches a run: progress bars, logs.
 pub trait Observer: Send + Sync {
     /// Called after each iteration of each run (from worker threads).
     fn iteration(&self, method: &str, seed: usize, point: &CurvePoint, report: &LearnReport) {
         let _ = (method, seed, point, report);
+    }
+    /// Called when a run continues from a checkpoint of `iterations_done` iterations (or
+    /// was found finished: then `iterations_done` is all of them).
+    fn resumed(&self, method: &str, seed: usize, iterations_done: usize) {
+        let _ = (method, seed, iterations_done);
     }
     /// Called when a run ends.
     fn run_finished(&self, method: &str, seed: usize) {
@@ -458,216 +46,461 @@ pub trait Observer: Send + Sync {
 pub struct NoObserver;
 impl Observer for NoObserver {}
 
-/// Run every method on every seed. Runs are spread over rayon's threads; a
-/// failed run is recorded in [`ExperimentResults::failures`] and does not stop
-/// the others.
+/// Observers called in turn.
+pub struct Observers(pub Vec<Arc<dyn Observer>>);
+
+impl Observer for Observers {
+    fn iteration(&self, method: &str, seed: usize, point: &CurvePoint, report: &LearnReport) {
+        for o in &self.0 {
+            o.iteration(method, seed, point, report);
+        }
+    }
+    fn resumed(&self, method: &str, seed: usize, iterations_done: usize) {
+        for o in &self.0 {
+            o.resumed(method, seed, iterations_done);
+        }
+    }
+    fn run_finished(&self, method: &str, seed: usize) {
+        for o in &self.0 {
+            o.run_finished(method, seed);
+        }
+    }
+}
+
+/// Runs (some of) an experiment's (method, seed) runs; see the module docs.
+pub struct Executor<'a> {
+    cfg: &'a ExperimentConfig,
+    store: Option<RunStore>,
+    observer: Arc<dyn Observer>,
+    stop: Option<Arc<AtomicBool>>,
+}
+
+enum Outcome {
+    Done(Box<RunResult>),
+    Failed(RunFailure),
+    Interrupted,
+}
+
+impl<'a> Executor<'a> {
+    /// An executor for `cfg` that keeps nothing on disk and watches nothing.
+    pub fn new(cfg: &'a ExperimentConfig) -> Self {
+        Executor {
+            cfg,
+            store: None,
+            observer: Arc::new(NoObserver),
+            stop: None,
+        }
+    }
+
+    /// Checkpoint runs in `store`, and resume them from it.
+    pub fn with_store(mut self, store: RunStore) -> Self {
+        self.store = Some(store);
+        self
+    }
+
+    /// Report progress to `observer`.
+    pub fn with_observer(mut self, observer: Arc<dyn Observer>) -> Self {
+        self.observer = observer;
+        self
+    }
+
+    /// Stop every run at its next checkpoint once `flag` is set.
+    pub fn with_stop_flag(mut self, flag: Arc<AtomicBool>) -> Self {
+        self.stop = Some(flag);
+        self
+    }
+
+    /// Run `runs` (each a method of the config and a seed below `seeds`). Runs finished
+    /// in the store are loaded, not re-run; a failed run does not stop the others.
+    pub fn run(&self, runs: &[RunId]) -> Result<ExperimentResults, ExperimentError> {
+        let cfg = self.cfg;
+        cfg.validate()?;
+        for id in runs {
+            if cfg.method_index(&id.method).is_none() || id.seed >= cfg.seeds {
+                return Err(ExperimentError::Config(format!(
+                    "the run {id} is not a run of this config"
+                )));
+            }
+        }
+        let task = cfg.task()?;
+        let grid = cfg.grid();
+        let outcomes: Vec<Outcome> = runs
+            .par_iter()
+            .map(|id| {
+                let outcome = self.run_or_resume(&task, grid.as_deref(), id);
+                if !matches!(outcome, Outcome::Interrupted) {
+                    self.observer.run_finished(&id.method, id.seed);
+                }
+                outcome
+            })
+            .collect();
+        let mut results = ExperimentResults::default();
+        for m in &cfg.methods {
+            if runs.iter().any(|r| r.method == m.name) {
+                results.methods.push(m.name.clone());
+            }
+        }
+        let mut indexed: Vec<(usize, &RunId, Outcome)> = runs
+            .iter()
+            .zip(outcomes)
+            .map(|(id, o)| (cfg.method_index(&id.method).unwrap_or(usize::MAX), id, o))
+            .collect();
+        indexed.sort_by_key(|(m, id, _)| (*m, id.seed));
+        for (_, id, outcome) in indexed {
+            match outcome {
+                Outcome::Done(r) => results.runs.push(*r),
+                Outcome::Failed(f) => results.failures.push(f),
+                Outcome::Interrupted => results.interrupted.push(id.clone()),
+            }
+        }
+        Ok(results)
+    }
+
+    fn stopped(&self) -> bool {
+        self.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
+    }
+
+    fn run_or_resume(&self, task: &TaskInfo, grid: Option<&[f64]>, id: &RunId) -> Outcome {
+        let cfg = self.cfg;
+        let fail = |e: ExperimentError, iterations_done: usize| {
+            let failure = RunFailure {
+                method: id.method.clone(),
+                seed: id.seed,
+                error: error_chain(&e),
+                iterations_done,
+            };
+            if let Some(store) = &self.store {
+                // The failure is reported either way; a store that cannot record it
+                // will fail again on the next write.
+                let _ = store.save_failure(&failure);
+            }
+            Outcome::Failed(failure)
+        };
+        let mut state = match self.start_state(task, id) {
+            Ok(Start::Finished(r)) => {
+                self.observer.resumed(&id.method, id.seed, cfg.iterations);
+                return Outcome::Done(r);
+            }
+            Ok(Start::From(state)) => state,
+            Err(e) => return fail(e, 0),
+        };
+        if state.iterations_done > 0 {
+            self.observer
+                .resumed(&id.method, id.seed, state.iterations_done);
+        }
+        let run_seed = cfg.run_seed(id.seed);
+        while state.iterations_done < cfg.iterations {
+            if self.stopped() {
+                return Outcome::Interrupted;
+            }
+            let iteration = state.iterations_done;
+            if let Err(e) = self.iterate(&mut state, run_seed, iteration) {
+                return fail(e, state.iterations_done);
+            }
+        }
+        if self.stopped() {
+            return Outcome::Interrupted;
+        }
+        let finish = || -> Result<RunResult, ExperimentError> {
+            let eval = |mode| {
+                evaluate(
+                    cfg.env.as_ref(),
+                    &state.agent,
+                    &EvalSpec::of_run(cfg, id.seed, mode),
+                )
+                .map_err(|source| ExperimentError::Engine {
+                    method: id.method.clone(),
+                    seed: id.seed,
+                    iteration: cfg.iterations,
+                    source,
+                })
+            };
+            let eval_stochastic = eval(EpisodeMode::Stochastic)?;
+            crate::failpoint::hit("evaluation");
+            let eval_greedy = eval(EpisodeMode::Greedy)?;
+            let policy = match grid {
+                Some(g) => tabulate(&state.agent, g).map_err(|source| ExperimentError::Policy {
+                    method: id.method.clone(),
+                    source,
+                })?,
+                None => Vec::new(),
+            };
+            let result = RunResult {
+                method: id.method.clone(),
+                seed: id.seed,
+                curve: state.curve.clone(),
+                eval_stochastic,
+                eval_greedy,
+                policy,
+                agent: state.agent.clone(),
+                last_report: state.last_report.clone(),
+                fits: state.fits.clone(),
+                fallbacks: state.fallbacks.clone(),
+            };
+            if let Some(store) = &self.store {
+                store.save_result(&result)?;
+            }
+            Ok(result)
+        };
+        match finish() {
+            Ok(r) => Outcome::Done(Box::new(r)),
+            Err(e) => fail(e, state.iterations_done),
+        }
+    }
+
+    /// A run's starting point: finished, a checkpoint, or fresh policies.
+    fn start_state(&self, task: &TaskInfo, id: &RunId) -> Result<Start, ExperimentError> {
+        let cfg = self.cfg;
+        let method = &cfg.methods[cfg.method_index(&id.method).unwrap_or(0)];
+        let task = &TaskInfo {
+            seed: cfg.run_seed(id.seed),
+            ..task.clone()
+        };
+        if let Some(store) = &self.store {
+            if let Some(r) = store.load_result(id)? {
+                return Ok(Start::Finished(Box::new(r)));
+            }
+            store.remove_temporaries(id)?;
+            if let Some(cp) = store.load_checkpoint(id)? {
+                let mut learner = method.learner.clone();
+                learner
+                    .restore(cp.learner_state)
+                    .map_err(|source| ExperimentError::Learn {
+                        method: id.method.clone(),
+                        seed: id.seed,
+                        iteration: cp.iterations_done,
+                        source,
+                    })?;
+                let mut agent = cp.agent;
+                // A saved agent checks that it was prepared for this very task.
+                agent
+                    .prepare(task)
+                    .map_err(|source| ExperimentError::Policy {
+                        method: id.method.clone(),
+                        source,
+                    })?;
+                return Ok(Start::From(Box::new(RunState {
+                    id: id.clone(),
+                    agent,
+                    learner,
+                    iterations_done: cp.iterations_done,
+                    curve: cp.curve,
+                    last_report: cp.last_report,
+                    fits: cp.fits,
+                    fallbacks: cp.fallbacks,
+                })));
+            }
+        }
+        Ok(Start::From(Box::new(RunState {
+            id: id.clone(),
+            agent: cfg.prepared_agent(method, task)?,
+            learner: method.learner.clone(),
+            iterations_done: 0,
+            curve: Vec::with_capacity(cfg.iterations),
+            last_report: None,
+            fits: FitTally::default(),
+            fallbacks: Vec::new(),
+        })))
+    }
+
+    /// One iteration: sample a batch, update, record, checkpoint.
+    fn iterate(
+        &self,
+        state: &mut RunState,
+        run_seed: u64,
+        iteration: usize,
+    ) -> Result<(), ExperimentError> {
+        let cfg = self.cfg;
+        let id = state.id.clone();
+        let spec = BatchSpec {
+            seed: run_seed,
+            iteration: iteration as u64,
+            purpose: purpose::TRAIN,
+            episodes: cfg.episodes_per_iteration,
+            tau_max: cfg.tau_max,
+            max_ticks: cfg.max_ticks,
+            mode: EpisodeMode::Stochastic,
+            episodes_per_start: cfg.episodes_per_start,
+        };
+        let batch = run_batch(cfg.env.as_ref(), &state.agent, &spec).map_err(|source| {
+            ExperimentError::Engine {
+                method: id.method.clone(),
+                seed: id.seed,
+                iteration,
+                source,
+            }
+        })?;
+        crate::failpoint::hit("iteration");
+        let point = CurvePoint::of(
+            iteration,
+            (iteration + 1) * cfg.episodes_per_iteration,
+            &batch,
+        );
+        let report = state
+            .learner
+            .update(&mut state.agent, &batch, iteration)
+            .map_err(|source| ExperimentError::Learn {
+                method: id.method.clone(),
+                seed: id.seed,
+                iteration,
+                source,
+            })?;
+        state.fits.add(&report);
+        for (policy, fit) in [("action", &report.action), ("duration", &report.duration)] {
+            if fit.fell_back {
+                state.fallbacks.push(FitFallback {
+                    iteration,
+                    policy: policy.into(),
+                    note: fit.note.clone(),
+                });
+            }
+        }
+        state.curve.push(point.clone());
+        state.last_report = Some(report.clone());
+        state.iterations_done = iteration + 1;
+        if let Some(store) = &self.store {
+            let learner_state = state
+                .learner
+                .state()
+                .map_err(|source| ExperimentError::Learn {
+                    method: id.method.clone(),
+                    seed: id.seed,
+                    iteration,
+                    source,
+                })?;
+            store.save_checkpoint(&Checkpoint {
+                format: RUN_FILE_FORMAT,
+                method: id.method.clone(),
+                seed: id.seed,
+                iterations_done: state.iterations_done,
+                agent: state.agent.clone(),
+                learner_state,
+                curve: state.curve.clone(),
+                last_report: state.last_report.clone(),
+                fits: state.fits.clone(),
+                fallbacks: state.fallbacks.clone(),
+            })?;
+            store.save_iteration(&id, &point, &report)?;
+        }
+        self.observer
+            .iteration(&id.method, id.seed, &point, &report);
+        Ok(())
+    }
+}
+
+enum Start {
+    Finished(Box<RunResult>),
+    From(Box<RunState>),
+}
+
+/// What a run carries from one iteration to the next.
+struct RunState {
+    id: RunId,
+    agent: Agent,
+    learner: Box<dyn crate::learner::Learner>,
+    iterations_done: usize,
+    curve: Vec<CurvePoint>,
+    last_report: Option<LearnReport>,
+    fits: FitTally,
+    fallbacks: Vec<FitFallback>,
+}
+
+/// An error with its causes, as one line (`outer: cause: cause`).
+pub fn error_chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut s = e.to_string();
+    let mut source = e.source();
+    while let Some(cause) = source {
+        let text = cause.to_string();
+        if !s.contains(&text) {
+            s.push_str(": ");
+            s.push_str(&text);
+        }
+        source = cause.source();
+    }
+    s
+}
+
+/// Run every method on every seed, in memory (nothing is written). Runs are spread over
+/// rayon's threads; a failed run is recorded in [`ExperimentResults::failures`] and does
+/// not stop the others.
 pub fn run_experiment(
     cfg: &ExperimentConfig,
     observer: Arc<dyn Observer>,
 ) -> Result<ExperimentResults, ExperimentError> {
-    cfg.validate()?;
-    let task = cfg.task()?;
-    let grid = cfg.grid();
-    let jobs: Vec<(usize, usize)> = (0..cfg.methods.len())
-        .flat_map(|m| (0..cfg.seeds).map(move |s| (m, s)))
-        .collect();
-    let outcomes: Vec<Result<RunResult, ExperimentError>> = jobs
-        .par_iter()
-        .map(|&(m, s)| {
-            let out = run_one(cfg, &task, grid.as_deref(), m, s, observer.as_ref());
-            observer.run_finished(&cfg.methods[m].name, s);
-            out
-        })
-        .collect();
-    let mut runs = Vec::new();
-    let mut failures = Vec::new();
-    for ((m, s), out) in jobs.into_iter().zip(outcomes) {
-        match out {
-            Ok(r) => runs.push(r),
-            Err(e) => failures.push(RunFailure {
-                method: cfg.methods[m].name.clone(),
-                seed: s,
-                error: e.to_string(),
-            }),
-        }
-    }
-    Ok(ExperimentResults {
-        methods: cfg.methods.iter().map(|m| m.name.clone()).collect(),
-        runs,
-        failures,
-    })
+    Executor::new(cfg).with_observer(observer).run(&cfg.runs())
 }
 
-/// Run one method on one seed: learn, evaluate, tabulate.
-pub fn run_one(
-    cfg: &ExperimentConfig,
-    task: &TaskInfo,
-    grid: Option<&[f64]>,
-    method_index: usize,
-    seed: usize,
-    observer: &dyn Observer,
-) -> Result<RunResult, ExperimentError> {
-    let method = &cfg.methods[method_index];
-    let name = method.name.clone();
-    let run_seed = cfg.run_seed(seed);
-    let task = &TaskInfo {
-        seed: run_seed,
-        ..task.clone()
-    };
-    let mut agent = Agent {
-        action: method.action.clone(),
-        duration: method.duration.clone(),
-    };
-    agent
-        .prepare(task)
-        .map_err(|source| ExperimentError::Policy {
-            method: name.clone(),
-            source,
-        })?;
-    let mut learner = method.learner.clone();
-    let batch_spec = |iteration: u64, purpose: u64, episodes: usize, mode: EpisodeMode| BatchSpec {
-        seed: run_seed,
-        iteration,
-        purpose,
-        episodes,
-        tau_max: cfg.tau_max,
-        max_ticks: cfg.max_ticks,
-        mode,
-        episodes_per_start: if purpose == purpose::TRAIN {
-            cfg.episodes_per_start
-        } else {
-            1
-        },
-    };
-    let mut curve = Vec::with_capacity(cfg.iterations);
-    let mut last_report = None;
-    for iteration in 0..cfg.iterations {
-        let spec = batch_spec(
-            iteration as u64,
-            purpose::TRAIN,
-            cfg.episodes_per_iteration,
-            EpisodeMode::Stochastic,
-        );
-        let batch = run_batch(cfg.env.as_ref(), &agent, &spec).map_err(|source| {
-            ExperimentError::Engine {
-                method: name.clone(),
-                seed,
-                iteration,
-                source,
-            }
-        })?;
-        let point = CurvePoint {
-            iteration,
-            episodes: (iteration + 1) * cfg.episodes_per_iteration,
-            mean_return: mean_return(&batch),
-        };
-        let report = learner
-            .update(&mut agent, &batch, iteration)
-            .map_err(|source| ExperimentError::Learn {
-                method: name.clone(),
-                seed,
-                iteration,
-                source,
-            })?;
-        observer.iteration(&name, seed, &point, &report);
-        curve.push(point);
-        last_report = Some(report);
+/// The episodes of a final evaluation: how many, from which streams.
+#[derive(Clone, Copy, Debug)]
+pub struct EvalSpec {
+    /// The run's seed ([`ExperimentConfig::run_seed`]).
+    pub run_seed: u64,
+    /// Sampled or greedy decisions.
+    pub mode: EpisodeMode,
+    /// Number of episodes.
+    pub episodes: usize,
+    /// Longest duration.
+    pub tau_max: u32,
+    /// Safety cap on ticks per episode.
+    pub max_ticks: usize,
+}
+
+impl EvalSpec {
+    /// The evaluation a run of `cfg` on seed index `seed` makes in `mode`.
+    pub fn of_run(cfg: &ExperimentConfig, seed: usize, mode: EpisodeMode) -> Self {
+        EvalSpec {
+            run_seed: cfg.run_seed(seed),
+            mode,
+            episodes: cfg.eval_episodes,
+            tau_max: cfg.tau_max,
+            max_ticks: cfg.max_ticks,
+        }
     }
-    let eval = |purpose: u64, mode: EpisodeMode| {
-        let spec = batch_spec(u64::MAX, purpose, cfg.eval_episodes, mode);
-        run_batch(cfg.env.as_ref(), &agent, &spec)
-            .map(|episodes| Evaluation::of(&episodes))
-            .map_err(|source| ExperimentError::Engine {
-                method: name.clone(),
-                seed,
-                iteration: cfg.iterations,
-                source,
-            })
+}
+
+/// Evaluate `agent` on fresh episodes of `env`: those of a run's final evaluation when
+/// `spec` is [`EvalSpec::of_run`] (so `stps eval` reproduces a run's `eval.csv` row).
+pub fn evaluate(
+    env: &dyn EnvSpec,
+    agent: &Agent,
+    spec: &EvalSpec,
+) -> Result<Evaluation, crate::error::EngineError> {
+    let purpose = match spec.mode {
+        EpisodeMode::Stochastic => purpose::EVAL_STOCHASTIC,
+        EpisodeMode::Greedy => purpose::EVAL_GREEDY,
     };
-    let eval_stochastic = eval(purpose::EVAL_STOCHASTIC, EpisodeMode::Stochastic)?;
-    let eval_greedy = eval(purpose::EVAL_GREEDY, EpisodeMode::Greedy)?;
-    let policy = grid.map(|g| tabulate(&agent, g)).unwrap_or_default();
-    Ok(RunResult {
-        method: name,
-        seed,
-        curve,
-        eval_stochastic,
-        eval_greedy,
-        policy,
-        agent,
-        last_report,
-    })
+    let batch = BatchSpec {
+        seed: spec.run_seed,
+        iteration: u64::MAX,
+        purpose,
+        episodes: spec.episodes,
+        tau_max: spec.tau_max,
+        max_ticks: spec.max_ticks,
+        mode: spec.mode,
+        episodes_per_start: 1,
+    };
+    run_batch(env, agent, &batch).map(|episodes| Evaluation::of(&episodes))
 }
 
 /// The agent's policies on a grid of 1-D states.
-pub fn tabulate(agent: &Agent, states: &[f64]) -> Vec<PolicyRow> {
+pub fn tabulate(
+    agent: &Agent,
+    states: &[f64],
+) -> Result<Vec<PolicyRow>, crate::error::PolicyError> {
     states
         .iter()
         .map(|&s| {
             let obs = [s];
-            let action = agent.action.mode(&obs);
-            PolicyRow {
+            let action = agent.action.mode(&obs)?;
+            Ok(PolicyRow {
                 state: s,
                 p_action1: agent
                     .action
-                    .probabilities(&obs)
+                    .probabilities(&obs)?
                     .and_then(|p| p.get(1).copied()),
-                duration_mean: agent.duration.mean(&obs, &action),
-                duration_std: agent.duration.std(&obs, &action),
-            }
+                duration_mean: agent.duration.mean(&obs, &action)?,
+                duration_std: agent.duration.std(&obs, &action)?,
+            })
         })
         .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    const CONFIG: &str = r#"
-iterations = 1
-episodes_per_iteration = 4
-tau_max = 3
-[env]
-type = "counter"
-truncate_after = 5
-[[methods]]
-name = "m"
-action = { type = "uniform_action" }
-duration = { type = "uniform_duration" }
-learner = { type = "none" }
-"#;
-
-    #[test]
-    fn episodes_per_start_is_checked() {
-        let cfg = ExperimentConfig::from_toml(CONFIG).unwrap();
-        assert_eq!(cfg.episodes_per_start, 1);
-        let ok = CONFIG.replace("tau_max = 3", "tau_max = 3\nepisodes_per_start = 4");
-        assert_eq!(
-            ExperimentConfig::from_toml(&ok).unwrap().episodes_per_start,
-            4
-        );
-        for bad in ["0", "5"] {
-            let text = CONFIG.replace(
-                "tau_max = 3",
-                &format!("tau_max = 3\nepisodes_per_start = {bad}"),
-            );
-            let err = ExperimentConfig::from_toml(&text).unwrap_err();
-            assert!(err.to_string().contains("episodes_per_start"), "{err}");
-        }
-    }
-
-    #[test]
-    fn fixed_durations_need_the_fixed_policy_registered() {
-        // The core alone does not link gpstps-baselines, where `fixed` lives.
-        let text = CONFIG.replace("tau_max = 3", "tau_max = 3\nfixed_durations = [2]");
-        let err = ExperimentConfig::from_toml(&text).unwrap_err();
-        assert!(
-            err.to_string()
-                .contains("`fixed` duration policy is not available"),
-            "{err}"
-        );
-        let text = CONFIG.replace("tau_max = 3", "tau_max = 3\nfixed_durations = [0]");
-        let err = ExperimentConfig::from_toml(&text).unwrap_err();
-        assert!(err.to_string().contains("fixed_durations[0]"), "{err}");
-    }
 }

@@ -56,6 +56,25 @@ pub trait Learner: Send + Sync + fmt::Debug {
     ) -> Result<LearnReport, LearnError>;
     /// A boxed copy (fresh state is not required: copies are taken before a run).
     fn clone_box(&self) -> Box<dyn Learner>;
+    /// Everything this learner carries from one update to the next (a replay buffer, an
+    /// adaptive step or temperature), for run checkpoints: a run resumed from it with
+    /// [`Learner::restore`] must continue bit for bit as if never stopped. `Null` (the
+    /// default) for a learner that carries nothing. The settings are not part of it: a
+    /// checkpoint is restored into a learner built from the same config.
+    fn state(&self) -> Result<serde_json::Value, LearnError> {
+        Ok(serde_json::Value::Null)
+    }
+    /// Restore what [`Learner::state`] returned.
+    fn restore(&mut self, state: serde_json::Value) -> Result<(), LearnError> {
+        if state.is_null() {
+            Ok(())
+        } else {
+            Err(LearnError::State {
+                message: "this learner carries no state, but the checkpoint holds some".into(),
+                source: None,
+            })
+        }
+    }
 }
 
 impl Clone for Box<dyn Learner> {

@@ -2,28 +2,38 @@
 //! self-triggered episode engine, and the experiment loop that ties them together.
 //!
 //! The data path is visible in the module names:
-//! config ([`experiment`]) -> [`engine`] (ticks, decisions) -> [`episode`]s ->
-//! [`learner`] (with [`weights`]) -> [`policy`] -> [`results`].
+//! [`config`] -> [`engine`] (ticks, decisions) -> [`episode`]s -> [`learner`] (with
+//! [`weights`]) -> [`policy`]; the loop over runs is [`experiment`], each run's records
+//! are [`run`] and its files [`store`]; a results folder is [`results`], [`manifest`]
+//! and [`saved`] agents; [`shard`] splits the runs over processes.
 //!
 //! The core knows no concrete kernel, policy or task: those live in the other
 //! crates of the workspace and are named in configs through `typetag`.
 
+pub mod config;
 pub mod engine;
 pub mod env;
 pub mod episode;
 pub mod error;
 pub mod experiment;
+pub mod failpoint;
 pub mod learner;
+pub mod manifest;
 pub mod policy;
 pub mod results;
 pub mod rng;
+pub mod run;
+pub mod saved;
+pub mod shard;
 pub mod simple;
+pub mod stats;
+pub mod store;
 pub mod weights;
 
 pub use engine::{run_batch, run_episode, run_episode_from, EpisodeMode};
-pub use env::{Action, ActionSpace, EnvSpec, Environment, Step, TickContext};
+pub use env::{default_action_names, Action, ActionSpace, EnvSpec, Environment, Step, TickContext};
 pub use episode::{Decision, Episode, Tick};
-pub use error::{EngineError, EnvError, LearnError, PolicyError};
+pub use error::{EngineError, EnvError, ExperimentError, LearnError, PolicyError};
 pub use learner::{Agent, LearnReport, Learner};
 pub use policy::{DecisionData, DurationInput, DurationPolicy, FitReport, Policy, TaskInfo};
 pub use rng::{derive_seed, stream_rng, StpsRng};

@@ -99,6 +99,10 @@ impl DecisionData {
 /// What a fit reports, for logs.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FitReport {
+    /// The fit failed and the policy kept its previous state (a fallback, counted and
+    /// shown in results; a policy that never fits is flagged).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub fell_back: bool,
     /// Final objective value (higher is better), if the fit has one.
     pub objective: Option<f64>,
     /// Optimiser iterations used.
@@ -113,16 +117,23 @@ pub struct FitReport {
 ///
 /// Implement it in one file and mark the impl `#[typetag::serde(name = "...")]`;
 /// a config then names it by that type.
+///
+/// After [`Policy::prepare`], a policy's serialised form holds everything it acts on
+/// (settings, the task facts it was prepared for, its learned state): deserialised
+/// with serde alone it acts exactly as before. The acting methods fail (rather than
+/// guess) on an observation of the wrong length or before `prepare`.
 #[typetag::serde(tag = "type")]
 pub trait Policy: Send + Sync + fmt::Debug {
-    /// Check the configuration against the task; size internal state.
+    /// Check the configuration against the task; size internal state. A policy that
+    /// was already prepared (a saved one) checks that the task is the one it was
+    /// prepared for.
     fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError>;
     /// Sample an action at observation `obs`.
-    fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Action;
+    fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError>;
     /// The most probable action (discrete) or the mean action (continuous).
-    fn mode(&self, obs: &[f64]) -> Action;
+    fn mode(&self, obs: &[f64]) -> Result<Action, PolicyError>;
     /// Probabilities of each discrete action, for reports; `None` for continuous policies.
-    fn probabilities(&self, obs: &[f64]) -> Option<Vec<f64>>;
+    fn probabilities(&self, obs: &[f64]) -> Result<Option<Vec<f64>>, PolicyError>;
     /// Maximise the return-weighted likelihood of the decisions' actions.
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError>;
     /// A boxed copy.
@@ -130,6 +141,9 @@ pub trait Policy: Send + Sync + fmt::Debug {
 }
 
 /// A duration policy pi_tau(tau | s) or pi_tau(tau | s, a).
+///
+/// As for [`Policy`], a prepared duration policy serialises everything it acts on
+/// (tau_max included).
 #[typetag::serde(tag = "type")]
 pub trait DurationPolicy: Send + Sync + fmt::Debug {
     /// Check the configuration against the task; size internal state.
@@ -137,13 +151,13 @@ pub trait DurationPolicy: Send + Sync + fmt::Debug {
     /// Which inputs the policy conditions on.
     fn input(&self) -> DurationInput;
     /// Sample a duration in `1..=tau_max`.
-    fn sample(&self, obs: &[f64], action: &Action, rng: &mut StpsRng) -> u32;
+    fn sample(&self, obs: &[f64], action: &Action, rng: &mut StpsRng) -> Result<u32, PolicyError>;
     /// Mean of the duration before rounding and clipping.
-    fn mean(&self, obs: &[f64], action: &Action) -> f64;
+    fn mean(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError>;
     /// Standard deviation of the sampled duration before rounding and clipping.
-    fn std(&self, obs: &[f64], action: &Action) -> f64;
+    fn std(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError>;
     /// The greedy duration: the mean, rounded and clipped to `1..=tau_max`.
-    fn mode(&self, obs: &[f64], action: &Action) -> u32;
+    fn mode(&self, obs: &[f64], action: &Action) -> Result<u32, PolicyError>;
     /// Maximise the return-weighted likelihood of the decisions' durations.
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError>;
     /// A boxed copy.
@@ -159,6 +173,47 @@ impl Clone for Box<dyn Policy> {
 impl Clone for Box<dyn DurationPolicy> {
     fn clone(&self) -> Self {
         self.clone_box()
+    }
+}
+
+/// The check every policy makes before acting: the observation (or duration input) has
+/// the length the policy was prepared for.
+pub fn check_input_len(what: &str, expected: usize, found: usize) -> Result<(), PolicyError> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(PolicyError::Act {
+            message: format!("{what} has length {found}, the policy expects {expected}"),
+            source: None,
+        })
+    }
+}
+
+/// Set a duration policy's `tau_max` from the task at `prepare`: a fresh policy (0)
+/// takes the task's, a saved one must have been prepared for the same.
+pub fn prepare_tau_max(
+    tau_max: &mut u32,
+    task: &TaskInfo,
+    policy: &str,
+) -> Result<(), PolicyError> {
+    if task.tau_max == 0 {
+        return Err(PolicyError::Incompatible("the task's tau_max is 0".into()));
+    }
+    if *tau_max != 0 && *tau_max != task.tau_max {
+        return Err(PolicyError::Incompatible(format!(
+            "{policy} was prepared for tau_max {}, the task has tau_max {}",
+            tau_max, task.tau_max
+        )));
+    }
+    *tau_max = task.tau_max;
+    Ok(())
+}
+
+/// The error of a policy used before [`Policy::prepare`] (or [`DurationPolicy::prepare`]).
+pub fn not_prepared(policy: &str) -> PolicyError {
+    PolicyError::Act {
+        message: format!("{policy} was used before `prepare` (it has no task facts)"),
+        source: None,
     }
 }
 

@@ -1,74 +1,165 @@
-//! Results output: the results folder that users and scripts read.
+//! The results folder that users and scripts read.
 //!
 //! Layout of `DIR` (see README.md):
-//! - `curves.csv`: `method,seed,iteration,episodes,mean_return`
-//! - `eval.csv`: `method,seed,mode,mean_return,std_return,episodes`
-//! - `policy.csv`: `method,seed,state,p_action1,duration_mean,duration_std` (1-D tasks)
-//! - `policies/<method>-seed<k>.json`: each learned [`Agent`](crate::learner::Agent)
-//! - `summary.json`, `summary.md`: mean and std of the final returns per method
-//! - `runs/<method>-seed<k>/iter-<i>.json`: one record per iteration, written as
-//!   the run goes (see [`CheckpointObserver`])
+//! - `config.toml`: the config as run, every default filled in; a folder holds the runs
+//!   of this one config, and refuses another;
+//! - `manifest.json`: who made it and where every run stands ([`Manifest`]);
+//! - `curves.csv`: `method,seed,iteration,episodes,mean_return,mean_decisions,mean_ticks`;
+//! - `eval.csv`: `method,seed,mode,mean_return,std_return,episodes,mean_decisions,std_decisions,mean_ticks`;
+//! - `policy.csv`: `method,seed,state,p_action1,duration_mean,duration_std` (1-D tasks);
+//! - `policies/<method>-seed<k>.json`: each learned agent ([`SavedAgent`]);
+//! - `summary.json`, `summary.md`: per method, mean and std over seeds of the final
+//!   returns and decisions, failed runs and fit fallbacks;
+//! - `runs/<method>-seed<k>/`: each run's checkpoint, result and log ([`crate::store`]);
+//! - `shards/<I>-of-<N>.json`: the manifests of shards run into this folder.
 //!
-//! Every file is written atomically (to a temporary name, then renamed), so a
-//! reader never sees half a file and a killed run leaves whole files behind.
+//! Every file is written atomically, so a reader never sees half a file. The results
+//! files are a function of the runs' results alone, so a resumed or a merged folder is
+//! byte-identical to one made in a single uninterrupted run.
 
-use crate::experiment::{CurvePoint, ExperimentError, ExperimentResults, Observer, RunResult};
-use crate::learner::LearnReport;
+use crate::config::{first_difference, ExperimentConfig};
+use crate::error::ExperimentError;
+use crate::manifest::Manifest;
+use crate::run::{ExperimentResults, RunFailure, RunResult};
+use crate::saved::SavedAgent;
+use crate::stats::mean_std;
+use crate::store::{read_json, write_json};
 use serde::{Deserialize, Serialize};
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// Mean and sample standard deviation (n - 1 in the denominator; 0 for fewer than two values).
-pub fn mean_std(values: &[f64]) -> (f64, f64) {
-    let n = values.len();
-    if n == 0 {
-        return (0.0, 0.0);
-    }
-    let mean = values.iter().sum::<f64>() / n as f64;
-    if n < 2 {
-        return (mean, 0.0);
-    }
-    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n as f64 - 1.0);
-    (mean, var.sqrt())
+pub use crate::store::write_atomic;
+
+/// The config of a results folder.
+pub const CONFIG_FILE: &str = "config.toml";
+/// The manifest of a results folder.
+pub const MANIFEST_FILE: &str = "manifest.json";
+/// Folder of the shard manifests.
+pub const SHARDS_DIR: &str = "shards";
+
+/// Everything `stps` writes into a results folder, which `--restart` removes.
+const OWN_ENTRIES: [&str; 13] = [
+    "config.toml",
+    "manifest.json",
+    "curves.csv",
+    "eval.csv",
+    "policy.csv",
+    "summary.json",
+    "summary.md",
+    "report.md",
+    "timings.json",
+    "policies",
+    "runs",
+    "shards",
+    "figures",
+];
+
+/// The config a results folder was made by (its `config.toml`), if it has one.
+pub fn read_folder_config(dir: &Path) -> Result<Option<toml::Value>, ExperimentError> {
+    let path = dir.join(CONFIG_FILE);
+    let text = match fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(ExperimentError::io(&path, e)),
+    };
+    text.parse::<toml::Table>()
+        .map(|t| Some(toml::Value::Table(t)))
+        .map_err(|e| ExperimentError::format(&path, "malformed TOML", Some(Box::new(e))))
 }
 
-fn io_err(path: &Path, e: impl std::fmt::Display) -> ExperimentError {
-    ExperimentError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
+/// Check that `dir` can hold `cfg`'s runs: it is new, empty, or made by this very config
+/// (then its runs are resumed). With `restart`, whatever `stps` wrote there is removed
+/// first. Writes `config.toml` when it is absent. Returns whether runs of this config
+/// were already there.
+pub fn open_results_folder(
+    dir: &Path,
+    cfg: &ExperimentConfig,
+    restart: bool,
+) -> Result<bool, ExperimentError> {
+    if restart {
+        discard_results(dir)?;
+    }
+    let here = cfg.to_toml_value()?;
+    match read_folder_config(dir)? {
+        Some(there) => match first_difference(&there, &here) {
+            None => Ok(true),
+            Some(d) => Err(ExperimentError::ForeignResults {
+                dir: dir.to_path_buf(),
+                field: d.field,
+                there: d.left,
+                here: d.right,
+            }),
+        },
+        None => {
+            if dir.join("curves.csv").exists() || dir.join("runs").exists() {
+                return Err(ExperimentError::format(
+                    dir,
+                    "holds results without a config.toml (made by an older stps?); use \
+                     --restart to discard them, or another --out",
+                    None,
+                ));
+            }
+            write_atomic(&dir.join(CONFIG_FILE), cfg.to_toml()?.as_bytes())?;
+            Ok(false)
+        }
     }
 }
 
-/// Write `bytes` to `path` atomically: a temporary file in the same folder, then a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
-    if let Some(dir) = path.parent() {
-        fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+/// Remove everything `stps` writes into a results folder (and nothing else).
+pub fn discard_results(dir: &Path) -> Result<(), ExperimentError> {
+    for entry in OWN_ENTRIES {
+        let path = dir.join(entry);
+        let removed = if path.is_dir() {
+            fs::remove_dir_all(&path)
+        } else {
+            fs::remove_file(&path)
+        };
+        match removed {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(ExperimentError::io(&path, e)),
+        }
     }
-    let file_name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{file_name}.tmp{}", std::process::id()));
-    fs::write(&tmp, bytes).map_err(|e| io_err(&tmp, e))?;
-    fs::rename(&tmp, path).map_err(|e| io_err(path, e))
+    Ok(())
+}
+
+/// Read a manifest file, if it exists.
+pub fn read_manifest(path: &Path) -> Result<Option<Manifest>, ExperimentError> {
+    let m: Option<Manifest> = read_json(path)?;
+    if let Some(m) = &m {
+        if m.format != crate::manifest::MANIFEST_FORMAT {
+            return Err(ExperimentError::format(
+                path,
+                format!(
+                    "manifest format {}; this stps reads format {}",
+                    m.format,
+                    crate::manifest::MANIFEST_FORMAT
+                ),
+                None,
+            ));
+        }
+    }
+    Ok(m)
+}
+
+/// Write a manifest file.
+pub fn write_manifest(path: &Path, manifest: &Manifest) -> Result<(), ExperimentError> {
+    write_json(path, manifest)
 }
 
 fn csv_bytes(
     header: &[&str],
     rows: impl Iterator<Item = Vec<String>>,
 ) -> Result<Vec<u8>, ExperimentError> {
+    let err =
+        |e: csv::Error| ExperimentError::format("csv", "cannot be written", Some(Box::new(e)));
     let mut w = csv::Writer::from_writer(Vec::new());
-    let err = |e: csv::Error| ExperimentError::Io {
-        path: "csv".into(),
-        message: e.to_string(),
-    };
     w.write_record(header).map_err(err)?;
     for r in rows {
         w.write_record(&r).map_err(err)?;
     }
-    w.into_inner().map_err(|e| ExperimentError::Io {
-        path: "csv".into(),
-        message: e.to_string(),
+    w.into_inner().map_err(|e| {
+        ExperimentError::format("csv", "cannot be written", Some(Box::new(e.into_error())))
     })
 }
 
@@ -77,29 +168,56 @@ fn num(v: f64) -> String {
     format!("{v}")
 }
 
-/// Per-method summary of final returns.
+/// Mean and std over seeds of one quantity (`None` when no run succeeded).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Spread {
+    /// Mean over seeds.
+    pub mean: f64,
+    /// Sample standard deviation over seeds.
+    pub std: f64,
+}
+
+impl Spread {
+    fn of(values: &[f64]) -> Option<Spread> {
+        if values.is_empty() {
+            return None;
+        }
+        let (mean, std) = mean_std(values);
+        Some(Spread { mean, std })
+    }
+}
+
+/// Per-method summary of the final policies and of the runs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MethodSummary {
     /// The method.
     pub method: String,
     /// Successful runs.
     pub runs: usize,
-    /// Mean over seeds of the greedy evaluation's mean return.
-    pub greedy_mean: f64,
-    /// Std over seeds of the greedy evaluation's mean return.
-    pub greedy_std: f64,
-    /// Mean over seeds of the stochastic evaluation's mean return.
-    pub stochastic_mean: f64,
-    /// Std over seeds of the stochastic evaluation's mean return.
-    pub stochastic_std: f64,
-    /// Mean over seeds of the last iteration's batch mean return.
-    pub final_curve_mean: f64,
-    /// Std over seeds of the last iteration's batch mean return.
-    pub final_curve_std: f64,
+    /// Failed runs.
+    pub failed: usize,
+    /// Greedy evaluation's mean return, over seeds.
+    pub greedy: Option<Spread>,
+    /// Stochastic evaluation's mean return, over seeds.
+    pub stochastic: Option<Spread>,
+    /// The last iteration's batch mean return, over seeds.
+    pub final_curve: Option<Spread>,
+    /// Greedy evaluation's mean decisions per episode, over seeds.
+    pub greedy_decisions: Option<Spread>,
+    /// Stochastic evaluation's mean decisions per episode, over seeds.
+    pub stochastic_decisions: Option<Spread>,
+    /// Greedy evaluation's mean ticks per episode, over seeds.
+    pub greedy_ticks: Option<Spread>,
+    /// Policy fits that fell back, all runs together.
+    pub fit_fallbacks: usize,
+    /// Seeds whose action or duration policy never fitted.
+    pub never_fitted: Vec<usize>,
     /// Greedy evaluation mean return per seed, in seed order.
     pub greedy_per_seed: Vec<f64>,
     /// Stochastic evaluation mean return per seed, in seed order.
     pub stochastic_per_seed: Vec<f64>,
+    /// Greedy evaluation mean decisions per episode per seed, in seed order.
+    pub greedy_decisions_per_seed: Vec<f64>,
 }
 
 /// The whole `summary.json`.
@@ -110,7 +228,7 @@ pub struct Summary {
     /// One entry per method, in config order.
     pub methods: Vec<MethodSummary>,
     /// Runs that failed, with their errors.
-    pub failures: Vec<crate::experiment::RunFailure>,
+    pub failures: Vec<RunFailure>,
 }
 
 /// Summarise the runs per method.
@@ -120,26 +238,34 @@ pub fn summarise(name: &str, results: &ExperimentResults) -> Summary {
         .iter()
         .map(|m| {
             let runs: Vec<&RunResult> = results.runs.iter().filter(|r| &r.method == m).collect();
-            let greedy: Vec<f64> = runs.iter().map(|r| r.eval_greedy.mean_return).collect();
-            let stochastic: Vec<f64> = runs.iter().map(|r| r.eval_stochastic.mean_return).collect();
+            let of =
+                |f: &dyn Fn(&RunResult) -> f64| -> Vec<f64> { runs.iter().map(|r| f(r)).collect() };
+            let greedy = of(&|r| r.eval_greedy.mean_return);
+            let stochastic = of(&|r| r.eval_stochastic.mean_return);
             let last: Vec<f64> = runs
                 .iter()
                 .filter_map(|r| r.curve.last().map(|p| p.mean_return))
                 .collect();
-            let (gm, gs) = mean_std(&greedy);
-            let (sm, ss) = mean_std(&stochastic);
-            let (lm, ls) = mean_std(&last);
+            let greedy_decisions = of(&|r| r.eval_greedy.mean_decisions);
             MethodSummary {
                 method: m.clone(),
                 runs: runs.len(),
-                greedy_mean: gm,
-                greedy_std: gs,
-                stochastic_mean: sm,
-                stochastic_std: ss,
-                final_curve_mean: lm,
-                final_curve_std: ls,
+                failed: results.failures.iter().filter(|f| &f.method == m).count(),
+                greedy: Spread::of(&greedy),
+                stochastic: Spread::of(&stochastic),
+                final_curve: Spread::of(&last),
+                greedy_decisions: Spread::of(&greedy_decisions),
+                stochastic_decisions: Spread::of(&of(&|r| r.eval_stochastic.mean_decisions)),
+                greedy_ticks: Spread::of(&of(&|r| r.eval_greedy.mean_ticks)),
+                fit_fallbacks: runs.iter().map(|r| r.fits.fell_back()).sum(),
+                never_fitted: runs
+                    .iter()
+                    .filter(|r| !r.fits.never_fitted().is_empty())
+                    .map(|r| r.seed)
+                    .collect(),
                 greedy_per_seed: greedy,
                 stochastic_per_seed: stochastic,
+                greedy_decisions_per_seed: greedy_decisions,
             }
         })
         .collect();
@@ -150,46 +276,88 @@ pub fn summarise(name: &str, results: &ExperimentResults) -> Summary {
     }
 }
 
+fn cell(s: &Option<Spread>, failed: usize) -> String {
+    match s {
+        Some(s) => format!("{:.3} ± {:.3}", s.mean, s.std),
+        None if failed > 0 => "failed".into(),
+        None => "-".into(),
+    }
+}
+
 /// Render the summary as a short Markdown page.
 pub fn summary_markdown(summary: &Summary) -> String {
     let mut s = format!(
-        "# {}\n\nFinal returns, mean ± std over seeds.\n\n",
+        "# {}\n\nFinal policies, mean ± std over seeds. Decisions and ticks are per \
+         episode of the greedy evaluation.\n\n",
         summary.name
     );
     s.push_str(
-        "| method | runs | greedy | stochastic | last training batch |\n|---|---|---|---|---|\n",
+        "| method | runs | greedy return | stochastic return | last training batch | decisions | ticks | fit fallbacks |\n\
+         |---|---|---|---|---|---|---|---|\n",
     );
     for m in &summary.methods {
+        let runs = if m.failed > 0 {
+            format!("{} ({} failed)", m.runs, m.failed)
+        } else {
+            m.runs.to_string()
+        };
         s.push_str(&format!(
-            "| {} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} ± {:.3} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
             m.method,
-            m.runs,
-            m.greedy_mean,
-            m.greedy_std,
-            m.stochastic_mean,
-            m.stochastic_std,
-            m.final_curve_mean,
-            m.final_curve_std
+            runs,
+            cell(&m.greedy, m.failed),
+            cell(&m.stochastic, m.failed),
+            cell(&m.final_curve, m.failed),
+            cell(&m.greedy_decisions, m.failed),
+            cell(&m.greedy_ticks, m.failed),
+            m.fit_fallbacks
         ));
+    }
+    let never: Vec<String> = summary
+        .methods
+        .iter()
+        .filter(|m| !m.never_fitted.is_empty())
+        .map(|m| {
+            let seeds: Vec<String> = m.never_fitted.iter().map(|s| s.to_string()).collect();
+            format!("- {} seeds {}", m.method, seeds.join(", "))
+        })
+        .collect();
+    if !never.is_empty() {
+        s.push_str("\n## Policies that never fitted\n\nEvery fit of these runs' action or duration policy fell back (kept the untrained policy):\n\n");
+        s.push_str(&never.join("\n"));
+        s.push('\n');
     }
     if !summary.failures.is_empty() {
         s.push_str("\n## Failed runs\n\n");
         for f in &summary.failures {
-            s.push_str(&format!("- {} seed {}: {}\n", f.method, f.seed, f.error));
+            s.push_str(&format!(
+                "- {} seed {} (after {} iterations): {}\n",
+                f.method, f.seed, f.iterations_done, f.error
+            ));
         }
     }
     s
 }
 
-/// Write the whole results folder for `results` into `dir`.
+/// Write the results files of `results` (runs of `cfg`) into `dir`: the CSV files, the
+/// saved agents, `summary.json` and `summary.md`.
 pub fn write_results(
     dir: &Path,
+    cfg: &ExperimentConfig,
     name: &str,
     results: &ExperimentResults,
 ) -> Result<Summary, ExperimentError> {
-    fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+    fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
     let curves = csv_bytes(
-        &["method", "seed", "iteration", "episodes", "mean_return"],
+        &[
+            "method",
+            "seed",
+            "iteration",
+            "episodes",
+            "mean_return",
+            "mean_decisions",
+            "mean_ticks",
+        ],
         results.runs.iter().flat_map(|r| {
             r.curve.iter().map(move |p| {
                 vec![
@@ -198,11 +366,14 @@ pub fn write_results(
                     p.iteration.to_string(),
                     p.episodes.to_string(),
                     num(p.mean_return),
+                    num(p.mean_decisions),
+                    num(p.mean_ticks),
                 ]
             })
         }),
     )?;
     write_atomic(&dir.join("curves.csv"), &curves)?;
+    crate::failpoint::hit("results");
     let eval = csv_bytes(
         &[
             "method",
@@ -211,6 +382,9 @@ pub fn write_results(
             "mean_return",
             "std_return",
             "episodes",
+            "mean_decisions",
+            "std_decisions",
+            "mean_ticks",
         ],
         results.runs.iter().flat_map(|r| {
             [
@@ -225,6 +399,9 @@ pub fn write_results(
                     num(e.mean_return),
                     num(e.std_return),
                     e.episodes.to_string(),
+                    num(e.mean_decisions),
+                    num(e.std_decisions),
+                    num(e.mean_ticks),
                 ]
             })
         }),
@@ -258,91 +435,15 @@ pub fn write_results(
     for r in &results.runs {
         let path = dir
             .join("policies")
-            .join(format!("{}-seed{}.json", r.method, r.seed));
-        let json = serde_json::to_vec_pretty(&r.agent).map_err(|e| io_err(&path, e))?;
-        write_atomic(&path, &json)?;
+            .join(format!("{}.json", r.id().file_stem()));
+        let saved = SavedAgent::new(cfg, &r.method, r.seed, r.agent.clone())?;
+        write_json(&path, &saved)?;
     }
     let summary = summarise(name, results);
-    let json =
-        serde_json::to_vec_pretty(&summary).map_err(|e| io_err(&dir.join("summary.json"), e))?;
-    write_atomic(&dir.join("summary.json"), &json)?;
+    write_json(&dir.join("summary.json"), &summary)?;
     write_atomic(
         &dir.join("summary.md"),
         summary_markdown(&summary).as_bytes(),
     )?;
     Ok(summary)
-}
-
-/// One iteration's record, as the checkpoint observer writes it.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct IterationRecord {
-    /// The method.
-    pub method: String,
-    /// Seed index.
-    pub seed: usize,
-    /// The curve point of this iteration.
-    pub point: CurvePoint,
-    /// What the learner reported.
-    pub report: LearnReport,
-}
-
-/// Writes `runs/<method>-seed<k>/iter-<i>.json` after every iteration, atomically,
-/// so that a killed run leaves every finished iteration on disk.
-pub struct CheckpointObserver {
-    dir: PathBuf,
-    errors: std::sync::Mutex<Vec<String>>,
-}
-
-impl CheckpointObserver {
-    /// Checkpoints go under `dir/runs/`.
-    pub fn new(dir: &Path) -> Self {
-        CheckpointObserver {
-            dir: dir.join("runs"),
-            errors: std::sync::Mutex::new(Vec::new()),
-        }
-    }
-
-    /// Errors met while writing (writing never stops a run).
-    pub fn errors(&self) -> Vec<String> {
-        self.errors.lock().map(|e| e.clone()).unwrap_or_default()
-    }
-}
-
-impl Observer for CheckpointObserver {
-    fn iteration(&self, method: &str, seed: usize, point: &CurvePoint, report: &LearnReport) {
-        let record = IterationRecord {
-            method: method.to_string(),
-            seed,
-            point: point.clone(),
-            report: report.clone(),
-        };
-        let path = self
-            .dir
-            .join(format!("{method}-seed{seed}"))
-            .join(format!("iter-{:05}.json", point.iteration));
-        let result = serde_json::to_vec(&record)
-            .map_err(|e| io_err(&path, e))
-            .and_then(|json| write_atomic(&path, &json));
-        if let Err(e) = result {
-            if let Ok(mut errors) = self.errors.lock() {
-                errors.push(e.to_string());
-            }
-        }
-    }
-}
-
-/// Observers called in turn.
-pub struct Observers(pub Vec<std::sync::Arc<dyn Observer>>);
-
-impl Observer for Observers {
-    fn iteration(&self, method: &str, seed: usize, point: &CurvePoint, report: &LearnReport) {
-        for o in &self.0 {
-            o.iteration(method, seed, point, report);
-        }
-    }
-    fn run_finished(&self, method: &str, seed: usize) {
-        for o in &self.0 {
-            o.run_finished(method, seed);
-        }
-    }
 }

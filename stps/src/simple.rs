@@ -12,35 +12,55 @@ use crate::rng::StpsRng;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
+fn is_zero<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
+}
+
 /// Chooses one of `n` discrete actions uniformly at random. `n` is set from the task.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct UniformAction {
-    #[serde(skip)]
-    n: usize,
+    /// Number of actions of the task it was prepared for (0 before `prepare`).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    actions: usize,
+}
+
+impl UniformAction {
+    fn n(&self) -> Result<usize, PolicyError> {
+        match self.actions {
+            0 => Err(crate::policy::not_prepared("uniform_action")),
+            n => Ok(n),
+        }
+    }
 }
 
 #[typetag::serde(name = "uniform_action")]
 impl Policy for UniformAction {
     fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
         match task.action_space {
-            ActionSpace::Discrete { n } if n > 0 => {
-                self.n = n;
+            ActionSpace::Discrete { n } if n > 0 && (self.actions == 0 || self.actions == n) => {
+                self.actions = n;
                 Ok(())
             }
+            ActionSpace::Discrete { n } if n > 0 => Err(PolicyError::Incompatible(format!(
+                "uniform_action was prepared for {} actions, the task has {n}",
+                self.actions
+            ))),
             _ => Err(PolicyError::Incompatible(
                 "uniform_action needs a discrete action space".into(),
             )),
         }
     }
-    fn sample(&self, _obs: &[f64], rng: &mut StpsRng) -> Action {
-        Action::Discrete(rng.random_range(0..self.n.max(1)))
+    fn sample(&self, _obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError> {
+        Ok(Action::Discrete(rng.random_range(0..self.n()?)))
     }
-    fn mode(&self, _obs: &[f64]) -> Action {
-        Action::Discrete(0)
+    fn mode(&self, _obs: &[f64]) -> Result<Action, PolicyError> {
+        self.n()?;
+        Ok(Action::Discrete(0))
     }
-    fn probabilities(&self, _obs: &[f64]) -> Option<Vec<f64>> {
-        Some(vec![1.0 / self.n.max(1) as f64; self.n.max(1)])
+    fn probabilities(&self, _obs: &[f64]) -> Result<Option<Vec<f64>>, PolicyError> {
+        let n = self.n()?;
+        Ok(Some(vec![1.0 / n as f64; n]))
     }
     fn fit(&mut self, _data: &DecisionData) -> Result<FitReport, PolicyError> {
         Ok(FitReport {
@@ -57,31 +77,48 @@ impl Policy for UniformAction {
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct UniformDuration {
-    #[serde(skip)]
+    /// tau_max of the task it was prepared for (0 before `prepare`).
+    #[serde(default, skip_serializing_if = "is_zero")]
     tau_max: u32,
+}
+
+impl UniformDuration {
+    fn tau_max(&self) -> Result<u32, PolicyError> {
+        match self.tau_max {
+            0 => Err(crate::policy::not_prepared("uniform_duration")),
+            t => Ok(t),
+        }
+    }
 }
 
 #[typetag::serde(name = "uniform_duration")]
 impl DurationPolicy for UniformDuration {
     fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
-        self.tau_max = task.tau_max;
-        Ok(())
+        crate::policy::prepare_tau_max(&mut self.tau_max, task, "uniform_duration")
     }
     fn input(&self) -> DurationInput {
         DurationInput::State
     }
-    fn sample(&self, _obs: &[f64], _action: &Action, rng: &mut StpsRng) -> u32 {
-        rng.random_range(1..=self.tau_max.max(1))
+    fn sample(
+        &self,
+        _obs: &[f64],
+        _action: &Action,
+        rng: &mut StpsRng,
+    ) -> Result<u32, PolicyError> {
+        Ok(rng.random_range(1..=self.tau_max()?))
     }
-    fn mean(&self, _obs: &[f64], _action: &Action) -> f64 {
-        (1.0 + self.tau_max as f64) / 2.0
+    fn mean(&self, _obs: &[f64], _action: &Action) -> Result<f64, PolicyError> {
+        Ok((1.0 + self.tau_max()? as f64) / 2.0)
     }
-    fn std(&self, _obs: &[f64], _action: &Action) -> f64 {
-        let n = self.tau_max as f64;
-        ((n * n - 1.0) / 12.0).sqrt()
+    fn std(&self, _obs: &[f64], _action: &Action) -> Result<f64, PolicyError> {
+        let n = self.tau_max()? as f64;
+        Ok(((n * n - 1.0) / 12.0).sqrt())
     }
-    fn mode(&self, obs: &[f64], action: &Action) -> u32 {
-        crate::policy::round_duration(self.mean(obs, action), self.tau_max)
+    fn mode(&self, obs: &[f64], action: &Action) -> Result<u32, PolicyError> {
+        Ok(crate::policy::round_duration(
+            self.mean(obs, action)?,
+            self.tau_max()?,
+        ))
     }
     fn fit(&mut self, _data: &DecisionData) -> Result<FitReport, PolicyError> {
         Ok(FitReport {

@@ -203,6 +203,12 @@ impl Acrobot {
 }
 
 impl Environment for Acrobot {
+    fn action_names(&self) -> Vec<String> {
+        ["torque -1", "torque 0", "torque +1"]
+            .map(String::from)
+            .to_vec()
+    }
+
     fn observation_dim(&self) -> usize {
         6
     }

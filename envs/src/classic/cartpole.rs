@@ -173,6 +173,10 @@ impl CartPole {
 }
 
 impl Environment for CartPole {
+    fn action_names(&self) -> Vec<String> {
+        ["push left", "push right"].map(String::from).to_vec()
+    }
+
     fn observation_dim(&self) -> usize {
         4
     }

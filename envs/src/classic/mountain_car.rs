@@ -133,6 +133,12 @@ impl MountainCar {
 }
 
 impl Environment for MountainCar {
+    fn action_names(&self) -> Vec<String> {
+        ["accelerate left", "coast", "accelerate right"]
+            .map(String::from)
+            .to_vec()
+    }
+
     fn observation_dim(&self) -> usize {
         2
     }

@@ -273,6 +273,10 @@ impl MountainCarContinuous {
 }
 
 impl Environment for MountainCarContinuous {
+    fn action_names(&self) -> Vec<String> {
+        ["force"].map(String::from).to_vec()
+    }
+
     fn observation_dim(&self) -> usize {
         2
     }

@@ -147,6 +147,10 @@ impl Pendulum {
 }
 
 impl Environment for Pendulum {
+    fn action_names(&self) -> Vec<String> {
+        ["torque"].map(String::from).to_vec()
+    }
+
     fn observation_dim(&self) -> usize {
         3
     }

@@ -1,0 +1,273 @@
+//! One (method, seed) run of an experiment: its name, what it produced, and how it failed.
+//! These are the records the experiment loop writes and the results folder is made of.
+
+use crate::episode::Episode;
+use crate::learner::{Agent, LearnReport};
+use crate::stats::mean_std;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// A (method, seed) run, by the method's name and the seed index.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct RunId {
+    /// The method's name.
+    pub method: String,
+    /// Seed index (0..seeds).
+    pub seed: usize,
+}
+
+impl RunId {
+    /// The run of `method` on seed index `seed`.
+    pub fn new(method: &str, seed: usize) -> Self {
+        RunId {
+            method: method.to_string(),
+            seed,
+        }
+    }
+
+    /// Its name in file names: `<method>-seed<k>`.
+    pub fn file_stem(&self) -> String {
+        format!("{}-seed{}", self.method, self.seed)
+    }
+}
+
+impl fmt::Display for RunId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} seed {}", self.method, self.seed)
+    }
+}
+
+/// One row of a learning curve.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CurvePoint {
+    /// Iteration (0 = the initial policies).
+    pub iteration: usize,
+    /// Cumulative episodes sampled, this iteration's included.
+    pub episodes: usize,
+    /// Mean return of the iteration's batch.
+    pub mean_return: f64,
+    /// Mean number of decisions (segments) per episode of the batch.
+    pub mean_decisions: f64,
+    /// Mean number of ticks per episode of the batch.
+    pub mean_ticks: f64,
+}
+
+impl CurvePoint {
+    /// The curve point of iteration `iteration`'s `batch`, `episodes` sampled so far.
+    pub fn of(iteration: usize, episodes: usize, batch: &[Episode]) -> Self {
+        let n = batch.len().max(1) as f64;
+        CurvePoint {
+            iteration,
+            episodes,
+            mean_return: crate::episode::mean_return(batch),
+            mean_decisions: batch.iter().map(|e| e.decisions.len() as f64).sum::<f64>() / n,
+            mean_ticks: batch.iter().map(|e| e.len() as f64).sum::<f64>() / n,
+        }
+    }
+}
+
+/// Evaluation of final policies on fresh episodes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// Mean return.
+    pub mean_return: f64,
+    /// Sample standard deviation of the returns.
+    pub std_return: f64,
+    /// Episodes evaluated.
+    pub episodes: usize,
+    /// Mean decisions (segments) per episode.
+    pub mean_decisions: f64,
+    /// Sample standard deviation of the decisions per episode.
+    pub std_decisions: f64,
+    /// Mean ticks per episode.
+    pub mean_ticks: f64,
+    /// Every return, in episode order (for paired tests).
+    pub returns: Vec<f64>,
+    /// Every episode's number of decisions, in episode order.
+    pub decisions: Vec<usize>,
+}
+
+impl Evaluation {
+    /// The evaluation of `episodes`.
+    pub fn of(episodes: &[Episode]) -> Self {
+        let returns: Vec<f64> = episodes.iter().map(|e| e.episode_return).collect();
+        let decisions: Vec<usize> = episodes.iter().map(|e| e.decisions.len()).collect();
+        let (_, std_return) = mean_std(&returns);
+        let as_f64: Vec<f64> = decisions.iter().map(|&d| d as f64).collect();
+        let (mean_decisions, std_decisions) = mean_std(&as_f64);
+        let ticks: Vec<f64> = episodes.iter().map(|e| e.len() as f64).collect();
+        Evaluation {
+            mean_return: crate::episode::mean_return(episodes),
+            std_return,
+            episodes: episodes.len(),
+            mean_decisions,
+            std_decisions,
+            mean_ticks: mean_std(&ticks).0,
+            returns,
+            decisions,
+        }
+    }
+}
+
+/// A learned policy on one grid state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PolicyRow {
+    /// The state.
+    pub state: f64,
+    /// P(a = 1 | s), for discrete policies with at least two actions.
+    pub p_action1: Option<f64>,
+    /// Mean duration before rounding (at the greedy action for pi_tau(tau | s, a)).
+    pub duration_mean: f64,
+    /// Standard deviation of the sampled duration before rounding.
+    pub duration_std: f64,
+}
+
+/// A policy fit that fell back (the policy kept its previous state).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitFallback {
+    /// The iteration whose update fell back.
+    pub iteration: usize,
+    /// `action` or `duration`.
+    pub policy: String,
+    /// Why (the fit's note).
+    pub note: String,
+}
+
+/// How often each policy of a run was fitted and how often a fit fell back.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FitTally {
+    /// Action-policy fits that changed the policy.
+    pub action_fitted: usize,
+    /// Action-policy fits that fell back.
+    pub action_fell_back: usize,
+    /// Duration-policy fits that changed the policy.
+    pub duration_fitted: usize,
+    /// Duration-policy fits that fell back.
+    pub duration_fell_back: usize,
+}
+
+impl FitTally {
+    /// Count one iteration's report.
+    pub fn add(&mut self, report: &LearnReport) {
+        let count = |fit: &crate::policy::FitReport, fitted: &mut usize, fell_back: &mut usize| {
+            if fit.fell_back {
+                *fell_back += 1;
+            } else if fit.objective.is_some() {
+                *fitted += 1;
+            }
+        };
+        count(
+            &report.action,
+            &mut self.action_fitted,
+            &mut self.action_fell_back,
+        );
+        count(
+            &report.duration,
+            &mut self.duration_fitted,
+            &mut self.duration_fell_back,
+        );
+    }
+
+    /// The policies that tried to fit and never did (`action`, `duration`).
+    pub fn never_fitted(&self) -> Vec<&'static str> {
+        let mut out = Vec::new();
+        if self.action_fitted == 0 && self.action_fell_back > 0 {
+            out.push("action");
+        }
+        if self.duration_fitted == 0 && self.duration_fell_back > 0 {
+            out.push("duration");
+        }
+        out
+    }
+
+    /// Fits that fell back, both policies.
+    pub fn fell_back(&self) -> usize {
+        self.action_fell_back + self.duration_fell_back
+    }
+}
+
+/// Everything one (method, seed) run produced.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunResult {
+    /// The method.
+    pub method: String,
+    /// Seed index.
+    pub seed: usize,
+    /// The learning curve.
+    pub curve: Vec<CurvePoint>,
+    /// Final policies evaluated with sampled decisions.
+    pub eval_stochastic: Evaluation,
+    /// Final policies evaluated greedily.
+    pub eval_greedy: Evaluation,
+    /// The learned policies on the grid (1-D tasks).
+    pub policy: Vec<PolicyRow>,
+    /// The learned agent.
+    pub agent: Agent,
+    /// The last learner report.
+    pub last_report: Option<LearnReport>,
+    /// Fits per policy, and how many fell back.
+    pub fits: FitTally,
+    /// Every fit that fell back, by iteration.
+    pub fallbacks: Vec<FitFallback>,
+}
+
+impl RunResult {
+    /// Its (method, seed).
+    pub fn id(&self) -> RunId {
+        RunId::new(&self.method, self.seed)
+    }
+}
+
+/// A run that failed, kept so that the others are still written.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunFailure {
+    /// The method.
+    pub method: String,
+    /// Seed index.
+    pub seed: usize,
+    /// The error, printed with its causes.
+    pub error: String,
+    /// Iterations completed before it failed.
+    #[serde(default)]
+    pub iterations_done: usize,
+}
+
+impl RunFailure {
+    /// Its (method, seed).
+    pub fn id(&self) -> RunId {
+        RunId::new(&self.method, self.seed)
+    }
+}
+
+/// Where a run stands in a results folder.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum RunStatus {
+    /// Finished: learned, evaluated and recorded.
+    Done,
+    /// Failed with this error after some iterations (a resume tries it again).
+    Failed {
+        /// The error, printed with its causes.
+        error: String,
+        /// Iterations completed (checkpointed) before it failed.
+        iterations_done: usize,
+    },
+    /// Not finished: this many iterations are checkpointed (0: not started).
+    Incomplete {
+        /// Iterations completed.
+        iterations_done: usize,
+    },
+}
+
+/// The runs of an experiment that one call of the loop ran (or found finished).
+#[derive(Debug, Default)]
+pub struct ExperimentResults {
+    /// Method names of the runs, in config order.
+    pub methods: Vec<String>,
+    /// Successful runs, ordered by method (config order) then seed.
+    pub runs: Vec<RunResult>,
+    /// Failed runs, in the same order.
+    pub failures: Vec<RunFailure>,
+    /// Runs stopped by the stop flag before they finished (resumable).
+    pub interrupted: Vec<RunId>,
+}
