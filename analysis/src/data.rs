@@ -1,7 +1,8 @@
 //! Reading a results folder written by `stps run`: `curves.csv`, `eval.csv`, `policy.csv` and
-//! (optionally) `summary.json`.
+//! (optionally) `summary.json` and `manifest.json`'s task section.
 
 use crate::error::AnalysisError;
+use crate::task::{read_task, TaskInfo};
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -16,7 +17,8 @@ pub const POLICY_FILE: &str = "policy.csv";
 /// File name of the per-method summary in a results folder.
 pub const SUMMARY_FILE: &str = "summary.json";
 
-/// One row of `curves.csv`: the mean return of one training iteration's batch.
+/// One row of `curves.csv`: the mean return (and decisions and ticks per episode) of one
+/// training iteration's batch.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 pub struct CurveRow {
     /// Method name.
@@ -29,6 +31,12 @@ pub struct CurveRow {
     pub episodes: f64,
     /// Mean return of the iteration's batch.
     pub mean_return: f64,
+    /// Mean decisions per episode of the batch (absent in older files, or empty).
+    #[serde(default)]
+    pub mean_decisions: Option<f64>,
+    /// Mean ticks (environment steps) per episode of the batch (absent in older files).
+    #[serde(default)]
+    pub mean_ticks: Option<f64>,
 }
 
 /// The two ways a final policy is evaluated in `eval.csv`.
@@ -65,6 +73,15 @@ pub struct EvalRow {
     pub std_return: Option<f64>,
     /// Number of evaluation episodes (may be empty).
     pub episodes: Option<f64>,
+    /// Mean decisions per evaluation episode (absent in older files, or empty).
+    #[serde(default)]
+    pub mean_decisions: Option<f64>,
+    /// Std of the decisions per evaluation episode (absent in older files, or empty).
+    #[serde(default)]
+    pub std_decisions: Option<f64>,
+    /// Mean ticks (environment steps) per evaluation episode (absent in older files).
+    #[serde(default)]
+    pub mean_ticks: Option<f64>,
 }
 
 /// One row of `policy.csv`: a learned policy at one state of a 1-D grid.
@@ -76,7 +93,7 @@ pub struct PolicyRow {
     pub seed: u64,
     /// The state.
     pub state: f64,
-    /// `P(a = 1)` (for the crane, `P(scatter)`); empty for non-discrete action policies.
+    /// Probability of action index 1; empty for continuous-action policies.
     pub p_action1: Option<f64>,
     /// Mean duration before rounding (may be empty).
     pub duration_mean: Option<f64>,
@@ -93,6 +110,25 @@ pub struct Failure {
     pub seed: String,
     /// The error message.
     pub error: String,
+    /// Iterations completed before the run failed (`None` when not given).
+    pub iterations_done: Option<u64>,
+}
+
+/// How many runs of one method succeeded and failed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RunCounts {
+    /// Successful runs, as `summary.json` gives them (`None` when it does not say).
+    pub succeeded: Option<usize>,
+    /// Failed runs: `summary.json`'s count, else the number of its listed failures.
+    pub failed: usize,
+}
+
+impl RunCounts {
+    /// Whether runs failed and none succeeded, judging successes by `succeeded` when known,
+    /// else by `seeds_with_data` (the seeds that left results).
+    pub fn all_failed(&self, seeds_with_data: usize) -> bool {
+        self.failed > 0 && self.succeeded.unwrap_or(seeds_with_data) == 0
+    }
 }
 
 /// Everything read from one results folder.
@@ -113,6 +149,11 @@ pub struct Results {
     pub policy: Option<Vec<PolicyRow>>,
     /// Failed runs listed in `summary.json` (empty when there is none or no such file).
     pub failures: Vec<Failure>,
+    /// Per method, `summary.json`'s counts of successful and failed runs (methods it does not
+    /// list are absent; see [`Results::run_counts`]).
+    pub summary_counts: BTreeMap<String, RunCounts>,
+    /// `manifest.json`'s task section (all `None` without the file).
+    pub task: TaskInfo,
 }
 
 /// Read a CSV file whose header names the fields of `T` (extra columns are ignored; cells are
@@ -140,12 +181,14 @@ pub fn read_csv<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, AnalysisErro
         })
 }
 
-/// Read `curves.csv` (header `method,seed,iteration,episodes,mean_return`).
+/// Read `curves.csv` (header `method,seed,iteration,episodes,mean_return`, optionally followed
+/// by `mean_decisions,mean_ticks`).
 pub fn read_curves(path: &Path) -> Result<Vec<CurveRow>, AnalysisError> {
     read_csv(path)
 }
 
-/// Read `eval.csv` (header `method,seed,mode,mean_return,std_return,episodes`).
+/// Read `eval.csv` (header `method,seed,mode,mean_return,std_return,episodes`, optionally
+/// followed by `mean_decisions,std_decisions,mean_ticks`).
 pub fn read_eval(path: &Path) -> Result<Vec<EvalRow>, AnalysisError> {
     read_csv(path)
 }
@@ -163,11 +206,17 @@ fn read_optional<T: DeserializeOwned>(path: &Path) -> Result<Option<Vec<T>>, Ana
     }
 }
 
-/// What `summary.json` contributes: the name, the method order and the failures.
+/// What `summary.json` contributes: the name, the method order, the run counts and the
+/// failures.
 struct SummaryInfo {
     name: Option<String>,
-    methods: Vec<String>,
+    methods: Vec<(String, Option<usize>, Option<usize>)>,
     failures: Vec<Failure>,
+}
+
+fn json_count(v: Option<&serde_json::Value>) -> Option<usize> {
+    v.and_then(serde_json::Value::as_u64)
+        .and_then(|n| usize::try_from(n).ok())
 }
 
 fn json_text(v: &serde_json::Value) -> String {
@@ -178,8 +227,9 @@ fn json_text(v: &serde_json::Value) -> String {
     }
 }
 
-/// Read `summary.json` leniently: only `name`, `methods[].method` and `failures[]` are used, and
-/// any of them may be absent. Invalid JSON is an error naming the file.
+/// Read `summary.json` leniently: only `name`, `methods[].method`, `methods[].runs`,
+/// `methods[].failed` and `failures[]` are used, and any of them may be absent. Invalid JSON is
+/// an error naming the file.
 fn read_summary(path: &Path) -> Result<Option<SummaryInfo>, AnalysisError> {
     if !path.exists() {
         return Ok(None);
@@ -196,7 +246,14 @@ fn read_summary(path: &Path) -> Result<Option<SummaryInfo>, AnalysisError> {
         .and_then(|m| m.as_array())
         .map(|ms| {
             ms.iter()
-                .filter_map(|m| m.get("method").and_then(|n| n.as_str()).map(String::from))
+                .filter_map(|m| {
+                    let name = m.get("method").and_then(|n| n.as_str())?;
+                    Some((
+                        name.to_string(),
+                        json_count(m.get("runs")),
+                        json_count(m.get("failed")),
+                    ))
+                })
                 .collect()
         })
         .unwrap_or_default();
@@ -210,11 +267,15 @@ fn read_summary(path: &Path) -> Result<Option<SummaryInfo>, AnalysisError> {
                         method: o.get("method").map(json_text).unwrap_or_default(),
                         seed: o.get("seed").map(json_text).unwrap_or_default(),
                         error: o.get("error").map(json_text).unwrap_or_default(),
+                        iterations_done: o
+                            .get("iterations_done")
+                            .and_then(serde_json::Value::as_u64),
                     },
                     other => Failure {
                         method: String::new(),
                         seed: String::new(),
                         error: json_text(other),
+                        iterations_done: None,
                     },
                 })
                 .collect()
@@ -233,11 +294,13 @@ fn push_unique(order: &mut Vec<String>, name: &str) {
     }
 }
 
-/// Read whatever of `curves.csv`, `eval.csv`, `policy.csv` and `summary.json` is in `dir`.
+/// Read whatever of `curves.csv`, `eval.csv`, `policy.csv`, `summary.json` and
+/// `manifest.json` is in `dir`.
 ///
 /// Absent files give `None` (the functions that need a file report it as
-/// [`AnalysisError::MissingFile`]); a file that is there but malformed is an error naming it.
-/// The folder itself must exist.
+/// [`AnalysisError::MissingFile`]) or neutral defaults; a file that is there but malformed is
+/// an error naming it (`manifest.json`'s task fields of an unexpected shape are ignored, see
+/// [`crate::task`]). The folder itself must exist.
 pub fn load_results(dir: &Path) -> Result<Results, AnalysisError> {
     if !dir.is_dir() {
         return Err(AnalysisError::MissingFile {
@@ -249,12 +312,22 @@ pub fn load_results(dir: &Path) -> Result<Results, AnalysisError> {
     let eval: Option<Vec<EvalRow>> = read_optional(&dir.join(EVAL_FILE))?;
     let policy: Option<Vec<PolicyRow>> = read_optional(&dir.join(POLICY_FILE))?;
     let summary = read_summary(&dir.join(SUMMARY_FILE))?;
+    let task = read_task(dir)?;
     let mut methods = Vec::new();
     let mut name = None;
     let mut failures = Vec::new();
+    let mut summary_counts = BTreeMap::new();
     if let Some(s) = summary {
-        for m in &s.methods {
+        for (m, runs, failed) in &s.methods {
             push_unique(&mut methods, m);
+            let listed = s.failures.iter().filter(|f| f.method == *m).count();
+            summary_counts.insert(
+                m.clone(),
+                RunCounts {
+                    succeeded: *runs,
+                    failed: failed.unwrap_or(listed),
+                },
+            );
         }
         name = s.name;
         failures = s.failures;
@@ -268,6 +341,9 @@ pub fn load_results(dir: &Path) -> Result<Results, AnalysisError> {
     for r in policy.iter().flatten() {
         push_unique(&mut methods, &r.method);
     }
+    for f in failures.iter().filter(|f| !f.method.is_empty()) {
+        push_unique(&mut methods, &f.method);
+    }
     let name = name
         .filter(|n| !n.is_empty())
         .unwrap_or_else(|| folder_name(dir));
@@ -279,6 +355,8 @@ pub fn load_results(dir: &Path) -> Result<Results, AnalysisError> {
         eval,
         policy,
         failures,
+        summary_counts,
+        task,
     })
 }
 
@@ -322,6 +400,35 @@ impl Results {
             .flatten()
             .filter(|r| r.method == method && r.mode == mode.as_str() && r.mean_return.is_finite())
             .map(|r| (r.seed, r.mean_return))
+            .collect()
+    }
+
+    /// Successful and failed runs of `method`: `summary.json`'s counts, else the failures it
+    /// lists (with `succeeded` unknown).
+    pub fn run_counts(&self, method: &str) -> RunCounts {
+        self.summary_counts
+            .get(method)
+            .copied()
+            .unwrap_or_else(|| RunCounts {
+                succeeded: None,
+                failed: self.failures.iter().filter(|f| f.method == method).count(),
+            })
+    }
+
+    /// Per-seed evaluation values of `method` in `mode` picked by `value` (for instance the
+    /// mean decisions), keyed by seed (the last row wins when a seed is repeated; missing and
+    /// non-finite values are left out).
+    pub fn eval_values_by_seed(
+        &self,
+        method: &str,
+        mode: EvalMode,
+        value: impl Fn(&EvalRow) -> Option<f64>,
+    ) -> BTreeMap<u64, f64> {
+        self.eval
+            .iter()
+            .flatten()
+            .filter(|r| r.method == method && r.mode == mode.as_str())
+            .filter_map(|r| value(r).filter(|v| v.is_finite()).map(|v| (r.seed, v)))
             .collect()
     }
 

@@ -1,12 +1,15 @@
 //! Figures and reports from `gpstps` results folders, without re-running anything.
 //!
-//! A results folder (written by `stps run`) holds `curves.csv`, `eval.csv`, `policy.csv` and
-//! `summary.json`. [`plot_dir`] draws the learning curves of the reference method against each
-//! group of methods and the reference's learned action and duration policies (PNG and SVG,
-//! into `DIR/figures/`); [`report_dir`] writes a one-page Markdown report `DIR/report.md`
-//! (final returns, paired and Welch t-tests, learned durations, figures); [`report_study`]
-//! writes one page covering several settings. [`FigureOptions`] sets the reference method and
-//! the method groups; its default fits the paper study (`gpstps` against `gpps-*` and `nn-*`).
+//! A results folder (written by `stps run`) holds `curves.csv`, `eval.csv`, `policy.csv`,
+//! `summary.json` and `manifest.json`. [`plot_dir`] draws the learning curves (return and
+//! decisions per episode) of the reference method against each group of methods and the
+//! reference's learned action and duration policies (PNG and SVG, into `DIR/figures/`);
+//! [`report_dir`] writes a one-page Markdown report `DIR/report.md` (final returns and
+//! decisions per episode, paired and Welch t-tests, learned durations, failed runs, figures);
+//! [`report_study`] writes one page covering several settings. [`FigureOptions`] sets the
+//! reference method and the method groups (its default groups like the paper study, `gpstps`
+//! against `gpps-*` and `nn-*`); action names, the duration limit and the states come from the
+//! folder's task ([`task`]) unless the options override them.
 //!
 //! Text is drawn with a shipped font (DejaVu Sans, `assets/`), so no system font library is
 //! needed.
@@ -19,10 +22,12 @@ pub mod options;
 pub mod plot;
 pub mod report;
 pub mod stats;
+pub mod task;
 
-pub use data::{load_results, EvalMode, Results};
+pub use data::{load_results, EvalMode, Results, RunCounts};
 pub use error::AnalysisError;
 pub use options::{FigureOptions, MethodGroup};
 pub use plot::{plot_dir, plot_results};
 pub use report::{report_dir, report_study};
 pub use stats::{paired_t_test, welch_t_test, TTest};
+pub use task::{ResolvedTask, TaskInfo};

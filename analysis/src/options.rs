@@ -54,7 +54,9 @@ pub fn slugify(text: &str) -> String {
 }
 
 /// Options of [`plot_dir`](crate::plot_dir), [`report_dir`](crate::report_dir) and
-/// [`report_study`](crate::report_study). [`FigureOptions::default`] fits the paper study.
+/// [`report_study`](crate::report_study). [`FigureOptions::default`] groups the methods like
+/// the paper study and takes every task-specific label, duration limit and state from the
+/// results folder (see [`ResolvedTask`](crate::task::ResolvedTask)).
 #[derive(Clone, Debug, PartialEq)]
 pub struct FigureOptions {
     /// The method every other one is compared with, and whose policies are plotted
@@ -73,8 +75,10 @@ pub struct FigureOptions {
     /// Text put before every figure title (default `None`: the experiment's name, i.e.
     /// `summary.json`'s `name` or else the folder's name).
     pub title_prefix: Option<String>,
-    /// Y-axis label of the action-policy figure (default `P(scatter)`, the crane's `P(a = 1)`).
-    pub action_label: String,
+    /// Label of the action-probability axis and report row (default `None`:
+    /// `P(<name of action 1>)` with the task's action names, `P(action 1)` without them).
+    /// A continuous-action task has no such figure or row whatever this says.
+    pub action_label: Option<String>,
     /// Draw thin per-seed lines under the mean in the duration-policy figure (default true).
     pub per_seed_duration_lines: bool,
     /// Sub-folder of the results folder that receives the figures (default `figures`).
@@ -82,13 +86,17 @@ pub struct FigureOptions {
     /// Whether the report functions (re)draw the figures before linking them (default true;
     /// when false, the figures already on disk are linked).
     pub render_figures: bool,
-    /// States at which the report lists the reference method's learned durations
-    /// (default 0, 1, ..., 6; the nearest grid state is used).
-    pub report_states: Vec<f64>,
-    /// The state whose duration is the grasp duration, listed per seed (default 0).
-    pub grasp_state: f64,
-    /// Durations are rounded and clipped to `1..=tau_max` as the policies do (default 6).
-    pub tau_max: u32,
+    /// States at which the report lists the reference method's learned durations; the nearest
+    /// grid state is used (default `None`: about 7 evenly spaced tidy states across the task's
+    /// policy grid, else its 1-D observation range, else the states of `policy.csv`; see
+    /// [`tidy_states`](crate::task::tidy_states)).
+    pub report_states: Option<Vec<f64>>,
+    /// The state whose rounded duration the report lists per seed (default `None`: the first
+    /// report state).
+    pub duration_state: Option<f64>,
+    /// Durations are rounded and clipped to `1..=tau_max` as the policies do (default `None`:
+    /// the task's `tau_max`, else the largest rounded duration in `policy.csv`, else 6).
+    pub tau_max: Option<u32>,
     /// Evaluation mode that the t-tests compare (default greedy).
     pub test_mode: EvalMode,
     /// Significance level used to word the "better" column (default 0.05).
@@ -109,13 +117,13 @@ impl Default for FigureOptions {
             width: 1000,
             height: 600,
             title_prefix: None,
-            action_label: "P(scatter)".into(),
+            action_label: None,
             per_seed_duration_lines: true,
             figures_subdir: "figures".into(),
             render_figures: true,
-            report_states: (0..=6).map(f64::from).collect(),
-            grasp_state: 0.0,
-            tau_max: 6,
+            report_states: None,
+            duration_state: None,
+            tau_max: None,
             test_mode: EvalMode::Greedy,
             alpha: 0.05,
             report_title: None,
@@ -155,16 +163,6 @@ impl FigureOptions {
             ungrouped,
         }
     }
-
-    /// Round a real duration and clip it to `1..=tau_max` like the policies do (a NaN or
-    /// negative infinity gives 1, positive infinity `tau_max`).
-    pub fn round_duration(&self, value: f64) -> u32 {
-        let tau_max = self.tau_max.max(1);
-        if !value.is_finite() {
-            return if value == f64::INFINITY { tau_max } else { 1 };
-        }
-        value.round().clamp(1.0, f64::from(tau_max)) as u32
-    }
 }
 
 #[cfg(test)]
@@ -191,9 +189,5 @@ mod tests {
         assert_eq!(g.groups[0].1, vec!["gpps-d1", "gpps-d2"]);
         assert_eq!(g.groups[1].1, vec!["nn-stps-h10"]);
         assert_eq!(g.ungrouped, vec!["random"]);
-        assert_eq!(opts.round_duration(2.5), 3);
-        assert_eq!(opts.round_duration(-3.0), 1);
-        assert_eq!(opts.round_duration(9.2), 6);
-        assert_eq!(opts.round_duration(f64::NAN), 1);
     }
 }

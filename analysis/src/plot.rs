@@ -1,10 +1,12 @@
-//! Figures: learning curves per method group, the reference method's action and duration
-//! policies. Every figure is written as PNG and SVG.
+//! Figures: learning curves (return and decisions per episode) per method group, the
+//! reference method's action and duration policies. Every figure is written as PNG and SVG.
+//! Methods with failed runs say so in the legend, so that a missing line is never silent.
 
-use crate::data::{load_results, Results};
+use crate::data::{load_results, CurveRow, Results};
 use crate::error::AnalysisError;
 use crate::options::FigureOptions;
 use crate::stats::mean_std;
+use crate::task::ResolvedTask;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -98,6 +100,8 @@ struct Figure {
     lines: Vec<Line>,
     /// Extra legend entries drawn as a shaded box: `(label, colour)`.
     band_notes: Vec<(String, RGBColor)>,
+    /// Legend entries without a sample, such as methods whose every run failed.
+    notes: Vec<String>,
     /// Fixed y range, else the data's range padded by 5 %.
     y_range: Option<(f64, f64)>,
 }
@@ -192,6 +196,7 @@ impl Figure {
             .filter_map(|l| l.label.as_deref())
             .collect();
         labels.extend(self.band_notes.iter().map(|(l, _)| l.as_str()));
+        labels.extend(self.notes.iter().map(String::as_str));
         let mut text_w = 0;
         for l in &labels {
             let (tw, _) = area.estimate_text_size(l, &legend_font).map_err(e)?;
@@ -258,7 +263,8 @@ impl Figure {
             }
         }
 
-        // The legend: a sample (line, and shaded box for lines with a band) and the label.
+        // The legend: a sample (line, and shaded box for lines with a band) and the label;
+        // notes (next to the lines, as they are about methods) get no sample.
         let entries: Vec<(&str, RGBColor, u32, bool, bool)> = self
             .lines
             .iter()
@@ -267,6 +273,11 @@ impl Figure {
                     .as_deref()
                     .map(|t| (t, l.color, l.width, true, l.has_visible_band()))
             })
+            .chain(
+                self.notes
+                    .iter()
+                    .map(|t| (t.as_str(), BLACK, 1, false, false)),
+            )
             .chain(
                 self.band_notes
                     .iter()
@@ -381,21 +392,75 @@ fn mean_band_line(
     }
 }
 
-/// Learning-curve line of `method`: mean over seeds of `mean_return` per iteration, x = mean
+/// What a learning-curve figure plots against the episodes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum CurveMetric {
+    /// The batch's mean return.
+    Return,
+    /// The batch's mean decisions per episode.
+    Decisions,
+}
+
+impl CurveMetric {
+    fn value(self, r: &CurveRow) -> Option<f64> {
+        match self {
+            CurveMetric::Return => Some(r.mean_return),
+            CurveMetric::Decisions => r.mean_decisions,
+        }
+    }
+
+    /// File-name prefix of its figures.
+    fn prefix(self) -> &'static str {
+        match self {
+            CurveMetric::Return => "curves",
+            CurveMetric::Decisions => "decisions",
+        }
+    }
+}
+
+/// Legend label of a method with a curve over `seeds` seeds, saying how many runs failed.
+fn curve_label(results: &Results, method: &str, seeds: usize) -> String {
+    let counts = results.run_counts(method);
+    if counts.failed == 0 {
+        return format!("{method} (n={seeds})");
+    }
+    let total = counts.succeeded.unwrap_or(seeds) + counts.failed;
+    format!(
+        "{method} (n={seeds}; {} of {total} runs failed)",
+        counts.failed
+    )
+}
+
+/// Legend note of a method without a curve whose runs all failed (`None` otherwise).
+fn failed_note(results: &Results, method: &str) -> Option<String> {
+    let counts = results.run_counts(method);
+    counts.all_failed(0).then(|| {
+        let runs = if counts.failed == 1 { "run" } else { "runs" };
+        format!("{method}: failed (all {} {runs})", counts.failed)
+    })
+}
+
+/// Learning-curve line of `method`: mean over seeds of the metric per iteration, x = mean
 /// episodes at that iteration, band = ±1 std over seeds.
-fn curve_line(results: &Results, method: &str, color: RGBColor, width: u32) -> Option<Line> {
+fn curve_line(
+    results: &Results,
+    method: &str,
+    metric: CurveMetric,
+    color: RGBColor,
+    width: u32,
+) -> Option<Line> {
     let rows = results.curves.as_deref()?;
     let agg = aggregate(
         rows.iter()
             .filter(|r| r.method == method)
-            .map(|r| (r.iteration, r.episodes, r.mean_return)),
+            .filter_map(|r| metric.value(r).map(|v| (r.iteration, r.episodes, v))),
     );
     if agg.is_empty() {
         return None;
     }
     let seeds = agg.iter().map(|a| a.3).max().unwrap_or(0);
     Some(mean_band_line(
-        Some(format!("{method} (n={seeds})")),
+        Some(curve_label(results, method, seeds)),
         color,
         width,
         &agg,
@@ -416,50 +481,77 @@ fn titled(prefix: &str, rest: &str) -> String {
     }
 }
 
-/// One learning-curve figure: `methods` and the reference (if it has a curve). `None` when
-/// none of `methods` has a curve (or, for an empty `methods`, the reference has none either).
+/// One learning-curve figure of `metric`: `methods` and the reference (if it has a curve),
+/// with a legend note for each of them whose runs all failed. `None` when none of `methods`
+/// has a curve or a note (or, for an empty `methods`, the reference has neither), and for
+/// decisions also when no line has data (older files have no decisions).
 fn curves_figure(
     results: &Results,
     opts: &FigureOptions,
+    metric: CurveMetric,
     what: &str,
     methods: &[String],
 ) -> Option<Figure> {
-    let others: Vec<Line> = methods
-        .iter()
-        .enumerate()
-        .filter_map(|(i, m)| curve_line(results, m, OTHER_COLORS[i % OTHER_COLORS.len()], 2))
-        .collect();
-    if others.is_empty() && !methods.is_empty() {
+    let mut others = Vec::new();
+    let mut notes = Vec::new();
+    for (i, m) in methods.iter().enumerate() {
+        let color = OTHER_COLORS[i % OTHER_COLORS.len()];
+        match curve_line(results, m, metric, color, 2) {
+            Some(l) => others.push(l),
+            None => notes.extend(failed_note(results, m)),
+        }
+    }
+    if others.is_empty() && notes.is_empty() && !methods.is_empty() {
         return None;
     }
-    let reference = curve_line(results, &opts.reference, REFERENCE_COLOR, 3).map(|mut l| {
-        l.on_top = true;
-        l
-    });
+    let reference =
+        curve_line(results, &opts.reference, metric, REFERENCE_COLOR, 3).map(|mut l| {
+            l.on_top = true;
+            l
+        });
+    if reference.is_none() && results.methods.contains(&opts.reference) {
+        if let Some(n) = failed_note(results, &opts.reference) {
+            notes.insert(0, n);
+        }
+    }
     let has_reference = reference.is_some();
-    let n_others = others.len();
+    let n_others = others.len() + notes.len();
     let mut lines: Vec<Line> = reference.into_iter().collect();
     lines.extend(others);
-    if lines.is_empty() {
+    if lines.is_empty() && (notes.is_empty() || metric == CurveMetric::Decisions) {
         return None;
     }
+    let (what_of, y_label) = match metric {
+        CurveMetric::Return => ("learning curve", "return (mean over seeds)"),
+        CurveMetric::Decisions => (
+            "decisions per episode",
+            "decisions per episode (mean over seeds)",
+        ),
+    };
+    let plural = match metric {
+        CurveMetric::Return => "learning curves",
+        CurveMetric::Decisions => what_of,
+    };
     let title = match (n_others, has_reference) {
-        (0, _) => format!("learning curve of {}", opts.reference),
-        (_, true) => format!("learning curves, {} vs {what}", opts.reference),
-        (_, false) => format!("learning curves, {what}"),
+        (0, _) => format!("{what_of} of {}", opts.reference),
+        (_, true) => format!("{plural}, {} vs {what}", opts.reference),
+        (_, false) => format!("{plural}, {what}"),
     };
     Some(Figure {
         title: titled(&title_prefix(results, opts), &title),
         x_label: "episodes".into(),
-        y_label: "return (mean over seeds)".into(),
+        y_label: y_label.into(),
         lines,
         band_notes: vec![("±1 std over seeds".into(), RGBColor(120, 120, 120))],
+        notes,
         y_range: None,
     })
 }
 
-/// The action-policy figure of the reference: `P(a = 1)` against the state, one line per seed.
-fn action_figure(results: &Results, opts: &FigureOptions) -> Option<Figure> {
+/// The action-policy figure of the reference: the probability of action index 1 against the
+/// state, one line per seed (`None` for a continuous-action task or without such data).
+fn action_figure(results: &Results, opts: &FigureOptions, task: &ResolvedTask) -> Option<Figure> {
+    let label = task.action_label.clone()?;
     let by_seed = results.policy_by_seed(&opts.reference);
     let mut lines = Vec::new();
     for (i, (seed, rows)) in by_seed.iter().enumerate() {
@@ -489,9 +581,10 @@ fn action_figure(results: &Results, opts: &FigureOptions) -> Option<Figure> {
             &format!("action policy of {}", opts.reference),
         ),
         x_label: "state s".into(),
-        y_label: opts.action_label.clone(),
+        y_label: label,
         lines,
         band_notes: Vec::new(),
+        notes: Vec::new(),
         y_range: Some((-0.03, 1.03)),
     })
 }
@@ -544,6 +637,7 @@ fn duration_figure(results: &Results, opts: &FigureOptions) -> Option<Figure> {
         y_label: "duration mean (steps, before rounding)".into(),
         lines,
         band_notes: Vec::new(),
+        notes: Vec::new(),
         y_range: None,
     })
 }
@@ -561,21 +655,28 @@ pub fn plot_results(
     let out_dir = results.dir.join(&opts.figures_subdir);
     std::fs::create_dir_all(&out_dir).map_err(|e| AnalysisError::io(&out_dir, e))?;
     let grouping = opts.group_methods(&results.methods);
+    let task = ResolvedTask::new(results, opts);
     let mut figures: Vec<(String, Figure)> = Vec::new();
-    for (group, members) in &grouping.groups {
-        if members.is_empty() {
-            continue;
+    for metric in [CurveMetric::Return, CurveMetric::Decisions] {
+        let prefix = metric.prefix();
+        let first = figures.len();
+        for (group, members) in &grouping.groups {
+            if members.is_empty() {
+                continue;
+            }
+            if let Some(f) = curves_figure(results, opts, metric, &group.label, members) {
+                figures.push((format!("{prefix}-{}", group.slug()), f));
+            }
         }
-        if let Some(f) = curves_figure(results, opts, &group.label, members) {
-            figures.push((format!("curves-{}", group.slug()), f));
+        if !grouping.ungrouped.is_empty() || figures.len() == first {
+            if let Some(f) =
+                curves_figure(results, opts, metric, "all methods", &grouping.ungrouped)
+            {
+                figures.push((format!("{prefix}-all"), f));
+            }
         }
     }
-    if !grouping.ungrouped.is_empty() || figures.is_empty() {
-        if let Some(f) = curves_figure(results, opts, "all methods", &grouping.ungrouped) {
-            figures.push(("curves-all".into(), f));
-        }
-    }
-    if let Some(f) = action_figure(results, opts) {
+    if let Some(f) = action_figure(results, opts, &task) {
         figures.push(("action-policy".into(), f));
     }
     if let Some(f) = duration_figure(results, opts) {
@@ -590,8 +691,10 @@ pub fn plot_results(
 
 /// Read the results folder `dir` and draw its figures into `dir/figures/` (see
 /// [`FigureOptions`] for the grouping): `curves-<group>.png/svg` per non-empty method group
-/// (the reference against the group), `curves-all.png/svg` for the methods in no group,
-/// `action-policy.png/svg` and `duration-policy.png/svg` for the reference method.
+/// (the reference against the group), `curves-all.png/svg` for the methods in no group, the
+/// same as `decisions-<group>` and `decisions-all` for the decisions per episode when
+/// `curves.csv` has them, and `action-policy.png/svg` (discrete actions only) and
+/// `duration-policy.png/svg` for the reference method.
 ///
 /// Returns the files written. Errors name the missing or malformed file.
 pub fn plot_dir(dir: &Path, opts: &FigureOptions) -> Result<Vec<PathBuf>, AnalysisError> {

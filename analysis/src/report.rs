@@ -1,11 +1,14 @@
-//! Markdown reports: final returns, t-tests of the reference method against every other
-//! method, the reference's learned durations, and the figures.
+//! Markdown reports: final returns and decisions per episode, t-tests of the reference method
+//! against every other method, the reference's learned durations, failed runs, and the
+//! figures. Every task-specific word (action names, the duration limit) comes from the results
+//! folder's task, never from one task's vocabulary.
 
-use crate::data::{load_results, EvalMode, PolicyRow, Results};
+use crate::data::{load_results, EvalMode, EvalRow, PolicyRow, Results, RunCounts};
 use crate::error::AnalysisError;
 use crate::options::FigureOptions;
 use crate::plot::plot_results;
 use crate::stats::{mean_std, paired_t_test, welch_t_test, TTest};
+use crate::task::{ActionSpace, ResolvedTask, TaskInfo};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Component, Path, PathBuf};
@@ -13,7 +16,8 @@ use std::path::{Component, Path, PathBuf};
 /// File name of the report written into a results folder or a study root.
 pub const REPORT_FILE: &str = "report.md";
 
-/// Mean and std over seeds of one method's per-seed evaluation mean returns.
+/// Mean and std over seeds of one method's per-seed evaluation values (mean returns, mean
+/// decisions or mean ticks per episode).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReturnStats {
     /// Number of seeds with a (finite) value.
@@ -36,27 +40,109 @@ impl ReturnStats {
 
     /// `mean ± std` with 3 decimals, or `n/a` without data.
     pub fn display(&self) -> String {
+        self.display_with(3)
+    }
+
+    /// `mean ± std` with `decimals` decimals, or `n/a` without data.
+    pub fn display_with(&self, decimals: usize) -> String {
         if self.n == 0 {
             "n/a".into()
         } else {
-            format!("{:.3} ± {:.3}", self.mean, self.std)
+            format!("{:.decimals$} ± {:.decimals$}", self.mean, self.std)
         }
     }
 }
 
-/// Final returns of one method.
+/// Final returns, decisions and ticks per episode of one method, and its run counts.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FinalReturns {
     /// The method.
     pub method: String,
-    /// Greedy evaluation, over seeds.
+    /// Greedy evaluation's mean return, over seeds.
     pub greedy: ReturnStats,
-    /// Stochastic evaluation, over seeds.
+    /// Stochastic evaluation's mean return, over seeds.
     pub stochastic: ReturnStats,
+    /// Greedy evaluation's mean decisions per episode, over seeds.
+    pub greedy_decisions: ReturnStats,
+    /// Stochastic evaluation's mean decisions per episode, over seeds.
+    pub stochastic_decisions: ReturnStats,
+    /// Greedy evaluation's mean ticks per episode, over seeds.
+    pub greedy_ticks: ReturnStats,
+    /// Stochastic evaluation's mean ticks per episode, over seeds.
+    pub stochastic_ticks: ReturnStats,
+    /// Successful and failed runs (from `summary.json`).
+    pub runs: RunCounts,
 }
 
-/// Final returns of every method of `results` (in method order; methods without evaluation
-/// rows get `n = 0`).
+impl FinalReturns {
+    /// Seeds with an evaluation (greedy or stochastic).
+    pub fn seeds(&self) -> usize {
+        self.greedy.n.max(self.stochastic.n)
+    }
+
+    /// Whether runs of the method failed and none succeeded.
+    pub fn all_failed(&self) -> bool {
+        self.runs.all_failed(self.seeds())
+    }
+
+    /// Whether any evaluation has decisions or ticks.
+    pub fn has_decisions(&self) -> bool {
+        [
+            &self.greedy_decisions,
+            &self.stochastic_decisions,
+            &self.greedy_ticks,
+            &self.stochastic_ticks,
+        ]
+        .iter()
+        .any(|s| s.n > 0)
+    }
+
+    /// The seeds cell: the count, with the failed runs when there are some (`8 (2 failed)`).
+    pub fn seeds_cell(&self) -> String {
+        if self.runs.failed > 0 {
+            format!("{} ({} failed)", self.seeds(), self.runs.failed)
+        } else {
+            self.seeds().to_string()
+        }
+    }
+
+    /// The value cells: greedy and stochastic return, then (with `decisions`) greedy and
+    /// stochastic decisions and greedy ticks. A method whose runs all failed reads
+    /// `failed (N runs)` in the return cells and `failed` in the others instead of numbers.
+    pub fn value_cells(&self, decisions: bool) -> Vec<String> {
+        if self.all_failed() {
+            let runs = if self.runs.failed == 1 { "run" } else { "runs" };
+            let mut cells = vec![format!("failed ({} {runs})", self.runs.failed); 2];
+            if decisions {
+                cells.extend(std::iter::repeat_n("failed".to_string(), 3));
+            }
+            return cells;
+        }
+        let mut cells = vec![self.greedy.display(), self.stochastic.display()];
+        if decisions {
+            cells.push(self.greedy_decisions.display_with(2));
+            cells.push(self.stochastic_decisions.display_with(2));
+            cells.push(self.greedy_ticks.display_with(1));
+        }
+        cells
+    }
+}
+
+fn stats_of(
+    results: &Results,
+    method: &str,
+    mode: EvalMode,
+    value: impl Fn(&EvalRow) -> Option<f64>,
+) -> ReturnStats {
+    let v: Vec<f64> = results
+        .eval_values_by_seed(method, mode, value)
+        .into_values()
+        .collect();
+    ReturnStats::of(&v)
+}
+
+/// Final returns, decisions and ticks of every method of `results` (in method order; methods
+/// without evaluation rows get `n = 0`).
 pub fn final_returns(results: &Results) -> Vec<FinalReturns> {
     results
         .methods
@@ -74,6 +160,13 @@ pub fn final_returns(results: &Results) -> Vec<FinalReturns> {
                 method: m.clone(),
                 greedy: ReturnStats::of(&g),
                 stochastic: ReturnStats::of(&s),
+                greedy_decisions: stats_of(results, m, EvalMode::Greedy, |r| r.mean_decisions),
+                stochastic_decisions: stats_of(results, m, EvalMode::Stochastic, |r| {
+                    r.mean_decisions
+                }),
+                greedy_ticks: stats_of(results, m, EvalMode::Greedy, |r| r.mean_ticks),
+                stochastic_ticks: stats_of(results, m, EvalMode::Stochastic, |r| r.mean_ticks),
+                runs: results.run_counts(m),
             }
         })
         .collect()
@@ -91,6 +184,10 @@ pub struct Comparison {
     /// Welch's t-test of reference against other on all their seeds (`None`: fewer than 2
     /// values on a side).
     pub welch: Option<TTest>,
+    /// Whether every run of the other method failed (its verdict says so).
+    pub other_failed: bool,
+    /// Whether every run of the reference failed (the verdict says so).
+    pub reference_failed: bool,
 }
 
 impl Comparison {
@@ -104,10 +201,16 @@ impl Comparison {
 
     /// Which method is better (higher return), worded with the paired test (else Welch's) at
     /// level `alpha`: `**ref**` / `**other**` when significant, `ref (n.s.)` when not, `tie`
-    /// for a zero difference, `n/a` without a test.
+    /// for a zero difference, `n/a` without a test (`n/a (... failed)` when that is because
+    /// every run of a side failed).
     pub fn verdict(&self, reference: &str, alpha: f64) -> String {
         let Some(test) = self.paired.as_ref().or(self.welch.as_ref()) else {
-            return "n/a".into();
+            return match (self.reference_failed, self.other_failed) {
+                (true, true) => "n/a (both failed)".into(),
+                (true, false) => format!("n/a ({reference} failed)"),
+                (false, true) => format!("n/a ({} failed)", self.method),
+                (false, false) => "n/a".into(),
+            };
         };
         if test.mean_diff == 0.0 || test.mean_diff.is_nan() {
             return "tie".into();
@@ -130,6 +233,9 @@ impl Comparison {
 pub fn compare_to_reference(results: &Results, opts: &FigureOptions) -> Vec<Comparison> {
     let reference = results.eval_by_seed(&opts.reference, opts.test_mode);
     let ref_values: Vec<f64> = reference.values().copied().collect();
+    let reference_failed = results
+        .run_counts(&opts.reference)
+        .all_failed(ref_values.len());
     results
         .methods
         .iter()
@@ -146,6 +252,8 @@ pub fn compare_to_reference(results: &Results, opts: &FigureOptions) -> Vec<Comp
                 pairs: a.len(),
                 paired: paired_t_test(&a, &b),
                 welch: welch_t_test(&ref_values, &other_values),
+                other_failed: results.run_counts(m).all_failed(other_values.len()),
+                reference_failed,
             }
         })
         .collect()
@@ -158,10 +266,16 @@ pub struct LearnedDurations {
     pub method: String,
     /// One entry per requested state.
     pub states: Vec<StateDurations>,
-    /// Per seed, the rounded duration at the grid state nearest to `opts.grasp_state`.
-    pub grasp_per_seed: Vec<(u64, Option<u32>)>,
-    /// The grid state used for the grasp duration (`None` without data).
-    pub grasp_state_used: Option<f64>,
+    /// Durations are rounded and clipped to `1..=tau_max`.
+    pub tau_max: u32,
+    /// Label of the action-probability row (`None`: continuous actions, no such row).
+    pub action_label: Option<String>,
+    /// The state asked for the per-seed durations (`None`: no state known).
+    pub per_seed_state: Option<f64>,
+    /// Per seed, the rounded duration at the grid state nearest to `per_seed_state`.
+    pub per_seed: Vec<(u64, Option<u32>)>,
+    /// The grid state used for the per-seed durations (`None` without data).
+    pub per_seed_state_used: Option<f64>,
 }
 
 /// Learned durations at one state, over seeds.
@@ -177,7 +291,8 @@ pub struct StateDurations {
     pub rounded_mean: f64,
     /// Mean and std over seeds of the duration mean before rounding.
     pub raw: (f64, f64),
-    /// Mean over seeds of `P(a = 1)` there (NaN when the policy has none).
+    /// Mean over seeds of the probability of action index 1 there (NaN when the policy has
+    /// none).
     pub p_action1: f64,
 }
 
@@ -197,9 +312,11 @@ fn nearest(rows: &[PolicyRow], s: f64) -> Option<&PolicyRow> {
     ((best.state - s).abs() <= 0.5 * step + 1e-9).then_some(best)
 }
 
-/// The reference method's learned durations at `opts.report_states` and, per seed, at
-/// `opts.grasp_state` (`None` when `policy.csv` has no duration of the reference).
+/// The reference method's learned durations at the report states and, per seed, at the
+/// per-seed state (both from [`ResolvedTask`]: the options, else the task, else the data;
+/// `None` when `policy.csv` has no duration of the reference).
 pub fn learned_durations(results: &Results, opts: &FigureOptions) -> Option<LearnedDurations> {
+    let task = ResolvedTask::new(results, opts);
     let by_seed: BTreeMap<u64, Vec<PolicyRow>> = results
         .policy_by_seed(&opts.reference)
         .into_iter()
@@ -215,7 +332,7 @@ pub fn learned_durations(results: &Results, opts: &FigureOptions) -> Option<Lear
     if by_seed.is_empty() {
         return None;
     }
-    let states = opts
+    let states = task
         .report_states
         .iter()
         .map(|&s| {
@@ -226,7 +343,7 @@ pub fn learned_durations(results: &Results, opts: &FigureOptions) -> Option<Lear
             let raw: Vec<f64> = hits.iter().filter_map(|r| r.duration_mean).collect();
             let rounded: Vec<f64> = raw
                 .iter()
-                .map(|&d| f64::from(opts.round_duration(d)))
+                .map(|&d| f64::from(task.round_duration(d)))
                 .collect();
             let p: Vec<f64> = hits
                 .iter()
@@ -243,26 +360,32 @@ pub fn learned_durations(results: &Results, opts: &FigureOptions) -> Option<Lear
             }
         })
         .collect();
-    let mut grasp_state_used = None;
-    let grasp_per_seed = by_seed
-        .iter()
-        .map(|(seed, rows)| {
-            let hit = nearest(rows, opts.grasp_state);
-            if grasp_state_used.is_none() {
-                grasp_state_used = hit.map(|r| r.state);
-            }
-            (
-                *seed,
-                hit.and_then(|r| r.duration_mean)
-                    .map(|d| opts.round_duration(d)),
-            )
-        })
-        .collect();
+    let mut per_seed_state_used = None;
+    let per_seed = match task.duration_state {
+        Some(state) => by_seed
+            .iter()
+            .map(|(seed, rows)| {
+                let hit = nearest(rows, state);
+                if per_seed_state_used.is_none() {
+                    per_seed_state_used = hit.map(|r| r.state);
+                }
+                (
+                    *seed,
+                    hit.and_then(|r| r.duration_mean)
+                        .map(|d| task.round_duration(d)),
+                )
+            })
+            .collect(),
+        None => Vec::new(),
+    };
     Some(LearnedDurations {
         method: opts.reference.clone(),
         states,
-        grasp_per_seed,
-        grasp_state_used,
+        tau_max: task.tau_max,
+        action_label: task.action_label,
+        per_seed_state: task.duration_state,
+        per_seed,
+        per_seed_state_used,
     })
 }
 
@@ -364,14 +487,17 @@ fn image_link(alt: &str, link: &str) -> String {
     }
 }
 
-/// Sort key of a figure file stem: group curves, the all-methods curves, then the policies.
+/// Sort key of a figure file stem: group curves, the all-methods curves, the same for the
+/// decisions, then the policies.
 fn figure_rank(stem: &str) -> (u8, String) {
     let rank = match stem {
         "curves-all" => 1,
-        "action-policy" => 2,
-        "duration-policy" => 3,
+        "decisions-all" => 3,
+        "action-policy" => 4,
+        "duration-policy" => 5,
         s if s.starts_with("curves-") => 0,
-        _ => 4,
+        s if s.starts_with("decisions-") => 2,
+        _ => 6,
     };
     (rank, stem.to_string())
 }
@@ -409,22 +535,34 @@ fn figure_alt(setting: &str, png: &Path, opts: &FigureOptions) -> String {
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
+    let group = |slug: &str| {
+        opts.groups
+            .iter()
+            .find(|g| g.slug() == slug)
+            .map(|g| g.label.clone())
+            .unwrap_or_else(|| slug.to_string())
+    };
     let what = match stem.as_str() {
         "curves-all" => format!("learning curves, {} and all other methods", opts.reference),
+        "decisions-all" => format!(
+            "decisions per episode, {} and all other methods",
+            opts.reference
+        ),
         "action-policy" => format!("action policy of {}", opts.reference),
         "duration-policy" => format!("duration policy of {}", opts.reference),
-        s => match s.strip_prefix("curves-") {
-            Some(slug) => {
-                let label = opts
-                    .groups
-                    .iter()
-                    .find(|g| g.slug() == slug)
-                    .map(|g| g.label.clone())
-                    .unwrap_or_else(|| slug.to_string());
-                format!("learning curves, {} vs {label}", opts.reference)
+        s => {
+            if let Some(slug) = s.strip_prefix("curves-") {
+                format!("learning curves, {} vs {}", opts.reference, group(slug))
+            } else if let Some(slug) = s.strip_prefix("decisions-") {
+                format!(
+                    "decisions per episode, {} vs {}",
+                    opts.reference,
+                    group(slug)
+                )
+            } else {
+                s.to_string()
             }
-            None => s.to_string(),
-        },
+        }
     };
     format!("{setting}: {what}")
 }
@@ -469,7 +607,17 @@ fn failures_section(out: &mut String, setting: Option<&str>, results: &Results) 
         .iter()
         .map(|f| {
             let error: String = f.error.chars().take(120).collect();
-            format!("{} seed {} ({})", f.method, f.seed, error.replace('|', "/"))
+            let after = match f.iterations_done {
+                Some(1) => " after 1 iteration".to_string(),
+                Some(n) => format!(" after {n} iterations"),
+                None => String::new(),
+            };
+            format!(
+                "{} seed {}{after} ({})",
+                f.method,
+                f.seed,
+                error.replace('|', "/")
+            )
         })
         .collect();
     out.push_str(&items.join("; "));
@@ -512,13 +660,12 @@ fn comparisons_header(out: &mut String, with_setting: bool) {
     out.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
 }
 
-fn grasp_text(d: &LearnedDurations, opts: &FigureOptions) -> String {
-    let state = d
-        .grasp_state_used
-        .map(crate::plot::format_tick)
-        .unwrap_or_else(|| crate::plot::format_tick(opts.grasp_state));
+/// The per-seed durations sentence (`None` without a per-seed state).
+fn per_seed_text(d: &LearnedDurations) -> Option<String> {
+    let state = d.per_seed_state_used.or(d.per_seed_state)?;
+    let state = crate::plot::format_tick(state);
     let per_seed: Vec<String> = d
-        .grasp_per_seed
+        .per_seed
         .iter()
         .map(|(seed, v)| {
             format!(
@@ -528,18 +675,18 @@ fn grasp_text(d: &LearnedDurations, opts: &FigureOptions) -> String {
         })
         .collect();
     let mut counts: BTreeMap<u32, usize> = BTreeMap::new();
-    for v in d.grasp_per_seed.iter().filter_map(|(_, v)| *v) {
+    for v in d.per_seed.iter().filter_map(|(_, v)| *v) {
         *counts.entry(v).or_default() += 1;
     }
     let counts: Vec<String> = counts.iter().map(|(v, n)| format!("{v} × {n}")).collect();
-    format!(
-        "grasp duration at s = {state} per seed (seed: steps) {}; counts {}",
+    Some(format!(
+        "Duration at s = {state} per seed (seed: steps) {}; counts {}",
         per_seed.join(", "),
         counts.join(", ")
-    )
+    ))
 }
 
-fn durations_table(out: &mut String, d: &LearnedDurations, opts: &FigureOptions) {
+fn durations_table(out: &mut String, d: &LearnedDurations) {
     out.push_str("| state s |");
     for s in &d.states {
         let _ = write!(out, " {} |", state_label(s));
@@ -572,8 +719,12 @@ fn durations_table(out: &mut String, d: &LearnedDurations, opts: &FigureOptions)
             }
         );
     }
-    if d.states.iter().any(|s| s.p_action1.is_finite()) {
-        let _ = write!(out, "\n| {} (mean over seeds) |", opts.action_label);
+    let label = d
+        .action_label
+        .as_deref()
+        .filter(|_| d.states.iter().any(|s| s.p_action1.is_finite()));
+    if let Some(label) = label {
+        let _ = write!(out, "\n| {} (mean over seeds) |", label.replace('|', "/"));
         for s in &d.states {
             let _ = write!(out, " {} |", num(s.p_action1, 2));
         }
@@ -586,16 +737,133 @@ fn write_report(path: &Path, text: &str) -> Result<PathBuf, AnalysisError> {
     Ok(path.to_path_buf())
 }
 
-/// Write `dir/report.md` for one results folder: final returns (greedy and stochastic, mean ±
-/// std over seeds), the reference method tested against every other method (paired and
-/// Welch's t-tests over seeds), the reference's learned durations, and the figures (drawn
-/// into `dir/figures/` unless `opts.render_figures` is false) as relative image links.
+/// What the returns, decisions and ticks are, for the paragraph under the title.
+fn measures_text(decisions: bool) -> &'static str {
+    if decisions {
+        "Returns are the per-seed evaluation mean returns of the final policies (greedy: the \
+         most probable action, or the mean action for continuous actions, and the mean \
+         duration; stochastic: sampled), mean ± std over seeds (n − 1). Decisions are the \
+         policy's decisions per episode (each picks an action and how long to hold it) and \
+         ticks the environment steps per episode, from the same evaluations."
+    } else {
+        "Returns are the per-seed evaluation mean returns of the final policies (greedy: the \
+         most probable action, or the mean action for continuous actions, and the mean \
+         duration; stochastic: sampled), mean ± std over seeds (n − 1)."
+    }
+}
+
+/// One line about the task (`None` for a folder without a task section).
+fn task_text(task: &TaskInfo, tau_max: u32) -> Option<String> {
+    if *task == TaskInfo::default() {
+        return None;
+    }
+    let mut parts = Vec::new();
+    if let Some(env) = task.env.as_deref().filter(|e| !e.trim().is_empty()) {
+        parts.push(env.trim().to_string());
+    }
+    let names = |n: usize| {
+        (0..n)
+            .map(|i| task.action_name(i))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match &task.action_space {
+        Some(ActionSpace::Discrete { n }) => {
+            parts.push(format!("{n} discrete actions ({})", names(*n)));
+        }
+        Some(ActionSpace::Continuous { low, high }) => {
+            let bounds: Vec<String> = low
+                .iter()
+                .zip(high)
+                .map(|(l, h)| {
+                    format!(
+                        "[{}, {}]",
+                        crate::plot::format_tick(*l),
+                        crate::plot::format_tick(*h)
+                    )
+                })
+                .collect();
+            parts.push(format!(
+                "continuous actions ({}) in {}",
+                names(low.len()),
+                bounds.join(" × ")
+            ));
+        }
+        None if !task.action_names.is_empty() => {
+            parts.push(format!("actions {}", names(task.action_names.len())));
+        }
+        None => {}
+    }
+    parts.push(format!("durations 1..{tau_max} steps"));
+    Some(parts.join("; "))
+}
+
+/// Header and alignment rows of a final-returns table, one block of columns per setting.
+fn finals_header(out: &mut String, settings: &[Option<&str>], decisions: bool) {
+    let mut cols = vec!["seeds", "greedy return", "stochastic return"];
+    if decisions {
+        cols.extend(["greedy decisions", "stochastic decisions", "greedy ticks"]);
+    }
+    out.push_str("| method |");
+    for s in settings {
+        for c in &cols {
+            match s {
+                Some(s) => {
+                    let _ = write!(out, " {s} {c} |");
+                }
+                None => {
+                    let _ = write!(out, " {c} |");
+                }
+            }
+        }
+    }
+    out.push_str("\n|---|");
+    for _ in settings {
+        for _ in &cols {
+            out.push_str("---:|");
+        }
+    }
+    out.push('\n');
+}
+
+/// The cells of one method in one setting (`n/a` throughout when the setting lacks it).
+fn finals_cells(out: &mut String, f: Option<&FinalReturns>, decisions: bool) {
+    let cells = match f {
+        Some(f) => {
+            let mut c = vec![f.seeds_cell()];
+            c.extend(f.value_cells(decisions));
+            c
+        }
+        None => vec!["n/a".to_string(); if decisions { 6 } else { 3 }],
+    };
+    for c in cells {
+        let _ = write!(out, " {c} |");
+    }
+}
+
+fn method_cell(m: &str, opts: &FigureOptions) -> String {
+    if m == opts.reference {
+        format!("**{m}**")
+    } else {
+        m.to_string()
+    }
+}
+
+/// Write `dir/report.md` for one results folder: the task, final returns (greedy and
+/// stochastic, mean ± std over seeds) with the decisions and ticks per episode, failed runs,
+/// the reference method tested against every other method (paired and Welch's t-tests over
+/// seeds), the reference's learned durations, and the figures (drawn into `dir/figures/`
+/// unless `opts.render_figures` is false) as relative image links.
 ///
-/// Needs `eval.csv` and, to draw figures, `curves.csv`; `policy.csv` is optional.
+/// Needs `eval.csv` and, to draw figures, `curves.csv`; `policy.csv`, `summary.json` and
+/// `manifest.json` are optional.
 pub fn report_dir(dir: &Path, opts: &FigureOptions) -> Result<PathBuf, AnalysisError> {
     let results = load_results(dir)?;
     results.require_eval()?;
     let pngs = figure_pngs(&results, opts)?;
+    let task = ResolvedTask::new(&results, opts);
+    let finals = final_returns(&results);
+    let decisions = finals.iter().any(FinalReturns::has_decisions);
     let mut out = String::new();
     let title = opts
         .report_title
@@ -604,32 +872,24 @@ pub fn report_dir(dir: &Path, opts: &FigureOptions) -> Result<PathBuf, AnalysisE
     let _ = writeln!(out, "# {title}\n");
     let _ = writeln!(
         out,
-        "Results folder `{}`: {} methods, {}; reference method `{}`. Returns are the per-seed \
-         evaluation mean returns of the final policies (greedy: most probable action and mean \
-         duration; stochastic: sampled), mean ± std over seeds (n − 1).",
+        "Results folder `{}`: {} methods, {}; reference method `{}`. {}",
         results.name,
         results.methods.len(),
         seeds_text(&results),
-        opts.reference
+        opts.reference,
+        measures_text(decisions)
     );
+    if let Some(t) = task_text(&results.task, task.tau_max) {
+        let _ = writeln!(out, "\nTask: {t}.");
+    }
     failures_section(&mut out, None, &results);
 
-    out.push_str(
-        "\n## Final returns\n\n| method | seeds | greedy | stochastic |\n|---|---:|---:|---:|\n",
-    );
-    for f in final_returns(&results) {
-        let name = if f.method == opts.reference {
-            format!("**{}**", f.method)
-        } else {
-            f.method.clone()
-        };
-        let _ = writeln!(
-            out,
-            "| {name} | {} | {} | {} |",
-            f.greedy.n.max(f.stochastic.n),
-            f.greedy.display(),
-            f.stochastic.display()
-        );
+    out.push_str("\n## Final returns\n\n");
+    finals_header(&mut out, &[None], decisions);
+    for f in &finals {
+        let _ = write!(out, "| {} |", method_cell(&f.method, opts));
+        finals_cells(&mut out, Some(f), decisions);
+        out.push('\n');
     }
 
     let _ = writeln!(
@@ -653,10 +913,12 @@ pub fn report_dir(dir: &Path, opts: &FigureOptions) -> Result<PathBuf, AnalysisE
                 out,
                 "Duration policy mean at a few states (rounded and clipped to 1..{} as the \
                  policy does, then averaged over seeds).\n",
-                opts.tau_max
+                d.tau_max
             );
-            durations_table(&mut out, &d, opts);
-            let _ = writeln!(out, "\n{}.", grasp_text(&d, opts));
+            durations_table(&mut out, &d);
+            if let Some(t) = per_seed_text(&d) {
+                let _ = writeln!(out, "\n{t}.");
+            }
         }
         None => {
             let _ = writeln!(
@@ -685,9 +947,10 @@ pub fn report_dir(dir: &Path, opts: &FigureOptions) -> Result<PathBuf, AnalysisE
 }
 
 /// Write `root/report.md`: one page covering several settings (each a results folder, named
-/// by the first element of its pair), e.g. the paper's settings 1 and 2. It holds one
-/// final-return table with a greedy and a stochastic column per setting, the t-tests of the
-/// reference against every method per setting, the reference's learned durations per
+/// by the first element of its pair), e.g. the paper's settings 1 and 2. It holds each
+/// setting's task, one final-returns table with a block of columns per setting (seeds,
+/// greedy and stochastic returns, and the decisions and ticks per episode), the t-tests of
+/// the reference against every method per setting, the reference's learned durations per
 /// setting, and every setting's figures (drawn into `<setting>/figures/` unless
 /// `opts.render_figures` is false) as image links relative to `root`.
 pub fn report_study(
@@ -708,6 +971,19 @@ pub fn report_study(
         let pngs = figure_pngs(&results, opts)?;
         loaded.push((name, results, pngs));
     }
+    let finals: Vec<BTreeMap<String, FinalReturns>> = loaded
+        .iter()
+        .map(|(_, r, _)| {
+            final_returns(r)
+                .into_iter()
+                .map(|f| (f.method.clone(), f))
+                .collect()
+        })
+        .collect();
+    let decisions = finals
+        .iter()
+        .flat_map(BTreeMap::values)
+        .any(FinalReturns::has_decisions);
     let mut out = String::new();
     let title = opts
         .report_title
@@ -727,12 +1003,21 @@ pub fn report_study(
         .collect();
     let _ = writeln!(
         out,
-        "Settings: {}. Reference method `{}`. Returns are the per-seed evaluation mean returns \
-         of the final policies (greedy: most probable action and mean duration; stochastic: \
-         sampled), mean ± std over seeds (n − 1).",
+        "Settings: {}. Reference method `{}`. {}",
         described.join("; "),
-        opts.reference
+        opts.reference,
+        measures_text(decisions)
     );
+    let tasks: Vec<String> = loaded
+        .iter()
+        .filter_map(|(name, r, _)| {
+            let tau_max = ResolvedTask::new(r, opts).tau_max;
+            task_text(&r.task, tau_max).map(|t| format!("- {name}: {t}."))
+        })
+        .collect();
+    if !tasks.is_empty() {
+        let _ = writeln!(out, "\nTasks:\n\n{}", tasks.join("\n"));
+    }
     for (name, r, _) in &loaded {
         failures_section(&mut out, Some(name), r);
     }
@@ -746,43 +1031,13 @@ pub fn report_study(
             }
         }
     }
-    let finals: Vec<BTreeMap<String, FinalReturns>> = loaded
-        .iter()
-        .map(|(_, r, _)| {
-            final_returns(r)
-                .into_iter()
-                .map(|f| (f.method.clone(), f))
-                .collect()
-        })
-        .collect();
-    out.push_str("\n## Final returns\n\n| method |");
-    for (name, _, _) in &loaded {
-        let _ = write!(out, " {name} greedy | {name} stochastic |");
-    }
-    out.push_str("\n|---|");
-    for _ in &loaded {
-        out.push_str("---:|---:|");
-    }
-    out.push('\n');
+    out.push_str("\n## Final returns\n\n");
+    let names: Vec<Option<&str>> = loaded.iter().map(|(n, _, _)| Some(*n)).collect();
+    finals_header(&mut out, &names, decisions);
     for m in &methods {
-        let name = if *m == opts.reference {
-            format!("**{m}**")
-        } else {
-            m.clone()
-        };
-        let _ = write!(out, "| {name} |");
+        let _ = write!(out, "| {} |", method_cell(m, opts));
         for f in &finals {
-            match f.get(m) {
-                Some(f) => {
-                    let _ = write!(
-                        out,
-                        " {} | {} |",
-                        f.greedy.display(),
-                        f.stochastic.display()
-                    );
-                }
-                None => out.push_str(" n/a | n/a |"),
-            }
+            finals_cells(&mut out, f.get(m), decisions);
         }
         out.push('\n');
     }
@@ -800,16 +1055,21 @@ pub fn report_study(
 
     let _ = writeln!(
         out,
-        "\n## Learned durations of {}\n\nDuration policy mean (rounded and clipped to 1..{} as \
-         the policy does, then averaged over seeds).\n",
-        opts.reference, opts.tau_max
+        "\n## Learned durations of {}\n\nDuration policy mean (rounded and clipped to \
+         1..tau_max as the policy does, then averaged over seeds).\n",
+        opts.reference
     );
     for (name, r, _) in &loaded {
         match learned_durations(r, opts) {
             Some(d) => {
-                let _ = writeln!(out, "{name}:\n");
-                durations_table(&mut out, &d, opts);
-                let _ = writeln!(out, "\n{name}: {}.\n", grasp_text(&d, opts));
+                let _ = writeln!(out, "{name} (tau_max {}):\n", d.tau_max);
+                durations_table(&mut out, &d);
+                match per_seed_text(&d) {
+                    Some(t) => {
+                        let _ = writeln!(out, "\n{name}: {t}.\n");
+                    }
+                    None => out.push('\n'),
+                }
             }
             None => {
                 let _ = writeln!(

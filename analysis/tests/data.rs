@@ -36,8 +36,16 @@ fn small_folder_parses() {
     assert_eq!(curves.len(), 4);
     assert_eq!(curves[3].episodes, 10.0);
     assert_eq!(curves[3].mean_return, -0.01);
+    // Older files without the decisions columns parse, with no decisions.
+    assert_eq!(
+        (curves[0].mean_decisions, curves[0].mean_ticks),
+        (None, None)
+    );
     let eval = r.eval.as_ref().unwrap();
     assert_eq!(eval[2].std_return, None);
+    assert_eq!(eval[0].mean_decisions, None);
+    // No manifest.json: a task without any facts.
+    assert_eq!(r.task, gpstps_analysis::TaskInfo::default());
     assert_eq!(r.eval_by_seed("a", EvalMode::Greedy).get(&0), Some(&1.5));
     assert_eq!(
         r.eval_by_seed("a", EvalMode::Stochastic).get(&0),
@@ -51,6 +59,89 @@ fn small_folder_parses() {
     assert_eq!(rows[1].p_action1, None, "an empty cell is None");
     assert_eq!(rows[1].duration_mean, Some(2.4));
     assert_eq!(r.seeds(), vec![0, 1]);
+}
+
+#[test]
+fn decisions_columns_and_run_counts_parse() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(
+        dir.join("curves.csv"),
+        "method,seed,iteration,episodes,mean_return,mean_decisions,mean_ticks\n\
+         a,0,0,8,-1.5,6.5,21.75\na,0,1,16,0.01,,24\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("eval.csv"),
+        "method,seed,mode,mean_return,std_return,episodes,mean_decisions,std_decisions,mean_ticks\n\
+         a,0,greedy,0.03,0.04,10,2.2,0.63,8.8\na,1,greedy,0,0,10,NaN,0,60\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("summary.json"),
+        r#"{"name":"x","methods":[{"method":"a","runs":2,"failed":1,"greedy":null},
+            {"method":"b","runs":0,"failed":3}],
+            "failures":[{"method":"a","seed":2,"error":"boom","iterations_done":4},
+                        {"method":"c","seed":0,"error":"also"}]}"#,
+    )
+    .unwrap();
+    let r = load_results(dir).unwrap();
+    let c = r.curves.as_ref().unwrap();
+    assert_eq!(
+        (c[0].mean_decisions, c[0].mean_ticks),
+        (Some(6.5), Some(21.75))
+    );
+    assert_eq!(c[1].mean_decisions, None);
+    let e = r.eval.as_ref().unwrap();
+    assert_eq!(
+        (e[0].mean_decisions, e[0].std_decisions, e[0].mean_ticks),
+        (Some(2.2), Some(0.63), Some(8.8))
+    );
+    // The NaN decisions of seed 1 are left out.
+    let d = r.eval_values_by_seed("a", EvalMode::Greedy, |row| row.mean_decisions);
+    assert_eq!(d.into_iter().collect::<Vec<_>>(), vec![(0, 2.2)]);
+    assert_eq!(r.failures[0].iterations_done, Some(4));
+    assert_eq!(r.failures[1].iterations_done, None);
+    // A method only known from its failures is listed too.
+    assert_eq!(r.methods, vec!["a", "b", "c"]);
+    let counts = r.run_counts("b");
+    assert_eq!((counts.succeeded, counts.failed), (Some(0), 3));
+    assert!(counts.all_failed(0));
+    assert!(!r.run_counts("a").all_failed(2));
+    let counts = r.run_counts("c");
+    assert_eq!((counts.succeeded, counts.failed), (None, 1));
+    assert!(counts.all_failed(0) && !counts.all_failed(1));
+}
+
+#[test]
+fn manifest_task_is_read() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(
+        dir.join("curves.csv"),
+        "method,seed,iteration,episodes,mean_return\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("manifest.json"),
+        format!("{{\"format\":1,\"task\":{}}}", common::crane_task()),
+    )
+    .unwrap();
+    let r = load_results(dir).unwrap();
+    assert_eq!(r.task.action_name(1), "scatter");
+    assert_eq!(r.task.tau_max, Some(6));
+    assert_eq!(r.task.policy_grid.as_ref().map(Vec::len), Some(81));
+    assert_eq!(r.task.state_span(), Some((0.0, 8.0)));
+    // A manifest without a task section: neutral.
+    std::fs::write(dir.join("manifest.json"), r#"{"format":1,"runs":[]}"#).unwrap();
+    let r = load_results(dir).unwrap();
+    assert_eq!(r.task, gpstps_analysis::TaskInfo::default());
+    assert_eq!(r.task.action_name(1), "action 1");
+    // A manifest that is not JSON: an error naming it.
+    std::fs::write(dir.join("manifest.json"), "{\"task\": [").unwrap();
+    let err = load_results(dir).unwrap_err();
+    assert!(matches!(err, AnalysisError::Json { .. }));
+    assert!(err.to_string().contains("manifest.json"), "{err}");
 }
 
 #[test]

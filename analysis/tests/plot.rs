@@ -46,6 +46,10 @@ fn paper_study_figures() {
             "curves-fixed-duration.svg",
             "curves-nn.png",
             "curves-nn.svg",
+            "decisions-fixed-duration.png",
+            "decisions-fixed-duration.svg",
+            "decisions-nn.png",
+            "decisions-nn.svg",
             "action-policy.png",
             "action-policy.svg",
             "duration-policy.png",
@@ -56,6 +60,11 @@ fn paper_study_figures() {
     check_files(&files);
     let svg = std::fs::read_to_string(dir.join("figures/curves-nn.svg")).unwrap();
     assert!(svg.contains("nn-stps-h100") && svg.contains("gpstps") && svg.contains("episodes"));
+    let svg = std::fs::read_to_string(dir.join("figures/decisions-nn.svg")).unwrap();
+    assert!(svg.contains("decisions per episode"), "{svg}");
+    // No manifest: the action axis is the neutral `P(action 1)`.
+    let svg = std::fs::read_to_string(dir.join("figures/action-policy.svg")).unwrap();
+    assert!(svg.contains("P(action 1)"), "{svg}");
 }
 
 fn write_other(dir: &Path) {
@@ -77,7 +86,11 @@ fn other_experiments_plot_sensibly() {
             "curves-fixed-duration.png",
             "curves-fixed-duration.svg",
             "curves-all.png",
-            "curves-all.svg"
+            "curves-all.svg",
+            "decisions-fixed-duration.png",
+            "decisions-fixed-duration.svg",
+            "decisions-all.png",
+            "decisions-all.svg",
         ]
     );
     check_files(&files);
@@ -96,6 +109,10 @@ fn other_experiments_plot_sensibly() {
             "curves-baselines.svg",
             "curves-all.png",
             "curves-all.svg",
+            "decisions-baselines.png",
+            "decisions-baselines.svg",
+            "decisions-all.png",
+            "decisions-all.svg",
             "action-policy.png",
             "action-policy.svg",
             "duration-policy.png",
@@ -117,7 +134,15 @@ fn single_method_and_missing_files() {
         root.join("one-curves-all.png"),
     )
     .unwrap();
-    assert_eq!(names(&files), vec!["curves-all.png", "curves-all.svg"]);
+    assert_eq!(
+        names(&files),
+        vec![
+            "curves-all.png",
+            "curves-all.svg",
+            "decisions-all.png",
+            "decisions-all.svg"
+        ]
+    );
     check_files(&files);
     std::fs::remove_file(dir.join("curves.csv")).unwrap();
     let err = plot_dir(&dir, &FigureOptions::default()).unwrap_err();

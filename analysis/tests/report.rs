@@ -37,8 +37,8 @@ fn write_small(dir: &Path) {
     for seed in 0..3 {
         for k in 0..=8 {
             let s = k as f64;
-            let grasp = [1.2, 1.4, 2.6][seed];
-            let d = if k == 0 { grasp } else { s + 0.1 };
+            let low = [1.2, 1.4, 2.6][seed];
+            let d = if k == 0 { low } else { s + 0.1 };
             let p = if k == 0 { 0.0 } else { 1.0 };
             policy.push_str(&format!("gpstps,{seed},{s},{p},{d},0.3\n"));
         }
@@ -80,15 +80,32 @@ fn tables_and_tests() {
     assert_eq!(cmps[1].verdict("gpstps", 0.05), "n/a");
 
     let d = learned_durations(&r, &opts).unwrap();
-    assert_eq!(d.states.len(), 7);
-    // Rounded grasp durations 1, 1, 3: mean 5/3.
+    // No manifest: the states are tidy ones across policy.csv's grid 0..8, and durations are
+    // clipped to the largest rounded duration there (8.1 gives 8).
+    let states: Vec<f64> = d.states.iter().map(|s| s.requested).collect();
+    assert_eq!(states, (0..=8).map(f64::from).collect::<Vec<_>>());
+    assert_eq!(d.tau_max, 8);
+    assert_eq!(d.action_label.as_deref(), Some("P(action 1)"));
+    assert_eq!(d.states[8].rounded_mean, 8.0);
+    // Rounded durations at s = 0: 1, 1, 3: mean 5/3.
     assert!((d.states[0].rounded_mean - 5.0 / 3.0).abs() < 1e-12);
     assert_eq!(d.states[0].p_action1, 0.0);
     assert_eq!(d.states[4].rounded_mean, 4.0);
-    assert_eq!(
-        d.grasp_per_seed,
-        vec![(0, Some(1)), (1, Some(1)), (2, Some(3))]
-    );
+    assert_eq!(d.per_seed, vec![(0, Some(1)), (1, Some(1)), (2, Some(3))]);
+    assert_eq!(d.per_seed_state_used, Some(0.0));
+    // Options override the folder.
+    let opts = FigureOptions {
+        tau_max: Some(6),
+        report_states: Some(vec![0.0, 7.0]),
+        duration_state: Some(2.0),
+        action_label: Some("P(go)".into()),
+        ..FigureOptions::default()
+    };
+    let d = learned_durations(&r, &opts).unwrap();
+    assert_eq!(d.states.len(), 2);
+    assert_eq!(d.states[1].rounded_mean, 6.0);
+    assert_eq!(d.per_seed, vec![(0, Some(2)), (1, Some(2)), (2, Some(2))]);
+    assert_eq!(d.action_label.as_deref(), Some("P(go)"));
 }
 
 #[test]
@@ -129,9 +146,20 @@ fn report_dir_contents() {
         "{text}"
     );
     assert!(
-        text.contains("seed: steps) 0: 1, 1: 1, 2: 3; counts 1 × 2, 3 × 1"),
+        text.contains(
+            "Duration at s = 0 per seed (seed: steps) 0: 1, 1: 1, 2: 3; counts 1 × 2, 3 × 1"
+        ),
         "{text}"
     );
+    assert!(text.contains("| P(action 1) (mean over seeds) |"), "{text}");
+    assert!(text.contains("rounded and clipped to 1..8"), "{text}");
+    // An old folder (no decisions columns, no manifest): no decisions columns, no task line.
+    assert!(
+        text.contains("| method | seeds | greedy return | stochastic return |\n"),
+        "{text}"
+    );
+    assert!(!text.contains("Task:"), "{text}");
+    assert!(common::crane_words_in(&text).is_empty(), "{text}");
     assert!(text.contains("![small: learning curves, gpstps vs fixed duration](figures/curves-fixed-duration.png)"), "{text}");
     assert!(text.contains("(figures/duration-policy.png)"), "{text}");
     assert!(dir.join("figures/curves-nn.svg").is_file());
@@ -159,7 +187,19 @@ fn study_report() {
     .unwrap();
     assert_eq!(path, root.join("report.md"));
     let text = std::fs::read_to_string(&path).unwrap();
-    assert!(text.contains("| method | setting1 greedy | setting1 stochastic | setting2 greedy | setting2 stochastic |"), "{text}");
+    assert!(text.contains("| method | setting1 seeds | setting1 greedy return | setting1 stochastic return | setting1 greedy decisions | setting1 stochastic decisions | setting1 greedy ticks | setting2 seeds | setting2 greedy return |"), "{text}");
+    // Decisions per episode for every method in both settings (10 + 2.5 i, greedy + 0.1).
+    let table = common::table_after(&text, "## Final returns");
+    assert_eq!(table.len(), 2 + 10, "{text}");
+    for (i, row) in table[2..].iter().enumerate() {
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        for block in [0, 6] {
+            let greedy: f64 = cells[5 + block].split(' ').next().unwrap().parse().unwrap();
+            let expected = common::decisions_of(i) + 0.1;
+            assert!((greedy - expected).abs() < 0.3, "{row}");
+            assert!(cells[7 + block].starts_with("59.9 ± "), "{row}");
+        }
+    }
     assert!(text.contains("| setting1 | gpps-d1 | 10 |"), "{text}");
     assert!(text.contains("| setting2 | nn-stps-h300 | 10 |"), "{text}");
     assert!(text.contains("**gpstps** (p < 0.05)"), "{text}");
@@ -171,7 +211,7 @@ fn study_report() {
         text.contains("(setting2/figures/duration-policy.png)"),
         "{text}"
     );
-    // The synthetic grasp durations are about 1.2 and 2.6.
+    // The synthetic low-state durations are about 1.2 and 2.6.
     let r2 = load_results(&s2).unwrap();
     let d = learned_durations(&r2, &FigureOptions::default()).unwrap();
     assert!(d.states[0].rounded_mean > 2.0, "{:?}", d.states[0]);
