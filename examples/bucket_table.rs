@@ -45,8 +45,8 @@ impl Controller for Initial {
 struct Greedy<'a>(&'a Agent);
 impl Controller for Greedy<'_> {
     fn decide(&self, obs: &[f64]) -> (usize, u32) {
-        let a = self.0.action.mode(obs);
-        let tau = self.0.duration.mode(obs, &a);
+        let a = self.0.action.mode(obs).unwrap();
+        let tau = self.0.duration.mode(obs, &a).unwrap();
         (a.index().expect("discrete action"), tau)
     }
 }
@@ -133,9 +133,9 @@ fn main() -> anyhow::Result<()> {
         let col = |v: &[Execution], f: fn(&Execution) -> f64| v.iter().map(f).collect::<Vec<_>>();
         let zero = [0.0];
         let grasp = Action::Discrete(GRASP);
-        let tau0_mean = agent.duration.mean(&zero, &grasp);
-        let tau0 = agent.duration.mode(&zero, &grasp);
-        let a0 = agent.action.mode(&zero).index().unwrap_or(99);
+        let tau0_mean = agent.duration.mean(&zero, &grasp).unwrap();
+        let tau0 = agent.duration.mode(&zero, &grasp).unwrap();
+        let a0 = agent.action.mode(&zero).unwrap().index().unwrap_or(99);
         let mut p = Vec::new();
         for (name, ex, tau_text) in [
             ("initial", &init, format!("{INITIAL_GRASP}")),
@@ -176,9 +176,16 @@ fn main() -> anyhow::Result<()> {
             .iter()
             .map(|&w| {
                 let o = [w];
-                let a = agent.action.mode(&o);
-                let p1 = agent.action.probabilities(&o).map_or(f64::NAN, |p| p[1]);
-                format!("{w}: P(sc) {p1:.2} tau {}", agent.duration.mode(&o, &a))
+                let a = agent.action.mode(&o).unwrap();
+                let p1 = agent
+                    .action
+                    .probabilities(&o)
+                    .unwrap()
+                    .map_or(f64::NAN, |p| p[1]);
+                format!(
+                    "{w}: P(sc) {p1:.2} tau {}",
+                    agent.duration.mode(&o, &a).unwrap()
+                )
             })
             .collect();
         println!(

@@ -34,9 +34,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let policy: Vec<String> = (0..=24)
                 .map(|d| {
                     let obs = [f64::from(d)];
-                    let a = r.agent.action.mode(&obs);
+                    let a = r.agent.action.mode(&obs).unwrap();
                     let dir = ["N", "E", "S", "W"][a.index().unwrap_or(0).min(3)];
-                    format!("{d}{dir}{}", r.agent.duration.mode(&obs, &a))
+                    format!("{d}{dir}{}", r.agent.duration.mode(&obs, &a).unwrap())
                 })
                 .collect();
             let curve: Vec<String> = r

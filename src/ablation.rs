@@ -3,7 +3,7 @@
 
 use anyhow::{anyhow, Context, Result};
 use gpstps_core::experiment::{run_experiment, ExperimentConfig, NoObserver};
-use gpstps_core::results::mean_std;
+use gpstps_core::stats::mean_std;
 use std::sync::Arc;
 
 /// One variant: a name and edits `(dotted.path, value)` applied to the base config

@@ -1,14 +1,16 @@
 //! Command-line interface of `stps`.
 
+use crate::lifecycle::{run_in_folder, RunEnd, RunRequest};
 use anyhow::{bail, Context, Result};
-use clap::{Parser, Subcommand};
-use gpstps_core::experiment::{run_experiment, ExperimentConfig, ExperimentResults, Observer};
-use gpstps_core::results::{write_results, CheckpointObserver, Observers};
-use gpstps_core::{experiment::CurvePoint, LearnReport};
-use indicatif::{ProgressBar, ProgressStyle};
+use clap::{Parser, Subcommand, ValueEnum};
+use gpstps_core::engine::EpisodeMode;
+use gpstps_core::experiment::ExperimentConfig;
+use gpstps_core::shard::ShardSpec;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Arc;
+
+/// Exit code of a run stopped by Ctrl-C (128 + SIGINT), resumable.
+pub const EXIT_INTERRUPTED: u8 = 130;
 
 /// Gaussian process self-triggered policy search.
 #[derive(Debug, Parser)]
@@ -21,25 +23,81 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Learn every method of a config over several seeds and write a results folder.
+    /// Run again on the same folder, it resumes each unfinished run from its last
+    /// checkpoint (a killed run loses at most one iteration per run).
     Run {
         /// The experiment config (TOML).
         config: PathBuf,
-        /// Number of seeds (overrides the config's `seeds`).
-        #[arg(long)]
-        seeds: Option<usize>,
-        /// Run only this method of the config (repeat for several). Each (method, seed)
-        /// run is independent, so its results are the same as in a run of every method.
-        #[arg(long = "method", value_name = "NAME")]
-        methods: Vec<String>,
+        #[command(flatten)]
+        select: RunSelection,
         /// Results folder (default: results/<config file stem>/).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Worker threads (default: all cores). Results do not depend on it.
+        /// Run only the I-th of N disjoint slices of the (method, seed) runs, balanced by
+        /// expected cost; `stps merge` joins the shards' folders.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<ShardSpec>,
+        /// Discard the runs already in the results folder and start again.
         #[arg(long)]
-        threads: Option<usize>,
+        restart: bool,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Join shard folders (of `stps run --shard`) into one results folder, identical to
+    /// the unsharded run's.
+    Merge {
+        /// The results folder to write (may be the shared folder the shards ran in).
+        out: PathBuf,
+        /// The shard folders (or one folder holding several shards).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+    },
+    /// Write (and with --submit, submit) a Slurm job array that runs the shards of a
+    /// config and a dependent job that merges them into the results folder.
+    Slurm {
+        /// The experiment config (TOML).
+        config: PathBuf,
+        /// Number of shards (array tasks).
+        #[arg(long)]
+        shards: usize,
+        #[command(flatten)]
+        select: RunSelection,
+        /// Results folder (default: results/<config file stem>/); the scripts, logs and
+        /// shard folders go in its `slurm/` sub-folder.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// An extra `#SBATCH` option for both jobs (repeat), e.g. `--sbatch-arg=--partition=long`.
+        #[arg(long = "sbatch-arg", value_name = "ARG", allow_hyphen_values = true)]
+        sbatch_args: Vec<String>,
+        /// Submit the jobs with sbatch.
+        #[arg(long)]
+        submit: bool,
+    },
+    /// Evaluate a saved agent (`policies/<method>-seed<k>.json`); by default exactly as
+    /// its run evaluated it, so that it reproduces the run's `eval.csv` row.
+    Eval {
+        /// The saved agent.
+        policy: PathBuf,
+        /// The task: an experiment config, a TOML `[env]` table, or an environment type
+        /// with default settings (default: where the agent was learned).
+        #[arg(long)]
+        env: Option<String>,
+        /// Episodes (default: the config's `eval_episodes`).
+        #[arg(long)]
+        episodes: Option<usize>,
+        /// Seed index (default: the agent's run's).
+        #[arg(long)]
+        seed: Option<usize>,
+        /// Greedy (the most probable action and the rounded mean duration) or sampled.
+        #[arg(long, value_enum, default_value_t = Mode::Greedy)]
+        mode: Mode,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Run the paper's whole simulation study (both crane settings: GPSTPS, GPPS with fixed
     /// durations 1..6, NN-STPS with H = 10, 100, 300; 10 seeds) and write figures and a report.
@@ -47,6 +105,9 @@ enum Command {
         /// A reduced smoke-check version (3 seeds, 8 iterations, 50 evaluation episodes).
         #[arg(long)]
         quick: bool,
+        /// Discard the study's earlier runs and start again (otherwise they resume).
+        #[arg(long)]
+        restart: bool,
         /// Results folder (default: results/paper-sim/).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -93,26 +154,107 @@ enum Command {
     },
 }
 
+/// Which runs of a config, on how many threads (`stps run` and `stps slurm`).
+#[derive(Debug, clap::Args)]
+struct RunSelection {
+    /// Number of seeds (overrides the config's `seeds`).
+    #[arg(long)]
+    seeds: Option<usize>,
+    /// Run only this method of the config (repeat for several). Each (method, seed)
+    /// run is independent, so its results are the same as in a run of every method.
+    #[arg(long = "method", value_name = "NAME")]
+    methods: Vec<String>,
+    /// Worker threads (default: all cores; for `stps slurm`, 1 per shard). Results do
+    /// not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+/// How `stps eval` decides.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Mode {
+    /// The most probable action and the rounded mean duration.
+    Greedy,
+    /// Sampled actions and durations.
+    Stochastic,
+}
+
 /// Parse the arguments and run.
 pub fn main() -> Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
         Command::Run {
             config,
-            seeds,
-            methods,
+            select,
             out,
-            threads,
+            shard,
+            restart,
             quiet,
-        } => run_command(&config, seeds, &methods, out, threads, quiet),
+        } => run_command(&config, &select, out, shard, restart, quiet),
+        Command::Merge { out, dirs } => {
+            let summary = crate::lifecycle::merge(&out, &dirs)?;
+            print!("{}", gpstps_core::results::summary_markdown(&summary));
+            println!("\nmerged {} folders into {}", dirs.len(), out.display());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Slurm {
+            config,
+            shards,
+            select,
+            out,
+            sbatch_args,
+            submit,
+        } => slurm_command(&config, shards, &select, out, sbatch_args, submit),
+        Command::Eval {
+            policy,
+            env,
+            episodes,
+            seed,
+            mode,
+            json,
+            threads,
+        } => {
+            let req = crate::evaluate::EvalRequest {
+                policy: &policy,
+                env: env.as_deref(),
+                episodes,
+                seed,
+                mode: match mode {
+                    Mode::Greedy => EpisodeMode::Greedy,
+                    Mode::Stochastic => EpisodeMode::Stochastic,
+                },
+            };
+            let pool = crate::lifecycle::thread_pool(threads)?;
+            let report = pool.install(|| crate::evaluate::eval_saved(&req))?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "{} ({} seed {}), {} on {}, {} episodes",
+                    policy.display(),
+                    report.method,
+                    report.seed,
+                    report.mode,
+                    report.env,
+                    report.episodes
+                );
+                println!("mean_return    {}", report.mean_return);
+                println!("std_return     {}", report.std_return);
+                println!("mean_decisions {}", report.mean_decisions);
+                println!("std_decisions  {}", report.std_decisions);
+                println!("mean_ticks     {}", report.mean_ticks);
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Reproduce {
             quick,
+            restart,
             out,
             threads,
             quiet,
         } => {
             let out = out.unwrap_or_else(|| Path::new("results").join("paper-sim"));
-            crate::reproduce::reproduce(&out, quick, threads, quiet)
+            crate::reproduce::reproduce(&out, quick, restart, threads, quiet)
         }
         Command::Plot { dir } => {
             for d in results_folders(&dir)? {
@@ -329,26 +471,8 @@ pub fn config_stem(path: &Path) -> String {
         .unwrap_or_else(|| "experiment".into())
 }
 
-/// Start a rayon pool with `threads` workers (all cores when `None`).
-pub fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
-        if t == 0 {
-            bail!("--threads must be at least 1");
-        }
-        builder = builder.num_threads(t);
-    }
-    builder.build().context("starting worker threads")
-}
-
-fn run_command(
-    config: &Path,
-    seeds: Option<usize>,
-    methods: &[String],
-    out: Option<PathBuf>,
-    threads: Option<usize>,
-    quiet: bool,
-) -> Result<ExitCode> {
+/// Read a config and apply `--seeds`; name it after the file when it has no name.
+fn config_as_run(config: &Path, seeds: Option<usize>) -> Result<ExperimentConfig> {
     let mut cfg = load_config(config)?;
     if let Some(s) = seeds {
         if s == 0 {
@@ -356,92 +480,120 @@ fn run_command(
         }
         cfg.seeds = s;
     }
-    if !methods.is_empty() {
-        let known: Vec<String> = cfg.methods.iter().map(|m| m.name.clone()).collect();
-        if let Some(missing) = methods.iter().find(|m| !known.contains(m)) {
-            bail!(
-                "--method {missing}: the config has no such method (it has: {})",
-                known.join(", ")
-            );
-        }
-        cfg.methods.retain(|m| methods.contains(&m.name));
+    if cfg.name.is_none() {
+        cfg.name = Some(config_stem(config));
     }
-    let stem = config_stem(config);
-    let name = cfg.name.clone().unwrap_or_else(|| stem.clone());
-    let dir = out.unwrap_or_else(|| Path::new("results").join(&stem));
-    let results = run_with_progress(&cfg, &dir, threads, quiet)?;
-    let summary = write_results(&dir, &name, &results)?;
-    if !quiet {
-        print!("{}", gpstps_core::results::summary_markdown(&summary));
-        println!("\nresults written to {}", dir.display());
-    }
-    if results.failures.is_empty() {
-        Ok(ExitCode::SUCCESS)
-    } else {
-        for f in &results.failures {
-            eprintln!("run failed: {} seed {}: {}", f.method, f.seed, f.error);
-        }
-        Ok(ExitCode::FAILURE)
-    }
+    Ok(cfg)
 }
 
-/// A progress bar over every iteration of every run.
-pub struct ProgressObserver {
-    bar: ProgressBar,
-}
-
-impl ProgressObserver {
-    /// A bar of `total` iterations with a label.
-    pub fn new(total: u64, label: &str, quiet: bool) -> Self {
-        let bar = if quiet {
-            ProgressBar::hidden()
-        } else {
-            ProgressBar::new(total)
-        };
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{prefix} [{elapsed_precise}] {wide_bar} {pos}/{len} iterations {msg}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        bar.set_prefix(label.to_string());
-        ProgressObserver { bar }
-    }
-
-    /// Finish the bar.
-    pub fn finish(&self) {
-        self.bar.finish();
-    }
-}
-
-impl Observer for ProgressObserver {
-    fn iteration(&self, method: &str, seed: usize, point: &CurvePoint, _report: &LearnReport) {
-        self.bar.inc(1);
-        self.bar.set_message(format!(
-            "{method} seed {seed}: return {:.3}",
-            point.mean_return
-        ));
-    }
-}
-
-/// Run an experiment with a progress bar and per-iteration checkpoints under `dir`.
-pub fn run_with_progress(
-    cfg: &ExperimentConfig,
-    dir: &Path,
-    threads: Option<usize>,
+fn run_command(
+    config: &Path,
+    select: &RunSelection,
+    out: Option<PathBuf>,
+    shard: Option<ShardSpec>,
+    restart: bool,
     quiet: bool,
-) -> Result<ExperimentResults> {
-    let total = (cfg.methods.len() * cfg.seeds * cfg.iterations) as u64;
-    let label = cfg.name.clone().unwrap_or_default();
-    let progress = Arc::new(ProgressObserver::new(total, &label, quiet));
-    let checkpoints = Arc::new(CheckpointObserver::new(dir));
-    let observers: Arc<dyn Observer> =
-        Arc::new(Observers(vec![progress.clone(), checkpoints.clone()]));
-    let pool = thread_pool(threads)?;
-    let results = pool.install(|| run_experiment(cfg, observers))?;
-    progress.finish();
-    for e in checkpoints.errors() {
-        eprintln!("warning: checkpoint not written: {e}");
+) -> Result<ExitCode> {
+    let cfg = config_as_run(config, select.seeds)?;
+    let dir = out.unwrap_or_else(|| Path::new("results").join(config_stem(config)));
+    let req = RunRequest {
+        cfg: &cfg,
+        dir: dir.clone(),
+        methods: select.methods.clone(),
+        shard,
+        threads: select.threads,
+        quiet,
+        restart,
+        write_results: shard.is_none(),
+    };
+    match run_in_folder(&req)? {
+        RunEnd::AlreadyComplete => {
+            println!(
+                "{}: complete, nothing to do (--restart runs it again)",
+                dir.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        RunEnd::Interrupted(runs) => {
+            let mut again = format!("stps run {}", config.display());
+            if let Some(s) = select.seeds {
+                again.push_str(&format!(" --seeds {s}"));
+            }
+            for m in &select.methods {
+                again.push_str(&format!(" --method {m}"));
+            }
+            if let Some(s) = shard {
+                again.push_str(&format!(" --shard {s}"));
+            }
+            again.push_str(&format!(" --out {}", dir.display()));
+            eprintln!(
+                "interrupted: {} runs are checkpointed and unfinished; resume with:\n  {again}",
+                runs.len()
+            );
+            Ok(ExitCode::from(EXIT_INTERRUPTED))
+        }
+        RunEnd::Finished { results, summary } => {
+            if !quiet {
+                if let Some(summary) = &summary {
+                    print!("{}", gpstps_core::results::summary_markdown(summary));
+                    println!("\nresults written to {}", dir.display());
+                } else if let Some(s) = shard {
+                    println!(
+                        "shard {s}: {} runs done in {}; `stps merge OUT {} ...` joins the shards",
+                        results.runs.len(),
+                        dir.display(),
+                        dir.display()
+                    );
+                }
+            }
+            if results.failures.is_empty() {
+                Ok(ExitCode::SUCCESS)
+            } else {
+                for f in &results.failures {
+                    eprintln!("run failed: {} seed {}: {}", f.method, f.seed, f.error);
+                }
+                Ok(ExitCode::FAILURE)
+            }
+        }
     }
-    Ok(results)
+}
+
+fn slurm_command(
+    config: &Path,
+    shards: usize,
+    select: &RunSelection,
+    out: Option<PathBuf>,
+    sbatch_args: Vec<String>,
+    submit: bool,
+) -> Result<ExitCode> {
+    let cfg = config_as_run(config, select.seeds)?;
+    crate::lifecycle::select_runs(&cfg, &select.methods)?;
+    let out = out.unwrap_or_else(|| Path::new("results").join(config_stem(config)));
+    let stps = std::env::current_exe().context("finding the stps program")?;
+    let scripts = crate::slurm::write_scripts(&crate::slurm::SlurmRequest {
+        cfg: &cfg,
+        out: out.clone(),
+        shards,
+        methods: select.methods.clone(),
+        threads: select.threads,
+        sbatch_args,
+        stps,
+    })?;
+    println!("wrote {}", scripts.run.display());
+    println!("wrote {}", scripts.merge.display());
+    if submit {
+        let (array, merge) = crate::slurm::submit(&scripts)?;
+        println!("submitted the array job {array} ({shards} shards) and the merge job {merge}");
+        println!(
+            "follow with `squeue -j {array},{merge}`; logs in {}",
+            scripts.dir.join("logs").display()
+        );
+    } else {
+        println!(
+            "submit with: jid=$(sbatch --parsable {}) && sbatch --dependency=afterok:$jid {}",
+            scripts.run.display(),
+            scripts.merge.display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }

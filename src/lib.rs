@@ -18,7 +18,10 @@ pub use gpstps_policies as policies;
 
 pub mod ablation;
 pub mod cli;
+pub mod evaluate;
+pub mod lifecycle;
 pub mod reproduce;
+pub mod slurm;
 
 /// Make sure every crate whose types a config can name is linked into the
 /// program (an implementation in a crate that is never linked is not

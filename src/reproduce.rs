@@ -5,12 +5,13 @@
 //! `experiments/paper-sim-setting{1,2}.toml`, compiled in), writes each setting's
 //! results folder, its figures, and one report for the study. GP and NN methods
 //! run as two passes so that their times are measured apart (`timings.json`);
-//! both passes use the same seeds, so results are as if run together.
+//! both passes use the same seeds, so results are as if run together. Each setting's
+//! folder resumes like `stps run`'s: a killed study, run again, continues its runs.
 
-use crate::cli::run_with_progress;
+use crate::lifecycle::{finalize, run_in_folder, RunEnd, RunRequest};
 use anyhow::{Context, Result};
-use gpstps_core::experiment::{ExperimentConfig, ExperimentResults};
-use gpstps_core::results::{write_atomic, write_results};
+use gpstps_core::experiment::ExperimentConfig;
+use gpstps_core::results::write_atomic;
 use serde::Serialize;
 use std::path::Path;
 use std::process::ExitCode;
@@ -42,16 +43,10 @@ struct Timing {
     nn_seconds: f64,
 }
 
-/// Parse a built-in config, keep the methods `keep` selects, and apply `--quick`.
-fn config(
-    text: &str,
-    name: &str,
-    quick: bool,
-    keep: impl Fn(&str) -> bool,
-) -> Result<ExperimentConfig> {
+/// Parse a built-in config and apply `--quick`.
+fn config(text: &str, name: &str, quick: bool) -> Result<ExperimentConfig> {
     let mut cfg =
         ExperimentConfig::from_toml(text).with_context(|| format!("built-in config of {name}"))?;
-    cfg.methods.retain(|m| keep(&m.name));
     cfg.name = Some(format!("paper-sim {name}"));
     if quick {
         cfg.seeds = 3;
@@ -61,43 +56,71 @@ fn config(
     Ok(cfg)
 }
 
-/// Run the study into `out`; see the module docs.
-pub fn reproduce(out: &Path, quick: bool, threads: Option<usize>, quiet: bool) -> Result<ExitCode> {
+/// Run the study into `out`; see the module docs. `restart` discards earlier runs.
+pub fn reproduce(
+    out: &Path,
+    quick: bool,
+    restart: bool,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<ExitCode> {
     let started = Instant::now();
     let mut timings = Vec::new();
     let mut settings = Vec::new();
     let mut failed = false;
     for (folder, title, text) in SETTINGS {
         let dir = out.join(folder);
-        let mut merged: Option<ExperimentResults> = None;
+        let cfg = config(text, folder, quick)?;
         let mut seconds = [0.0; 2];
         for (pass, nn) in [false, true].into_iter().enumerate() {
-            let cfg = config(text, folder, quick, |m| is_nn(m) == nn)?;
-            if cfg.methods.is_empty() {
+            let methods: Vec<String> = cfg
+                .methods
+                .iter()
+                .filter(|m| is_nn(&m.name) == nn)
+                .map(|m| m.name.clone())
+                .collect();
+            if methods.is_empty() {
                 continue;
             }
             let t = Instant::now();
-            let results = run_with_progress(&cfg, &dir, threads, quiet)?;
-            seconds[pass] = t.elapsed().as_secs_f64();
-            merged = Some(match merged {
-                None => results,
-                Some(mut m) => {
-                    m.methods.extend(results.methods);
-                    m.runs.extend(results.runs);
-                    m.failures.extend(results.failures);
-                    m
+            let req = RunRequest {
+                cfg: &cfg,
+                dir: dir.clone(),
+                methods,
+                shard: None,
+                threads,
+                quiet,
+                restart: restart && pass == 0,
+                write_results: false,
+            };
+            match run_in_folder(&req)? {
+                RunEnd::Interrupted(runs) => {
+                    let again = format!(
+                        "stps reproduce{} --out {}",
+                        if quick { " --quick" } else { "" },
+                        out.display()
+                    );
+                    eprintln!(
+                        "interrupted: {} runs are checkpointed and unfinished; resume with:\n  {again}",
+                        runs.len()
+                    );
+                    return Ok(ExitCode::from(crate::cli::EXIT_INTERRUPTED));
                 }
-            });
+                RunEnd::Finished { results, .. } => {
+                    for f in &results.failures {
+                        eprintln!(
+                            "run failed: {folder} {} seed {}: {}",
+                            f.method, f.seed, f.error
+                        );
+                        failed = true;
+                    }
+                }
+                RunEnd::AlreadyComplete => {}
+            }
+            seconds[pass] = t.elapsed().as_secs_f64();
         }
-        let results = merged.context("the built-in config has no methods")?;
-        for f in &results.failures {
-            eprintln!(
-                "run failed: {folder} {} seed {}: {}",
-                f.method, f.seed, f.error
-            );
-            failed = true;
-        }
-        let summary = write_results(&dir, &format!("paper-sim {folder}"), &results)?;
+        let pool_threads = crate::lifecycle::thread_pool(threads)?.current_num_threads();
+        let summary = finalize(&dir, &cfg, &[], pool_threads)?;
         if !quiet {
             println!(
                 "{title}: GP methods {:.1} s, NN methods {:.1} s",

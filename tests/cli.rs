@@ -70,12 +70,14 @@ fn run_writes_the_results_layout() {
     let mut lines = curves.lines();
     assert_eq!(
         lines.next(),
-        Some("method,seed,iteration,episodes,mean_return")
+        Some("method,seed,iteration,episodes,mean_return,mean_decisions,mean_ticks")
     );
     assert_eq!(lines.count(), 2 * 2 * 3);
     assert!(curves.contains("gpstps,1,2,24,"));
     let eval = read(&out.join("eval.csv"));
-    assert!(eval.starts_with("method,seed,mode,mean_return,std_return,episodes\n"));
+    assert!(eval.starts_with(
+        "method,seed,mode,mean_return,std_return,episodes,mean_decisions,std_decisions,mean_ticks\n"
+    ));
     assert_eq!(eval.lines().count(), 1 + 2 * 2 * 2);
     assert!(eval.contains(",greedy,") && eval.contains(",stochastic,"));
     let policy = read(&out.join("policy.csv"));
@@ -84,14 +86,17 @@ fn run_writes_the_results_layout() {
     for m in ["gpstps", "random"] {
         for s in 0..2 {
             let p = out.join("policies").join(format!("{m}-seed{s}.json"));
-            let agent: gpstps::core::Agent =
+            let saved: gpstps::core::saved::SavedAgent =
                 serde_json::from_str(&read(&p)).expect("a saved policy loads again");
-            let _ = agent;
-            assert!(out
-                .join("runs")
-                .join(format!("{m}-seed{s}"))
-                .join("iter-00002.json")
-                .exists());
+            assert_eq!((saved.method.as_str(), saved.seed), (m, s));
+            assert_eq!(saved.task.tau_max, 6);
+            let run = out.join("runs").join(format!("{m}-seed{s}"));
+            assert!(run.join("iter-00002.json").exists());
+            assert!(run.join("result.json").exists());
+            assert!(
+                !run.join("checkpoint.json").exists(),
+                "a finished run drops its checkpoint"
+            );
         }
     }
     let summary: serde_json::Value =
@@ -99,6 +104,20 @@ fn run_writes_the_results_layout() {
     assert_eq!(summary["methods"][0]["method"], "gpstps");
     assert_eq!(summary["methods"][0]["runs"], 2);
     assert!(read(&out.join("summary.md")).contains("| gpstps | 2 |"));
+    // The folder describes itself.
+    let config = read(&out.join("config.toml"));
+    assert!(config.contains("name = \"small\"") && config.contains("eval_episodes = 10"));
+    let manifest: serde_json::Value =
+        serde_json::from_str(&read(&out.join("manifest.json"))).unwrap();
+    assert_eq!(manifest["complete"], true);
+    assert_eq!(manifest["task"]["action_names"][1], "scatter");
+    assert_eq!(manifest["runs"].as_array().unwrap().len(), 4);
+    assert_eq!(manifest["runs"][0]["status"], "done");
+    let inv = &manifest["invocations"][0];
+    assert_eq!(inv["threads"], 2);
+    assert!(
+        inv["command"][1] == "run" && inv["hostname"].is_string() && inv["finished"].is_string()
+    );
 }
 
 #[test]
@@ -252,7 +271,13 @@ fn shipped_configs_parse() {
     {
         let p = entry.unwrap().path();
         if p.extension().is_some_and(|e| e == "toml") {
-            gpstps::cli::load_config(&p).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+            let cfg =
+                gpstps::cli::load_config(&p).unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+            // The canonical form (a results folder's config.toml) parses back to itself.
+            let text = cfg.to_toml().unwrap();
+            let again = gpstps::core::experiment::ExperimentConfig::from_toml(&text)
+                .unwrap_or_else(|e| panic!("{}: canonical form: {e}\n{text}", p.display()));
+            assert_eq!(again.to_toml().unwrap(), text, "{}", p.display());
         }
     }
 }
@@ -317,7 +342,7 @@ fn reproduce_quick_writes_study_figures_and_report() {
         "gpps-d3",
         "nn-stps-h100",
         "setting1/figures/curves-nn.png",
-        "grasp duration at s = 0",
+        "Duration at s = 0 per seed",
     ] {
         assert!(report.contains(needle), "report lacks `{needle}`");
     }

@@ -41,8 +41,8 @@ fn the_config_compares_gpstps_with_every_fixed_duration_within_2000_episodes() {
 
 fn greedy(r: &RunResult, reading: f64) -> (usize, u32) {
     let obs = [reading];
-    let a: Action = r.agent.action.mode(&obs);
-    (a.index().unwrap(), r.agent.duration.mode(&obs, &a))
+    let a: Action = r.agent.action.mode(&obs).unwrap();
+    (a.index().unwrap(), r.agent.duration.mode(&obs, &a).unwrap())
 }
 
 #[test]

@@ -29,14 +29,14 @@ fn learn(config: &str) -> Vec<RunResult> {
 }
 
 fn grasp_duration_at_zero(r: &RunResult) -> u32 {
-    let a = r.agent.action.mode(&[0.0]);
+    let a = r.agent.action.mode(&[0.0]).unwrap();
     assert_eq!(
         a.index(),
         Some(0),
         "seed {}: the greedy action at s = 0 is grasp",
         r.seed
     );
-    r.agent.duration.mode(&[0.0], &a)
+    r.agent.duration.mode(&[0.0], &a).unwrap()
 }
 
 fn check(config: &str, reference: f64, min_seeds: usize, grasp: std::ops::RangeInclusive<f64>) {
@@ -59,7 +59,12 @@ fn check(config: &str, reference: f64, min_seeds: usize, grasp: std::ops::RangeI
     let rises: Vec<f64> = runs
         .iter()
         .map(|r| {
-            let at = |s: f64| r.agent.duration.mean(&[s], &r.agent.action.mode(&[s]));
+            let at = |s: f64| {
+                r.agent
+                    .duration
+                    .mean(&[s], &r.agent.action.mode(&[s]).unwrap())
+                    .unwrap()
+            };
             at(4.5) - at(2.5)
         })
         .collect();
