@@ -114,11 +114,11 @@ pub fn eval_saved(req: &EvalRequest) -> Result<EvalReport> {
     };
     saved
         .check_task(&task)
-        .with_context(|| format!("{} does not fit this task", req.policy.display()))?;
+        .with_context(|| format!("{}", req.policy.display()))?;
     saved
         .agent
         .prepare(&task)
-        .with_context(|| format!("{} does not fit this task", req.policy.display()))?;
+        .with_context(|| format!("{}", req.policy.display()))?;
     let spec = EvalSpec {
         run_seed,
         mode: req.mode,

@@ -172,6 +172,32 @@ fn invocation(threads: usize) -> Invocation {
     }
 }
 
+/// Hold an exclusive lock beside `manifest` while the runs it describes are run, so that
+/// two processes never run the same runs into one folder. The operating system releases
+/// it when the process ends, however it ends.
+fn lock_folder(manifest: &Path) -> Result<std::fs::File> {
+    let path = manifest.with_extension("lock");
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let file =
+        std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => bail!(
+            "another stps is running these runs in {} (it holds {}); wait for it or stop it",
+            manifest
+                .parent()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            path.display()
+        ),
+        Err(std::fs::TryLockError::Error(e)) => {
+            Err(e).with_context(|| format!("locking {}", path.display()))
+        }
+    }
+}
+
 fn manifest_path(dir: &Path, shard: Option<ShardSpec>) -> PathBuf {
     match shard {
         Some(s) => dir.join(SHARDS_DIR).join(s.file_name()),
@@ -184,6 +210,8 @@ fn manifest_path(dir: &Path, shard: Option<ShardSpec>) -> PathBuf {
 pub fn run_in_folder(req: &RunRequest) -> Result<RunEnd> {
     let cfg = req.cfg;
     let name = cfg.name.clone().unwrap_or_default();
+    let path = manifest_path(&req.dir, req.shard);
+    let _lock = lock_folder(&path)?;
     open_results_folder(&req.dir, cfg, req.restart)?;
     let mut runs = select_runs(cfg, &req.methods)?;
     if let Some(s) = req.shard {
@@ -196,7 +224,6 @@ pub fn run_in_folder(req: &RunRequest) -> Result<RunEnd> {
     // The passes of `stps reproduce` (no results files, no shard) leave the manifest to
     // the step that writes the results.
     let keep_manifest = req.write_results || req.shard.is_some();
-    let path = manifest_path(&req.dir, req.shard);
     let earlier = if keep_manifest {
         read_manifest(&path)?.filter(|m| m.selection == selection)
     } else {

@@ -286,6 +286,32 @@ fn shipped_configs_parse() {
 fn reproduce_quick_writes_study_figures_and_report() {
     let dir = temp_dir("reproduce");
     let out = dir.join("paper-sim");
+    // Killed during the GP pass of setting 1, the study resumes (its folders are
+    // `stps run` folders: resumption itself is checked in tests/lifecycle.rs).
+    let mut killed = stps()
+        .args([
+            "reproduce",
+            "--quick",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("GPSTPS_PAUSE_AT", "iteration:100")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    {
+        use std::io::BufRead;
+        let stderr = killed.stderr.take().unwrap();
+        let line = std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+            .find(|l| l.contains("paused at"));
+        assert!(line.is_some(), "reproduce did not reach its pause point");
+        killed.kill().unwrap();
+        killed.wait().unwrap();
+    }
+    assert!(!out.join("setting1").join("eval.csv").exists());
     let output = stps()
         .args([
             "reproduce",
@@ -349,6 +375,26 @@ fn reproduce_quick_writes_study_figures_and_report() {
     let timings: serde_json::Value =
         serde_json::from_str(&read(&out.join("timings.json"))).unwrap();
     assert_eq!(timings["quick"], true);
+    // A finished study, run again, reuses every run.
+    let eval = read(&out.join("setting2").join("eval.csv"));
+    let started = std::time::Instant::now();
+    let again = stps()
+        .args([
+            "reproduce",
+            "--quick",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    assert_eq!(read(&out.join("setting2").join("eval.csv")), eval);
+    assert!(started.elapsed().as_secs() < 30, "the runs were redone");
     // plot and report redo the figures and the report without re-running anything.
     let figure = out
         .join("setting2")

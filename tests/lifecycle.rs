@@ -306,6 +306,40 @@ fn ctrl_c_stops_at_a_checkpoint_and_says_how_to_resume() {
 }
 
 #[test]
+fn two_processes_never_run_one_folder() {
+    let dir = temp_dir("lock");
+    let cfg = dir.join("crane.toml");
+    std::fs::write(&cfg, CONFIG).unwrap();
+    let out = dir.join("out");
+    let first = spawn_run(&cfg, &out, 1, Some("iteration:2"));
+    // Wait until the first holds the folder (it paused after its first batches).
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !walk(&out.join("runs"))
+        .iter()
+        .any(|p| p.ends_with("checkpoint.json"))
+    {
+        assert!(Instant::now() < deadline, "the first run did not start");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let o = stps()
+        .arg("run")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("another stps is running"),
+        "{err}"
+    );
+    assert!(kill_when_paused(first));
+    // Once it is gone (killed), the folder is free again.
+    run_to_end(&cfg, &out, &[]);
+}
+
+#[test]
 fn a_folder_of_another_config_is_refused_and_restart_discards_it() {
     let dir = temp_dir("foreign");
     let cfg = dir.join("crane.toml");

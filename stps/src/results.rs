@@ -38,9 +38,10 @@ pub const MANIFEST_FILE: &str = "manifest.json";
 pub const SHARDS_DIR: &str = "shards";
 
 /// Everything `stps` writes into a results folder, which `--restart` removes.
-const OWN_ENTRIES: [&str; 13] = [
+const OWN_ENTRIES: [&str; 14] = [
     "config.toml",
     "manifest.json",
+    "manifest.lock",
     "curves.csv",
     "eval.csv",
     "policy.csv",
