@@ -13,7 +13,7 @@ use gpstps_core::results::{
     CONFIG_FILE, MANIFEST_FILE, SHARDS_DIR,
 };
 use gpstps_core::shard::{self, ShardSpec};
-use gpstps_core::store::{hostname, RunStore};
+use gpstps_core::store::{hostname, remove_stale_temporaries, RunStore};
 use gpstps_core::LearnReport;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -103,6 +103,9 @@ impl Observer for ProgressObserver {
     }
     fn resumed(&self, _method: &str, _seed: usize, iterations_done: usize) {
         self.bar.inc(iterations_done as u64);
+    }
+    fn warning(&self, message: &str) {
+        self.bar.suspend(|| eprintln!("warning: {message}"));
     }
 }
 
@@ -212,6 +215,13 @@ pub fn run_in_folder(req: &RunRequest) -> Result<RunEnd> {
     let name = cfg.name.clone().unwrap_or_default();
     let path = manifest_path(&req.dir, req.shard);
     let _lock = lock_folder(&path)?;
+    for d in [
+        req.dir.clone(),
+        req.dir.join("policies"),
+        req.dir.join(SHARDS_DIR),
+    ] {
+        remove_stale_temporaries(&d)?;
+    }
     open_results_folder(&req.dir, cfg, req.restart)?;
     let mut runs = select_runs(cfg, &req.methods)?;
     if let Some(s) = req.shard {

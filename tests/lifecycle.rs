@@ -198,7 +198,29 @@ fn killed_runs_resume_to_identical_results() {
     for ms in [40, 90, 15, 150] {
         kill_after(spawn_run(&cfg, &out, 2, None), ms);
     }
-    run_to_end(&cfg, &out, &["--threads", "1"]);
+    // A checkpoint lost to a crash (truncated): reported, and its run starts again.
+    let truncated = walk(&out.join("runs"))
+        .into_iter()
+        .find(|p| p.ends_with("checkpoint.json"));
+    if let Some(p) = &truncated {
+        std::fs::write(p, "{\"format\": 1, \"meth").unwrap();
+    }
+    let o = stps()
+        .arg("run")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .args(["--quiet", "--threads", "1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    if truncated.is_some() {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("checkpoint cannot be read") && err.contains("starts again"),
+            "{err}"
+        );
+    }
     assert_same_results(&reference, &out);
     let leftovers: Vec<String> = walk(&out)
         .into_iter()

@@ -40,6 +40,11 @@ pub trait Observer: Send + Sync {
     fn run_finished(&self, method: &str, seed: usize) {
         let _ = (method, seed);
     }
+    /// Something the user should know that does not stop the run (a checkpoint that could
+    /// not be read, so its run starts again).
+    fn warning(&self, message: &str) {
+        let _ = message;
+    }
 }
 
 /// An observer that does nothing.
@@ -63,6 +68,11 @@ impl Observer for Observers {
     fn run_finished(&self, method: &str, seed: usize) {
         for o in &self.0 {
             o.run_finished(method, seed);
+        }
+    }
+    fn warning(&self, message: &str) {
+        for o in &self.0 {
+            o.warning(message);
         }
     }
 }
@@ -261,7 +271,18 @@ impl<'a> Executor<'a> {
                 return Ok(Start::Finished(Box::new(r)));
             }
             store.remove_temporaries(id)?;
-            if let Some(cp) = store.load_checkpoint(id)? {
+            let checkpoint = match store.load_checkpoint(id) {
+                Err(e @ ExperimentError::Format { .. }) => {
+                    self.observer.warning(&format!(
+                        "{id}: its checkpoint cannot be read ({}); the run starts again",
+                        error_chain(&e)
+                    ));
+                    store.discard_checkpoint(id)?;
+                    None
+                }
+                other => other?,
+            };
+            if let Some(cp) = checkpoint {
                 let mut learner = method.learner.clone();
                 learner
                     .restore(cp.learner_state)

@@ -13,7 +13,11 @@
 //! A file is written to a temporary name unique to this host, process and write, then
 //! renamed over the old one: a killed process leaves the old file or the new one, never
 //! half of one, and several processes (shards on a cluster file system) never share a
-//! temporary file.
+//! temporary file. Finished runs and results files are also synced to disk before the
+//! rename; the per-iteration checkpoints and logs are not (syncing them cost 3 ms each
+//! here, more than a crane iteration), so a machine that loses power may lose a run's
+//! last checkpoints: a checkpoint that cannot be read is then reported and that run
+//! starts again from its beginning (with the same results, its streams being derived).
 
 use crate::error::ExperimentError;
 use crate::learner::{Agent, LearnReport};
@@ -40,8 +44,18 @@ pub fn hostname() -> String {
 }
 
 /// Write `bytes` to `path` atomically: a temporary file in the same folder (named after
-/// this host, process and write), synced, then renamed over `path`.
+/// this host, process and write), synced to disk, then renamed over `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
+    write_atomic_with(path, bytes, true)
+}
+
+/// [`write_atomic`] without syncing to disk: atomic against a killed process, not
+/// against a lost machine. For files rewritten every iteration.
+pub fn write_atomic_unsynced(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
+    write_atomic_with(path, bytes, false)
+}
+
+fn write_atomic_with(path: &Path, bytes: &[u8], sync: bool) -> Result<(), ExperimentError> {
     static WRITES: AtomicU64 = AtomicU64::new(0);
     if let Some(dir) = path.parent() {
         fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
@@ -59,11 +73,42 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
     let write = || -> std::io::Result<()> {
         let mut f = fs::File::create(&tmp)?;
         f.write_all(bytes)?;
-        f.sync_data()
+        if sync {
+            f.sync_data()?;
+        }
+        Ok(())
     };
     write().map_err(|e| ExperimentError::io(&tmp, e))?;
     crate::failpoint::hit("write");
     fs::rename(&tmp, path).map_err(|e| ExperimentError::io(path, e))
+}
+
+/// Remove the temporary files in `dir` (not below it) that a killed writer on this host
+/// left behind: those named after this host whose process is gone. Files of other
+/// hosts (shards writing into a shared folder) and of live processes are kept.
+pub fn remove_stale_temporaries(dir: &Path) -> Result<(), ExperimentError> {
+    let entries = match fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(ExperimentError::io(dir, e)),
+    };
+    let mark = format!(".tmp-{}-", hostname());
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.split_once(&mark).map(|(_, r)| r) else {
+            continue;
+        };
+        let pid = rest.split('-').next().unwrap_or("");
+        let alive = !pid.is_empty() && Path::new("/proc").join(pid).exists();
+        if name.starts_with('.') && !alive {
+            match fs::remove_file(entry.path()) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(ExperimentError::io(entry.path(), e)),
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Read and parse a JSON file; `None` if it does not exist.
@@ -78,12 +123,14 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<Option<T>, Experime
         .map_err(|e| ExperimentError::format(path, "malformed JSON", Some(Box::new(e))))
 }
 
-/// Serialise `value` as pretty JSON and write it atomically.
+/// Serialise `value` as pretty JSON and write it atomically (synced).
 pub fn write_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<(), ExperimentError> {
-    let json = serde_json::to_vec_pretty(value).map_err(|e| {
-        ExperimentError::format(path, "cannot be written as JSON", Some(Box::new(e)))
-    })?;
-    write_atomic(path, &json)
+    write_atomic(path, &to_json(path, value)?)
+}
+
+fn to_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<Vec<u8>, ExperimentError> {
+    serde_json::to_vec_pretty(value)
+        .map_err(|e| ExperimentError::format(path, "cannot be written as JSON", Some(Box::new(e))))
 }
 
 /// A run's whole state after its last completed iteration.
@@ -189,9 +236,18 @@ impl RunStore {
         Ok(Some(cp))
     }
 
-    /// Replace the run's checkpoint.
+    /// Replace the run's checkpoint (not synced to disk, see the module docs).
     pub fn save_checkpoint(&self, cp: &Checkpoint) -> Result<(), ExperimentError> {
-        write_json(&self.checkpoint_path(&RunId::new(&cp.method, cp.seed)), cp)
+        let path = self.checkpoint_path(&RunId::new(&cp.method, cp.seed));
+        let json = serde_json::to_vec(cp).map_err(|e| {
+            ExperimentError::format(&path, "cannot be written as JSON", Some(Box::new(e)))
+        })?;
+        write_atomic_unsynced(&path, &json)
+    }
+
+    /// Remove the run's checkpoint (one that cannot be read, so that the run starts again).
+    pub fn discard_checkpoint(&self, id: &RunId) -> Result<(), ExperimentError> {
+        self.remove(&self.checkpoint_path(id))
     }
 
     /// The finished run, if it finished.
@@ -246,7 +302,7 @@ impl RunStore {
         let json = serde_json::to_vec(&record).map_err(|e| {
             ExperimentError::format(&path, "cannot be written as JSON", Some(Box::new(e)))
         })?;
-        write_atomic(&path, &json)
+        write_atomic_unsynced(&path, &json)
     }
 
     /// Where the run stands on disk.
