@@ -8,13 +8,19 @@
 //! Kernels serialise with an internal `type` tag and their raw values, e.g.
 //! `{ type = "se_ard", variance = 1.0, lengthscales = [1.0] }`; a single lengthscale may be
 //! given before the input dimension is known and broadcast later with [`Kernel::resize`].
+//!
+//! A new stationary kernel, in this crate or another, is its radial profile and one
+//! [`impl_stationary_kernel!`] call (see [`stationary`]); [`check::check_kernel`] checks any
+//! kernel (gradients against finite differences, symmetry, positive semi-definiteness, the
+//! diagonal, shapes and the serde round trip) as the shipped ones are checked.
 
 #![warn(missing_docs)]
 
+pub mod check;
 mod error;
 mod matern52;
 mod se;
-mod stationary;
+pub mod stationary;
 
 pub use error::KernelError;
 pub use matern52::Matern52Ard;
@@ -22,6 +28,16 @@ pub use se::SquaredExponentialArd;
 
 use ndarray::{Array1, Array2, ArrayView1, ArrayView2, ArrayViewMut2};
 use std::fmt::Debug;
+
+/// What [`impl_stationary_kernel!`] expands to refers to, so that a crate using the macro
+/// needs no dependency on these crates (and gets this crate's versions of them). Not a public
+/// API.
+#[doc(hidden)]
+pub mod __private {
+    pub use ndarray;
+    pub use serde;
+    pub use typetag;
+}
 
 /// A positive-definite covariance function on `R^D` with unconstrained hyperparameters.
 ///
@@ -116,212 +132,34 @@ impl Clone for Box<dyn Kernel> {
 
 #[cfg(test)]
 pub(crate) mod testutil {
-    //! Shared checks run on every kernel.
+    //! Checks of the stationary kernels' raw values, shared by their tests (the contract of
+    //! every kernel is checked by [`crate::check::check_kernel`]).
     use super::*;
-    use ndarray::ShapeBuilder;
 
     /// Deterministic pseudo-random points in `[-1.5, 1.5]^d`.
     pub fn points(n: usize, d: usize, seed: u64) -> Array2<f64> {
-        let mut state = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        Array2::from_shape_fn((n, d), |_| {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) * 3.0 - 1.5
-        })
+        crate::check::points(n, d, seed, 1.5)
     }
 
-    fn weighted_sum(k: &dyn Kernel, x1: &Array2<f64>, x2: &Array2<f64>, dk: &Array2<f64>) -> f64 {
-        (k.matrix(x1.view(), x2.view()).unwrap() * dk).sum()
-    }
-
-    fn assert_close(analytic: f64, fd: f64, what: &str) {
-        let rel = (analytic - fd).abs() / fd.abs().max(1e-8);
-        assert!(
-            rel < 1e-6,
-            "{what}: analytic {analytic}, fd {fd}, rel {rel}"
-        );
-    }
-
-    /// Parameter, diagonal and input VJPs against central finite differences (with one
-    /// coincident pair included, to exercise `r = 0`).
-    pub fn check_all_gradients(k: &dyn Kernel) {
-        let d = k.input_dim();
-        let x1 = points(4, d, 11);
-        let mut x2 = points(5, d, 12);
-        x2.row_mut(2).assign(&x1.row(1));
-        let dk = points(4, 5, 13);
-        let h = 1e-5;
-
-        // Parameters.
-        let g = k.param_vjp(x1.view(), x2.view(), dk.view()).unwrap();
-        assert_eq!(g.len(), k.n_params());
-        let theta = k.params();
-        for p in 0..theta.len() {
-            let mut kp = k.clone_box();
-            let mut t = theta.clone();
-            t[p] += h;
-            kp.set_params(&t).unwrap();
-            let fp = weighted_sum(kp.as_ref(), &x1, &x2, &dk);
-            t[p] -= 2.0 * h;
-            kp.set_params(&t).unwrap();
-            let fm = weighted_sum(kp.as_ref(), &x1, &x2, &dk);
-            assert_close(g[p], (fp - fm) / (2.0 * h), &format!("param {p}"));
-        }
-
-        // Diagonal.
-        let dd = Array1::from_iter(dk.row(0).iter().copied());
-        let x = points(5, d, 14);
-        let gd = k.diag_param_vjp(x.view(), dd.view()).unwrap();
-        for p in 0..theta.len() {
-            let mut kp = k.clone_box();
-            let mut t = theta.clone();
-            t[p] += h;
-            kp.set_params(&t).unwrap();
-            let fp = (kp.diag(x.view()).unwrap() * &dd).sum();
-            t[p] -= 2.0 * h;
-            kp.set_params(&t).unwrap();
-            let fm = (kp.diag(x.view()).unwrap() * &dd).sum();
-            let fd = (fp - fm) / (2.0 * h);
-            if fd.abs() < 1e-10 {
-                assert!(gd[p].abs() < 1e-10, "diag param {p}: {} vs 0", gd[p]);
-            } else {
-                assert_close(gd[p], fd, &format!("diag param {p}"));
-            }
-        }
-
-        // Inputs, first argument.
-        let gx = k.input_vjp(x1.view(), x2.view(), dk.view()).unwrap();
-        assert_eq!(gx.dim(), (4, d));
-        for i in 0..4 {
-            for c in 0..d {
-                let mut xp = x1.clone();
-                xp[[i, c]] += h;
-                let fp = weighted_sum(k, &xp, &x2, &dk);
-                xp[[i, c]] -= 2.0 * h;
-                let fm = weighted_sum(k, &xp, &x2, &dk);
-                assert_close(gx[[i, c]], (fp - fm) / (2.0 * h), &format!("x1[{i},{c}]"));
-            }
-        }
-        // The fused VJP (reusing K's values) agrees with the two separate ones.
-        let values = k.matrix(x1.view(), x2.view()).unwrap();
-        let (fg, fgx) = k
-            .fused_vjp(x1.view(), x2.view(), values.view(), dk.view())
-            .unwrap();
-        for p in 0..theta.len() {
-            assert!(
-                (fg[p] - g[p]).abs() <= 1e-12 * g[p].abs().max(1.0),
-                "fused param {p}"
-            );
-        }
-        for (a, b) in fgx.iter().zip(gx.iter()) {
-            assert!(
-                (a - b).abs() <= 1e-12 * b.abs().max(1.0),
-                "fused input: {a} vs {b}"
-            );
-        }
-        assert!(k
-            .fused_vjp(x1.view(), x2.view(), values.t(), dk.view())
-            .is_err());
-        // Column-major values and dk (the sparse GP's layout) take the fast path.
-        let mut values_f = Array2::zeros(values.raw_dim().f());
-        k.matrix_into(x1.view(), x2.view(), values_f.view_mut())
-            .unwrap();
-        assert_eq!(values_f, values, "column-major matrix_into");
-        let mut dk_f = Array2::zeros(dk.raw_dim().f());
-        dk_f.assign(&dk);
-        let (cg, cgx) = k
-            .fused_vjp(x1.view(), x2.view(), values_f.view(), dk_f.view())
-            .unwrap();
-        for p in 0..theta.len() {
-            assert!(
-                (cg[p] - g[p]).abs() <= 1e-12 * g[p].abs().max(1.0),
-                "fused-f param {p}"
-            );
-        }
-        for (a, b) in cgx.iter().zip(gx.iter()) {
-            assert!(
-                (a - b).abs() <= 1e-12 * b.abs().max(1.0),
-                "fused-f input: {a} vs {b}"
-            );
-        }
-
-        // Inputs, second argument (swapped call, transposed dk).
-        let dkt = dk.t().to_owned();
-        let gx2 = k.input_vjp(x2.view(), x1.view(), dkt.view()).unwrap();
-        for j in 0..5 {
-            for c in 0..d {
-                let mut xp = x2.clone();
-                xp[[j, c]] += h;
-                let fp = weighted_sum(k, &x1, &xp, &dk);
-                xp[[j, c]] -= 2.0 * h;
-                let fm = weighted_sum(k, &x1, &xp, &dk);
-                assert_close(gx2[[j, c]], (fp - fm) / (2.0 * h), &format!("x2[{j},{c}]"));
-            }
-        }
-
-        // Shape errors are typed, not panics.
-        assert!(matches!(
-            k.param_vjp(x1.view(), x2.view(), dk.t()),
-            Err(KernelError::DimensionMismatch { .. })
-        ));
-        let wrong = points(3, d + 1, 1);
-        assert!(k.matrix(wrong.view(), x2.view()).is_err());
-        assert!(k.input_vjp(x1.view(), wrong.view(), dk.view()).is_err());
-        assert!(k.eval(&vec![0.0; d + 1], &vec![0.0; d]).is_err());
-    }
-
-    /// `K(x, x)` symmetric with the variance on the diagonal, `K(x1, x2) = K(x2, x1)^T`, and
-    /// positive semi-definite on a small set (via a Cholesky with a little jitter).
-    pub fn check_symmetry(k: &dyn Kernel) {
-        let d = k.input_dim();
-        let x1 = points(6, d, 21);
-        let x2 = points(3, d, 22);
-        let a = k.matrix(x1.view(), x2.view()).unwrap();
-        let b = k.matrix(x2.view(), x1.view()).unwrap();
-        assert!((&a - &b.t()).iter().all(|v| v.abs() < 1e-15));
-        let kk = k.matrix(x1.view(), x1.view()).unwrap();
-        for i in 0..6 {
-            assert!((kk[[i, i]] - k.variance()).abs() < 1e-14);
-            for j in 0..6 {
-                assert!((kk[[i, j]] - kk[[j, i]]).abs() < 1e-15);
-            }
-        }
-        // Naive Cholesky: all pivots positive.
-        let n = 6;
-        let mut l = kk.clone();
-        for i in 0..n {
-            l[[i, i]] += 1e-10;
-        }
-        for j in 0..n {
-            let mut s = l[[j, j]];
-            for c in 0..j {
-                s -= l[[j, c]] * l[[j, c]];
-            }
-            assert!(s > 0.0, "not positive definite");
-            l[[j, j]] = s.sqrt();
-            for i in j + 1..n {
-                let mut t = l[[i, j]];
-                for c in 0..j {
-                    t -= l[[i, c]] * l[[j, c]];
-                }
-                l[[i, j]] = t / l[[j, j]];
-            }
+    /// The kernel passes the public checker (with two seeds of inputs).
+    pub fn check_contract(k: &dyn Kernel) {
+        for seed in [1, 2] {
+            let options = crate::check::KernelCheckOptions {
+                seed,
+                ..Default::default()
+            };
+            let report = crate::check::check_kernel(k, &options);
+            assert!(report.is_ok(), "{report}");
         }
     }
 
-    /// JSON round trip through `Box<dyn Kernel>` keeps the tag and every value.
-    pub fn check_serde_round_trip(k: Box<dyn Kernel>, tag: &str) {
+    /// The serialised form is the stationary kernels' one, under `tag`.
+    pub fn check_serialised_form(k: Box<dyn Kernel>, tag: &str) {
         let json = serde_json::to_string(&k).unwrap();
         assert!(json.contains(&format!("\"type\":\"{tag}\"")), "{json}");
         assert!(json.contains("\"variance\""), "{json}");
         assert!(json.contains("\"lengthscales\""), "{json}");
-        let back: Box<dyn Kernel> = serde_json::from_str(&json).unwrap();
-        assert_eq!(back.variance(), k.variance());
-        assert_eq!(back.lengthscales(), k.lengthscales());
-        assert_eq!(back.params(), k.params());
+        assert!(!json.contains("log_"), "{json}");
         // After an optimiser step the logs are kept exactly, though ln(exp(t)) != t.
         let mut stepped = k.clone();
         let p: Vec<f64> = k.params().iter().map(|t| t + 0.1).collect();
@@ -329,12 +167,7 @@ pub(crate) mod testutil {
         let json = serde_json::to_string(&stepped).unwrap();
         let back: Box<dyn Kernel> = serde_json::from_str(&json).unwrap();
         assert_eq!(back.params(), p, "{json}");
-        assert_eq!(back.variance(), stepped.variance());
-        assert_eq!(back.lengthscales(), stepped.lengthscales());
-        let cloned = k.clone();
-        assert_eq!(cloned.params(), k.params());
     }
-
     /// Bad raw and unconstrained values are refused with errors naming the field.
     pub fn check_bad_values(make: impl Fn(f64, Vec<f64>) -> Result<Box<dyn Kernel>, KernelError>) {
         for v in [0.0, -1.0, f64::NAN, f64::INFINITY] {

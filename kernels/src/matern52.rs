@@ -1,35 +1,20 @@
 //! Matérn-5/2 kernel with automatic relevance determination (ARD).
 
-use crate::error::KernelError;
-use crate::stationary::{impl_stationary_kernel, Profile, Stationary};
-use serde::{Deserialize, Serialize};
+use crate::stationary::Profile;
 
 const SQRT5: f64 = 2.236_067_977_499_79;
 
-/// Matérn-5/2 ARD kernel `k(x, x') = v (1 + sqrt5 r + 5/3 r^2) exp(-sqrt5 r)`,
-/// `r^2 = sum_d (x_d - x'_d)^2 / l_d^2`.
-///
-/// Serialised (tag `"matern52_ard"`) with raw values: `{ type = "matern52_ard", variance = 1.0,
-/// lengthscales = [1.0] }`. Held internally as `[log v, log l_1, ..., log l_D]`. The gradient
-/// is written through `dk/d(r^2) = -5/6 v (1 + sqrt5 r) exp(-sqrt5 r)`, which is finite at
-/// `r = 0`, so coincident points need no special case.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(
-    try_from = "crate::stationary::StationaryRaw",
-    into = "crate::stationary::StationaryRaw"
-)]
-pub struct Matern52Ard {
-    core: Stationary,
-}
-
-impl Matern52Ard {
-    /// Builds the kernel from a positive finite variance and positive finite lengthscales (one
-    /// per input dimension, or a single one to be broadcast later by
-    /// [`crate::Kernel::resize`]).
-    pub fn new(variance: f64, lengthscales: Vec<f64>) -> Result<Self, KernelError> {
-        Ok(Self {
-            core: Stationary::new(variance, &lengthscales)?,
-        })
+crate::impl_stationary_kernel! {
+    /// Matérn-5/2 ARD kernel `k(x, x') = v (1 + sqrt5 r + 5/3 r^2) exp(-sqrt5 r)`,
+    /// `r^2 = sum_d (x_d - x'_d)^2 / l_d^2`.
+    ///
+    /// Serialised (tag `"matern52_ard"`) with raw values: `{ type = "matern52_ard", variance = 1.0,
+    /// lengthscales = [1.0] }`. Held internally as `[log v, log l_1, ..., log l_D]`. The gradient
+    /// is written through `dk/d(r^2) = -5/6 v (1 + sqrt5 r) exp(-sqrt5 r)`, which is finite at
+    /// `r = 0`, so coincident points need no special case.
+    pub struct Matern52Ard {
+        name: "matern52_ard",
+        profile: Matern52Profile,
     }
 }
 
@@ -56,8 +41,6 @@ impl Profile for Matern52Profile {
         -5.0 / 6.0 * a * g / (a + 5.0 / 3.0 * s)
     }
 }
-
-impl_stationary_kernel!(Matern52Ard, Matern52Profile, "matern52_ard");
 
 #[cfg(test)]
 mod tests {
@@ -90,7 +73,7 @@ mod tests {
     #[test]
     fn gradients_match_finite_differences() {
         let k = Matern52Ard::new(1.1, vec![0.9, 1.4]).unwrap();
-        check_all_gradients(&k);
+        check_contract(&k);
     }
 
     #[test]
@@ -107,8 +90,8 @@ mod tests {
     #[test]
     fn symmetric_and_serde_round_trip() {
         let k = Matern52Ard::new(2.2, vec![0.5, 3.0]).unwrap();
-        check_symmetry(&k);
-        check_serde_round_trip(Box::new(k), "matern52_ard");
+        check_contract(&k);
+        check_serialised_form(Box::new(k), "matern52_ard");
     }
 
     #[test]

@@ -1,31 +1,16 @@
 //! Squared-exponential kernel with automatic relevance determination (ARD).
 
-use crate::error::KernelError;
-use crate::stationary::{impl_stationary_kernel, Profile, Stationary};
-use serde::{Deserialize, Serialize};
+use crate::stationary::Profile;
 
-/// Squared-exponential ARD kernel `k(x, x') = v exp(-r^2 / 2)`,
-/// `r^2 = sum_d (x_d - x'_d)^2 / l_d^2`.
-///
-/// Serialised (tag `"se_ard"`) with raw values: `{ type = "se_ard", variance = 1.0,
-/// lengthscales = [1.0] }`. Held internally as `[log v, log l_1, ..., log l_D]`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(
-    try_from = "crate::stationary::StationaryRaw",
-    into = "crate::stationary::StationaryRaw"
-)]
-pub struct SquaredExponentialArd {
-    core: Stationary,
-}
-
-impl SquaredExponentialArd {
-    /// Builds the kernel from a positive finite variance and positive finite lengthscales (one
-    /// per input dimension, or a single one to be broadcast later by
-    /// [`crate::Kernel::resize`]).
-    pub fn new(variance: f64, lengthscales: Vec<f64>) -> Result<Self, KernelError> {
-        Ok(Self {
-            core: Stationary::new(variance, &lengthscales)?,
-        })
+crate::impl_stationary_kernel! {
+    /// Squared-exponential ARD kernel `k(x, x') = v exp(-r^2 / 2)`,
+    /// `r^2 = sum_d (x_d - x'_d)^2 / l_d^2`.
+    ///
+    /// Serialised (tag `"se_ard"`) with raw values: `{ type = "se_ard", variance = 1.0,
+    /// lengthscales = [1.0] }`. Held internally as `[log v, log l_1, ..., log l_D]`.
+    pub struct SquaredExponentialArd {
+        name: "se_ard",
+        profile: SeProfile,
     }
 }
 
@@ -47,8 +32,6 @@ impl Profile for SeProfile {
         -0.5 * g
     }
 }
-
-impl_stationary_kernel!(SquaredExponentialArd, SeProfile, "se_ard");
 
 #[cfg(test)]
 mod tests {
@@ -81,14 +64,14 @@ mod tests {
     #[test]
     fn gradients_match_finite_differences() {
         let k = SquaredExponentialArd::new(1.3, vec![0.7, 1.9]).unwrap();
-        check_all_gradients(&k);
+        check_contract(&k);
     }
 
     #[test]
     fn symmetric_and_serde_round_trip() {
         let k = SquaredExponentialArd::new(0.9, vec![0.4, 1.1, 2.5]).unwrap();
-        check_symmetry(&k);
-        check_serde_round_trip(Box::new(k), "se_ard");
+        check_contract(&k);
+        check_serialised_form(Box::new(k), "se_ard");
     }
 
     #[test]

@@ -2,20 +2,38 @@
 //! distance `s = sum_d (x_d - x'_d)^2 / l_d^2`.
 //!
 //! A kernel only supplies its radial profile `g` and `dg/ds` (see [`Profile`]); values and all
-//! vector-Jacobian products are computed here once for every stationary kernel.
+//! vector-Jacobian products are computed here once for every stationary kernel. The
+//! [`impl_stationary_kernel!`](crate::impl_stationary_kernel) macro turns a profile into a
+//! registered [`Kernel`](crate::Kernel), from this crate or from any other; [`Stationary`]
+//! holds the hyperparameters for a kernel that wants to implement the trait by hand.
 
 use crate::error::KernelError;
 use ndarray::{Array1, Array2, ArrayView1, ArrayView2, ArrayViewMut2};
 use serde::{Deserialize, Serialize};
 
-/// Radial profile of a stationary kernel, as a function of the scaled squared distance `s`.
-pub(crate) trait Profile {
-    /// `g(s)` (unit variance).
-    fn value(s: f64) -> f64;
-    /// `(g(s), dg/ds)` (unit variance).
+/// Radial profile of a stationary kernel, as a function of the scaled squared distance
+/// `s = r^2 >= 0`: the kernel is `k(x, x') = v g(s)`.
+///
+/// `g` must be normalised, `g(0) = 1` (so that `k(x, x) = v`: the diagonal is computed as `v`
+/// without evaluating `g`), and make `v g` positive definite in every input dimension. Only
+/// [`Profile::value_and_deriv`] is required; the other two default to it and exist so that a
+/// profile can skip work on the hot paths (values without the derivative; the derivative
+/// from an already known value, without a transcendental function).
+pub trait Profile {
+    /// `(g(s), dg/ds)` (unit variance). Must be finite at `s = 0`: write `dg/ds` in `s`,
+    /// not in `r = sqrt(s)`.
     fn value_and_deriv(s: f64) -> (f64, f64);
-    /// `dg/ds` given `s` and `g(s)` already known, without transcendental functions.
-    fn deriv_from_value(s: f64, g: f64) -> f64;
+    /// `g(s)` (unit variance).
+    #[inline]
+    fn value(s: f64) -> f64 {
+        Self::value_and_deriv(s).0
+    }
+    /// `dg/ds` given `s` and `g = g(s)` already known.
+    #[inline]
+    fn deriv_from_value(s: f64, g: f64) -> f64 {
+        let _ = g;
+        Self::value_and_deriv(s).1
+    }
 }
 
 /// Serialised form of every stationary ARD kernel: raw (positive) values, plus the exact
@@ -26,9 +44,9 @@ pub(crate) trait Profile {
 /// from a slightly different point. Keeping the logs makes a save and load exact (resumed
 /// runs equal uninterrupted ones). A config never needs them: they are written only when
 /// they differ from `ln` of the raw values.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct StationaryRaw {
+pub struct StationaryRaw {
     /// Signal variance `v`.
     pub variance: f64,
     /// Lengthscales `l_d` (one, to be broadcast, or one per input dimension).
@@ -41,9 +59,14 @@ pub(crate) struct StationaryRaw {
     pub log_lengthscales: Option<Vec<f64>>,
 }
 
-/// Hyperparameters of a stationary ARD kernel, held unconstrained (logs) with cached raw values.
+/// Hyperparameters of a stationary ARD kernel, held unconstrained (logs) with cached raw values,
+/// and the kernel's values and gradients for any [`Profile`].
+///
+/// The unconstrained parameters are `[log v, log l_1, ..., log l_D]`. Every method checks
+/// shapes and returns [`KernelError`] rather than panicking; each one is what the
+/// [`Kernel`](crate::Kernel) method of the same name needs.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Stationary {
+pub struct Stationary {
     log_variance: f64,
     log_lengthscales: Vec<f64>,
     variance: f64,
@@ -139,6 +162,7 @@ impl Stationary {
         Ok(k)
     }
 
+    /// The serialised form (with the exact logs only where `ln` of a raw value differs).
     pub fn to_raw(&self) -> StationaryRaw {
         let exact = |t: f64, v: f64| t.to_bits() == v.ln().to_bits();
         let logs_exact = self
@@ -154,14 +178,17 @@ impl Stationary {
         }
     }
 
+    /// Input dimension `D`.
     pub fn input_dim(&self) -> usize {
         self.lengthscales.len()
     }
 
+    /// Number of unconstrained parameters, `1 + D`.
     pub fn n_params(&self) -> usize {
         1 + self.lengthscales.len()
     }
 
+    /// `[log v, log l_1, ..., log l_D]`.
     pub fn params(&self) -> Vec<f64> {
         let mut p = Vec::with_capacity(self.n_params());
         p.push(self.log_variance);
@@ -169,6 +196,7 @@ impl Stationary {
         p
     }
 
+    /// Sets `[log v, log l_1, ..., log l_D]`; unchanged on error.
     pub fn set_params(&mut self, p: &[f64]) -> Result<(), KernelError> {
         check_dim_params(self.n_params(), p.len())?;
         let variance = checked_exp("log_variance".into(), p[0])?;
@@ -184,6 +212,7 @@ impl Stationary {
         Ok(())
     }
 
+    /// `log_variance`, `log_lengthscales[0]`, ...
     pub fn param_names(&self) -> Vec<String> {
         let mut names = Vec::with_capacity(self.n_params());
         names.push("log_variance".to_string());
@@ -191,14 +220,17 @@ impl Stationary {
         names
     }
 
+    /// Raw variance `v`.
     pub fn variance(&self) -> f64 {
         self.variance
     }
 
+    /// Raw lengthscales `l_d`.
     pub fn lengthscales(&self) -> &[f64] {
         &self.lengthscales
     }
 
+    /// Broadcasts a single lengthscale to `d` (a no-op if the dimension matches).
     pub fn resize(&mut self, d: usize) -> Result<(), KernelError> {
         let from = self.input_dim();
         if d == from {
@@ -267,6 +299,7 @@ impl Stationary {
         check_dim("x2 columns", self.input_dim(), x2.ncols())
     }
 
+    /// `k(a, b)` for two points.
     pub fn eval<P: Profile>(&self, a: &[f64], b: &[f64]) -> Result<f64, KernelError> {
         check_dim("first point length", self.input_dim(), a.len())?;
         check_dim("second point length", self.input_dim(), b.len())?;
@@ -274,6 +307,7 @@ impl Stationary {
         Ok(self.variance * P::value(s))
     }
 
+    /// Writes `K(x1, x2)` into `out` (any memory layout; column-major is the fast path).
     pub fn matrix_into<P: Profile>(
         &self,
         x1: ArrayView2<f64>,
@@ -306,11 +340,13 @@ impl Stationary {
         Ok(())
     }
 
+    /// The diagonal, `v` everywhere (profiles are normalised, `g(0) = 1`).
     pub fn diag(&self, x: ArrayView2<f64>) -> Result<Array1<f64>, KernelError> {
         check_dim("x columns", self.input_dim(), x.ncols())?;
         Ok(Array1::from_elem(x.nrows(), self.variance * P0))
     }
 
+    /// `sum_ij dk_ij dK_ij / dtheta_p` for each unconstrained parameter.
     pub fn param_vjp<P: Profile>(
         &self,
         x1: ArrayView2<f64>,
@@ -342,6 +378,7 @@ impl Stationary {
         Ok(g)
     }
 
+    /// `sum_i ddiag_i d k(x_i, x_i) / dtheta_p`: only the log-variance moves the diagonal.
     pub fn diag_param_vjp(
         &self,
         x: ArrayView2<f64>,
@@ -354,6 +391,7 @@ impl Stationary {
         Ok(g)
     }
 
+    /// Gradient of `sum_ij dk_ij k(x1_i, x2_j)` with respect to `x1`.
     pub fn input_vjp<P: Profile>(
         &self,
         x1: ArrayView2<f64>,
@@ -384,6 +422,9 @@ impl Stationary {
         Ok(out)
     }
 
+    /// [`Stationary::param_vjp`] and [`Stationary::input_vjp`] in one pass, reusing the
+    /// values `K(x1, x2)` (no exponential; row-major inputs with column-major `values` and
+    /// `dk` take the fastest path).
     pub fn fused_vjp<P: Profile>(
         &self,
         x1: ArrayView2<f64>,
@@ -458,110 +499,199 @@ fn check_dim_params(expected: usize, found: usize) -> Result<(), KernelError> {
     }
 }
 
-/// Implements [`crate::Kernel`] for a stationary kernel struct `$ty { core: Stationary }` with
-/// radial profile `$profile`, registered under the serde tag `$name`.
+/// Defines a stationary ARD kernel from its radial [`Profile`]: the struct, its constructor,
+/// its serde form and its [`Kernel`](crate::Kernel) implementation, registered under a config
+/// name. Works from any crate that depends on `gpstps-kernels` (no direct `serde`, `typetag`
+/// or `ndarray` dependency is needed).
+///
+/// What a user writes: a unit struct implementing [`Profile`] (only
+/// [`Profile::value_and_deriv`] is required; `g(0)` must be 1 and `dg/ds` finite at `s = 0`),
+/// then one macro call naming the kernel struct, its config name and its profile:
+///
+/// ```
+/// use gpstps_kernels::stationary::Profile;
+///
+/// /// Matérn-3/2: `g(s) = (1 + sqrt3 r) exp(-sqrt3 r)`, `r = sqrt(s)`.
+/// pub struct Matern32;
+///
+/// impl Profile for Matern32 {
+///     fn value_and_deriv(s: f64) -> (f64, f64) {
+///         let r = s.max(0.0).sqrt();
+///         let e = (-3f64.sqrt() * r).exp();
+///         // dg/ds = -3/2 exp(-sqrt3 r): finite at r = 0.
+///         ((1.0 + 3f64.sqrt() * r) * e, -1.5 * e)
+///     }
+/// }
+///
+/// gpstps_kernels::impl_stationary_kernel! {
+///     /// Matérn-3/2 ARD kernel (`type = "matern32_ard"` in a config).
+///     pub struct Matern32Ard {
+///         name: "matern32_ard",
+///         profile: Matern32,
+///     }
+/// }
+///
+/// fn main() {
+///     use gpstps_kernels::Kernel;
+///     let k = Matern32Ard::new(1.0, vec![0.5, 2.0]).unwrap();
+///     assert!(gpstps_kernels::check::check_kernel(&k, &Default::default()).is_ok());
+///     // Configs name it by `name`, with the raw values of every stationary kernel.
+///     let json = r#"{"type": "matern32_ard", "variance": 1.0, "lengthscales": [0.5]}"#;
+///     let k: Box<dyn Kernel> = serde_json::from_str(json).unwrap();
+///     assert_eq!(k.lengthscales(), &[0.5]);
+/// }
+/// ```
+///
+/// The struct gets `Debug`, `Clone` and `PartialEq`, a private field holding a
+/// [`Stationary`], and `pub fn new(variance: f64, lengthscales: Vec<f64>) -> Result<Self,
+/// KernelError>`. It serialises as every stationary kernel does (see [`StationaryRaw`]):
+/// `{ type = "<name>", variance = ..., lengthscales = [...] }`. Its hyperparameters are
+/// `[log v, log l_1, ..., log l_D]`. The crate that defines it must be linked into the binary
+/// that reads configs (call any function of it, as the workspace's `link()` functions do), or
+/// its name is unknown there. Check a new profile with
+/// [`check_kernel`](crate::check::check_kernel).
+#[macro_export]
 macro_rules! impl_stationary_kernel {
-    ($ty:ident, $profile:ty, $name:literal) => {
-        impl TryFrom<crate::stationary::StationaryRaw> for $ty {
-            type Error = crate::KernelError;
-            fn try_from(raw: crate::stationary::StationaryRaw) -> Result<Self, Self::Error> {
-                Ok(Self {
-                    core: crate::stationary::Stationary::from_raw(&raw)?,
+    (
+        $(#[$meta:meta])*
+        $vis:vis struct $ty:ident {
+            name: $name:literal,
+            profile: $profile:ty $(,)?
+        }
+    ) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, PartialEq)]
+        $vis struct $ty {
+            core: $crate::stationary::Stationary,
+        }
+
+        impl $ty {
+            /// Builds the kernel from a positive finite variance and positive finite
+            /// lengthscales (one per input dimension, or a single one to be broadcast later by
+            /// `Kernel::resize`).
+            pub fn new(
+                variance: f64,
+                lengthscales: ::std::vec::Vec<f64>,
+            ) -> ::core::result::Result<Self, $crate::KernelError> {
+                ::core::result::Result::Ok(Self {
+                    core: $crate::stationary::Stationary::new(variance, &lengthscales)?,
                 })
             }
         }
 
-        impl From<$ty> for crate::stationary::StationaryRaw {
-            fn from(k: $ty) -> Self {
-                k.core.to_raw()
-            }
-        }
+        // typetag's expansion names `typetag::...` at this site: the `use` makes it resolve to
+        // this crate's typetag, so the caller needs no typetag dependency of its own (and
+        // cannot register into another version's registry).
+        const _: () = {
+            use $crate::__private::typetag;
+            use $crate::__private::ndarray::{Array1, Array2, ArrayView1, ArrayView2, ArrayViewMut2};
 
-        #[typetag::serde(name = $name)]
-        impl crate::Kernel for $ty {
-            fn input_dim(&self) -> usize {
-                self.core.input_dim()
+            impl $crate::__private::serde::Serialize for $ty {
+                fn serialize<S>(&self, serializer: S) -> ::core::result::Result<S::Ok, S::Error>
+                where
+                    S: $crate::__private::serde::Serializer,
+                {
+                    $crate::__private::serde::Serialize::serialize(&self.core.to_raw(), serializer)
+                }
             }
-            fn n_params(&self) -> usize {
-                self.core.n_params()
+
+            impl<'de> $crate::__private::serde::Deserialize<'de> for $ty {
+                fn deserialize<D>(deserializer: D) -> ::core::result::Result<Self, D::Error>
+                where
+                    D: $crate::__private::serde::Deserializer<'de>,
+                {
+                    let raw = <$crate::stationary::StationaryRaw as $crate::__private::serde::Deserialize<'de>>::deserialize(deserializer)?;
+                    $crate::stationary::Stationary::from_raw(&raw)
+                        .map(|core| Self { core })
+                        .map_err(<D::Error as $crate::__private::serde::de::Error>::custom)
+                }
             }
-            fn params(&self) -> Vec<f64> {
-                self.core.params()
+
+            #[typetag::serde(name = $name)]
+            impl $crate::Kernel for $ty {
+                fn input_dim(&self) -> usize {
+                    self.core.input_dim()
+                }
+                fn n_params(&self) -> usize {
+                    self.core.n_params()
+                }
+                fn params(&self) -> ::std::vec::Vec<f64> {
+                    self.core.params()
+                }
+                fn set_params(&mut self, params: &[f64]) -> ::core::result::Result<(), $crate::KernelError> {
+                    self.core.set_params(params)
+                }
+                fn param_names(&self) -> ::std::vec::Vec<::std::string::String> {
+                    self.core.param_names()
+                }
+                fn variance(&self) -> f64 {
+                    self.core.variance()
+                }
+                fn lengthscales(&self) -> &[f64] {
+                    self.core.lengthscales()
+                }
+                fn log_variance_index(&self) -> ::core::option::Option<usize> {
+                    ::core::option::Option::Some(0)
+                }
+                fn log_lengthscale_indices(&self) -> ::std::vec::Vec<usize> {
+                    (1..=self.core.input_dim()).collect()
+                }
+                fn resize(&mut self, input_dim: usize) -> ::core::result::Result<(), $crate::KernelError> {
+                    self.core.resize(input_dim)
+                }
+                fn eval(&self, a: &[f64], b: &[f64]) -> ::core::result::Result<f64, $crate::KernelError> {
+                    self.core.eval::<$profile>(a, b)
+                }
+                fn matrix_into(
+                    &self,
+                    x1: ArrayView2<f64>,
+                    x2: ArrayView2<f64>,
+                    out: ArrayViewMut2<f64>,
+                ) -> ::core::result::Result<(), $crate::KernelError> {
+                    self.core.matrix_into::<$profile>(x1, x2, out)
+                }
+                fn diag(
+                    &self,
+                    x: ArrayView2<f64>,
+                ) -> ::core::result::Result<Array1<f64>, $crate::KernelError> {
+                    self.core.diag(x)
+                }
+                fn param_vjp(
+                    &self,
+                    x1: ArrayView2<f64>,
+                    x2: ArrayView2<f64>,
+                    dk: ArrayView2<f64>,
+                ) -> ::core::result::Result<::std::vec::Vec<f64>, $crate::KernelError> {
+                    self.core.param_vjp::<$profile>(x1, x2, dk)
+                }
+                fn diag_param_vjp(
+                    &self,
+                    x: ArrayView2<f64>,
+                    ddiag: ArrayView1<f64>,
+                ) -> ::core::result::Result<::std::vec::Vec<f64>, $crate::KernelError> {
+                    self.core.diag_param_vjp(x, ddiag)
+                }
+                fn input_vjp(
+                    &self,
+                    x1: ArrayView2<f64>,
+                    x2: ArrayView2<f64>,
+                    dk: ArrayView2<f64>,
+                ) -> ::core::result::Result<Array2<f64>, $crate::KernelError> {
+                    self.core.input_vjp::<$profile>(x1, x2, dk)
+                }
+                fn fused_vjp(
+                    &self,
+                    x1: ArrayView2<f64>,
+                    x2: ArrayView2<f64>,
+                    values: ArrayView2<f64>,
+                    dk: ArrayView2<f64>,
+                ) -> ::core::result::Result<(::std::vec::Vec<f64>, Array2<f64>), $crate::KernelError> {
+                    self.core.fused_vjp::<$profile>(x1, x2, values, dk)
+                }
+                fn clone_box(&self) -> ::std::boxed::Box<dyn $crate::Kernel> {
+                    ::std::boxed::Box::new(::core::clone::Clone::clone(self))
+                }
             }
-            fn set_params(&mut self, params: &[f64]) -> Result<(), crate::KernelError> {
-                self.core.set_params(params)
-            }
-            fn param_names(&self) -> Vec<String> {
-                self.core.param_names()
-            }
-            fn variance(&self) -> f64 {
-                self.core.variance()
-            }
-            fn lengthscales(&self) -> &[f64] {
-                self.core.lengthscales()
-            }
-            fn log_variance_index(&self) -> Option<usize> {
-                Some(0)
-            }
-            fn log_lengthscale_indices(&self) -> Vec<usize> {
-                (1..=self.core.input_dim()).collect()
-            }
-            fn resize(&mut self, input_dim: usize) -> Result<(), crate::KernelError> {
-                self.core.resize(input_dim)
-            }
-            fn eval(&self, a: &[f64], b: &[f64]) -> Result<f64, crate::KernelError> {
-                self.core.eval::<$profile>(a, b)
-            }
-            fn matrix_into(
-                &self,
-                x1: ndarray::ArrayView2<f64>,
-                x2: ndarray::ArrayView2<f64>,
-                out: ndarray::ArrayViewMut2<f64>,
-            ) -> Result<(), crate::KernelError> {
-                self.core.matrix_into::<$profile>(x1, x2, out)
-            }
-            fn diag(
-                &self,
-                x: ndarray::ArrayView2<f64>,
-            ) -> Result<ndarray::Array1<f64>, crate::KernelError> {
-                self.core.diag(x)
-            }
-            fn param_vjp(
-                &self,
-                x1: ndarray::ArrayView2<f64>,
-                x2: ndarray::ArrayView2<f64>,
-                dk: ndarray::ArrayView2<f64>,
-            ) -> Result<Vec<f64>, crate::KernelError> {
-                self.core.param_vjp::<$profile>(x1, x2, dk)
-            }
-            fn diag_param_vjp(
-                &self,
-                x: ndarray::ArrayView2<f64>,
-                ddiag: ndarray::ArrayView1<f64>,
-            ) -> Result<Vec<f64>, crate::KernelError> {
-                self.core.diag_param_vjp(x, ddiag)
-            }
-            fn input_vjp(
-                &self,
-                x1: ndarray::ArrayView2<f64>,
-                x2: ndarray::ArrayView2<f64>,
-                dk: ndarray::ArrayView2<f64>,
-            ) -> Result<ndarray::Array2<f64>, crate::KernelError> {
-                self.core.input_vjp::<$profile>(x1, x2, dk)
-            }
-            fn fused_vjp(
-                &self,
-                x1: ndarray::ArrayView2<f64>,
-                x2: ndarray::ArrayView2<f64>,
-                values: ndarray::ArrayView2<f64>,
-                dk: ndarray::ArrayView2<f64>,
-            ) -> Result<(Vec<f64>, ndarray::Array2<f64>), crate::KernelError> {
-                self.core.fused_vjp::<$profile>(x1, x2, values, dk)
-            }
-            fn clone_box(&self) -> Box<dyn crate::Kernel> {
-                Box::new(self.clone())
-            }
-        }
+        };
     };
 }
-pub(crate) use impl_stationary_kernel;
