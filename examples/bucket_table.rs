@@ -1,5 +1,5 @@
 //! The paper's robot-experiment table on the simulated crane bucket (`type = "crane-bucket"`,
-//! SPEC §6): for paper-like and magnet-like garbage, learn GPSTPS from
+//! docs/tasks.md, "The crane bucket"): for paper-like and magnet-like garbage, learn GPSTPS from
 //! `experiments/bucket-{paper,magnet}.toml`, then compare over 20 executions (the same 20
 //! episode seeds for both: paired)
 //!

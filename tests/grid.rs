@@ -2,7 +2,7 @@
 //! reduced to what a test can afford.
 //!
 //! The full measurement (10 seeds, GPSTPS against every fixed duration 1..6, paired t-test;
-//! notes/grid.md) takes about 10 minutes on two cores, and even 3 seeds of GPSTPS and one
+//! BENCHMARKS.md, "Grid") takes about 10 minutes on two cores, and even 3 seeds of GPSTPS and one
 //! fixed duration over a minute in the test profile. Here: the shipped config's schedule and
 //! settings unchanged, seed 0 only, GPSTPS against the best fixed duration (`gpps-d4`,
 //! 13.2 to 13.5 in the seeds of the full run, the other fixed durations at most 11.1, against

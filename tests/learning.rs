@@ -54,7 +54,7 @@ fn check(config: &str, reference: f64, min_seeds: usize, grasp: std::ops::RangeI
         grasp.contains(&mean),
         "{config}: mean grasp duration at s = 0 is {mean} ({durations:?})"
     );
-    // The scatter duration rises with the weight (SPEC §4: it tracks the state): in every
+    // The scatter duration rises with the weight (docs/tasks.md: it tracks the state): in every
     // seed, and by most of a tick from s = 2.5 to 4.5 on average over seeds.
     let rises: Vec<f64> = runs
         .iter()

@@ -1,4 +1,4 @@
-//! Monte-Carlo reference figures of the crane task (SPEC §4).
+//! Monte-Carlo reference figures of the crane task (docs/tasks.md, "Reference figures").
 //!
 //! Evaluates, per setting, the threshold rules "grasp for g ticks if s < th, else scatter
 //! for ceil(s) ticks" (g in 1..=6) and the fixed-duration rules "one duration d for both

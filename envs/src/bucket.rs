@@ -1,5 +1,5 @@
 //! A simulated crane bucket for the paper's robot experiment (paper, "Robot Experiment";
-//! SPEC §6): `type = "crane-bucket"`.
+//! docs/tasks.md, "The crane bucket"): `type = "crane-bucket"`.
 //!
 //! There is no robot here. The bucket's weight sensor is the only observation, and two kinds
 //! of mock garbage (`garbage = "paper" | "magnet"`) differ in how they are grasped and how
@@ -49,7 +49,7 @@
 //!   the episode's seconds. An episode without a scatter tick earns 0. `R` is paid as the
 //!   reward of the episode's last tick (terminal or truncation tick), 0 before.
 //!
-//! # Modelling choices (SPEC and the paper are silent)
+//! # Modelling choices (the paper is silent)
 //!
 //! * **Units.** Kilograms: with `gamma = 7` an RMS error of a few tens of grams costs a
 //!   factor `exp(-7 * 0.03) ~ 0.8`, so evenness matters without swamping the load. (In grams
@@ -388,6 +388,8 @@ impl BucketSpec {
         })
     }
 }
+
+gpstps_core::register!(Env BucketSpec as "crane-bucket": "a robot crane grasping from a bucket of paper- or magnet-like garbage, weighed after each grasp"; example = BucketSpec::default());
 
 #[typetag::serde(name = "crane-bucket")]
 impl EnvSpec for BucketSpec {

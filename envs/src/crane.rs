@@ -1,4 +1,4 @@
-//! The waste-crane garbage-grasping-scattering simulation (paper, "Simulation"; SPEC §4).
+//! The waste-crane garbage-grasping-scattering simulation (paper, "Simulation"; docs/tasks.md).
 //!
 //! # The task
 //!
@@ -22,7 +22,7 @@
 //!   seconds of the episode (grasping and scattering). The whole of `R` is paid as the reward
 //!   of the episode's last tick (terminal or truncation tick); every other tick pays 0.
 //!
-//! # Choices where SPEC and the paper are silent
+//! # Choices where the paper is silent
 //!
 //! * **When the grasped weight arrives.** On the segment's last tick (`remaining == 1`): the
 //!   observation returned by that tick already shows the new weight, since the next decision
@@ -138,7 +138,7 @@ pub struct CraneSpec {
     /// Seconds one tick of scattering takes (paper: 5).
     #[serde(default = "default_scatter_seconds")]
     pub scatter_seconds: f64,
-    /// Ticks after which the episode is truncated (SPEC: 60).
+    /// Ticks after which the episode is truncated (default 60; the paper sets no limit).
     #[serde(default = "default_max_ticks")]
     pub max_ticks: usize,
 }
@@ -242,6 +242,8 @@ fn non_negative(field: &str, value: f64) -> Result<(), EnvError> {
         Err(bad(field, format!("is {value}; must be finite and >= 0")))
     }
 }
+
+gpstps_core::register!(Env CraneSpec as "crane": "the paper's waste-crane simulation: grasp or scatter garbage of unobserved hardness, observed through its weight (settings 1 and 2)"; example = CraneSpec::default());
 
 #[typetag::serde(name = "crane")]
 impl EnvSpec for CraneSpec {

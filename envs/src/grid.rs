@@ -368,6 +368,8 @@ fn neighbour(
     }
 }
 
+gpstps_core::register!(Env GridBeaconSpec as "grid-beacon": "a maze observed only through a noisy, quantised beacon distance to the goal; four move directions"; example = GridBeaconSpec::default());
+
 #[typetag::serde(name = "grid-beacon")]
 impl EnvSpec for GridBeaconSpec {
     fn make(&self) -> Result<Box<dyn Environment>, EnvError> {

@@ -7,7 +7,7 @@
 //! * [`grid`]: a grid maze seen only through a noisy, coarse distance sensor (`grid-beacon`).
 //! * [`wrappers`]: weak-observation wrappers around any task (`observation_noise`,
 //!   `quantise`, `drop_dims`, `sample_and_hold`).
-//! * [`rollout`]: policy-free rollouts under plain decision rules, used for the SPEC's
+//! * [`rollout`]: policy-free rollouts under plain decision rules, used for the crane's
 //!   reference figures.
 //!
 //! Environments are registered with `typetag`; a binary that only names them in configs

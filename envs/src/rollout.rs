@@ -1,9 +1,9 @@
 //! Policy-free rollouts: run an environment under a plain decision rule.
 //!
-//! These drive an [`Environment`] with the same gating as the engine (SPEC §1): a decision
+//! These drive an [`Environment`] with the same gating as the engine (docs/engine.md): a decision
 //! at the first tick and after every tick with `remaining == 1`, the action held and
 //! `remaining` counted down in between, the duration clipped to `[1, tau_max]`. They need no
-//! GP policies, so reference figures (the SPEC's threshold rules) can be computed and tested
+//! GP policies, so the crane's reference figures (docs/tasks.md) can be computed and tested
 //! inside this crate.
 
 use crate::crane::{GRASP, SCATTER};
@@ -88,7 +88,8 @@ where
     Ok(out)
 }
 
-/// The SPEC §4 threshold rule for the crane: grasp for `grasp_duration` ticks if `s < threshold`,
+/// The threshold rule of the crane's reference figures (docs/tasks.md): grasp for
+/// `grasp_duration` ticks if `s < threshold`,
 /// else scatter for `ceil(s)` ticks (clipped to `[1, tau_max]` by [`run_rule`]).
 pub fn threshold_rule(grasp_duration: u32, threshold: f64) -> impl Fn(&[f64]) -> (Action, u32) {
     move |obs: &[f64]| {
@@ -102,7 +103,8 @@ pub fn threshold_rule(grasp_duration: u32, threshold: f64) -> impl Fn(&[f64]) ->
     }
 }
 
-/// The SPEC §4 fixed-duration rule for the crane: one duration `d` for both actions; grasp if
+/// The fixed-duration rule of the crane's reference figures (docs/tasks.md): one duration `d`
+/// for both actions; grasp if
 /// `s < threshold`, else scatter.
 pub fn fixed_duration_rule(duration: u32, threshold: f64) -> impl Fn(&[f64]) -> (Action, u32) {
     move |obs: &[f64]| {

@@ -59,41 +59,6 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-/// One line per wrapper `type` for listings such as `stps envs`: what it does to the inner
-/// task's observation and the settings it needs (a wrapper has no default settings, so it
-/// cannot be described by building it).
-pub const WRAPPERS: [(&str, &str); 4] = [
-    (
-        "observation_noise",
-        "wrapper: adds Gaussian noise std * N(0, 1) to each observation dimension; \
-         settings: std (a number, or one per dimension), inner (the wrapped [env] table)",
-    ),
-    (
-        "quantise",
-        "wrapper: rounds each observation dimension to a multiple of step (0 leaves it \
-         unchanged); settings: step (a number, or one per dimension), inner (the wrapped [env] \
-         table)",
-    ),
-    (
-        "drop_dims",
-        "wrapper: reports only the observation dimensions listed in keep, in that order; \
-         settings: keep (a list of dimension indices), inner (the wrapped [env] table)",
-    ),
-    (
-        "sample_and_hold",
-        "wrapper: a slow sensor, a fresh observation every `every` ticks and the last one \
-         repeated in between; settings: every (ticks, >= 1), inner (the wrapped [env] table)",
-    ),
-];
-
-/// The [`WRAPPERS`] line of wrapper `type` `name`, if `name` is a wrapper.
-pub fn wrapper_description(name: &str) -> Option<&'static str> {
-    WRAPPERS
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, line)| *line)
-}
-
 /// Stream tag of `observation_noise`'s generator (see the module docs).
 pub const NOISE_STREAM: u64 = 0x6f62_735f_6e6f_6973;
 
@@ -212,6 +177,8 @@ pub struct SampleAndHoldSpec {
     pub inner: Box<dyn EnvSpec>,
 }
 
+gpstps_core::register!(Env ObservationNoiseSpec as "observation_noise": "wrapper: adds Gaussian noise to each observation dimension (settings: std, inner)");
+
 #[typetag::serde(name = "observation_noise")]
 impl EnvSpec for ObservationNoiseSpec {
     fn make(&self) -> Result<Box<dyn Environment>, EnvError> {
@@ -242,6 +209,8 @@ impl EnvSpec for ObservationNoiseSpec {
     }
 }
 
+gpstps_core::register!(Env QuantiseSpec as "quantise": "wrapper: rounds each observation dimension to a multiple of step (settings: step, inner)");
+
 #[typetag::serde(name = "quantise")]
 impl EnvSpec for QuantiseSpec {
     fn make(&self) -> Result<Box<dyn Environment>, EnvError> {
@@ -262,6 +231,8 @@ impl EnvSpec for QuantiseSpec {
         format!("quantised (step {}) [{}]", self.step, self.inner.describe())
     }
 }
+
+gpstps_core::register!(Env DropDimsSpec as "drop_dims": "wrapper: reports only the observation dimensions listed in keep (settings: keep, inner)");
 
 #[typetag::serde(name = "drop_dims")]
 impl EnvSpec for DropDimsSpec {
@@ -294,6 +265,8 @@ impl EnvSpec for DropDimsSpec {
         format!("dimensions {:?} of [{}]", self.keep, self.inner.describe())
     }
 }
+
+gpstps_core::register!(Env SampleAndHoldSpec as "sample_and_hold": "wrapper: a slow sensor, a fresh observation every `every` ticks, held in between (settings: every, inner)");
 
 #[typetag::serde(name = "sample_and_hold")]
 impl EnvSpec for SampleAndHoldSpec {

@@ -1,5 +1,5 @@
 //! Hand-checked tick-by-tick sequences of the crane, config handling, and cheap versions of
-//! the SPEC §4 reference figures.
+//! the crane's reference figures (docs/tasks.md, "Reference figures").
 
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
 use gpstps_envs::{
@@ -470,7 +470,7 @@ fn toml_round_trip() {
     assert_eq!(minimal.max_ticks, 60);
 }
 
-/// Cheap version of the SPEC §4 reference figures (see `examples/crane_reference.rs`;
+/// Cheap version of the reference figures of docs/tasks.md (see `examples/crane_reference.rs`;
 /// 20,000 / 100,000-episode figures: 2.19, 1.71 (g = 1), 1.61 (g = 2), 0.30, 0.23).
 #[test]
 fn reference_figures_of_simple_rules() {

@@ -1,7 +1,7 @@
 //! Weighted sparse GP regression: the collapsed (Titsias 2009) variational bound with per-point
 //! weights, its analytic gradient and the optimal posterior `q(u)`.
 //!
-//! # The objective (SPEC §3)
+//! # The objective (docs/method.md, "The weighted sparse-GP bound")
 //!
 //! With data `X` (`N x D`), targets `y`, weights `w > 0`, pseudo-inputs `Z` (`M x D`), kernel
 //! `k`, noise variance `sigma^2`, constant prior mean `m`, `W = diag(w)` and

@@ -105,6 +105,8 @@ impl AcrobotSpec {
     }
 }
 
+gpstps_core::register!(Env AcrobotSpec as "Acrobot-v1": "Gymnasium's Acrobot-v1, step for step"; example = AcrobotSpec::default());
+
 #[typetag::serde(name = "Acrobot-v1")]
 impl EnvSpec for AcrobotSpec {
     fn make(&self) -> Result<Box<dyn Environment>, EnvError> {

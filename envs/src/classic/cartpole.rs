@@ -106,6 +106,8 @@ impl CartPoleSpec {
     }
 }
 
+gpstps_core::register!(Env CartPoleSpec as "CartPole-v1": "Gymnasium's CartPole-v1, step for step"; example = CartPoleSpec::default());
+
 #[typetag::serde(name = "CartPole-v1")]
 impl EnvSpec for CartPoleSpec {
     fn make(&self) -> Result<Box<dyn Environment>, EnvError> {

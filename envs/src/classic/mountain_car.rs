@@ -97,6 +97,8 @@ impl MountainCarSpec {
     }
 }
 
+gpstps_core::register!(Env MountainCarSpec as "MountainCar-v0": "Gymnasium's MountainCar-v0, step for step"; example = MountainCarSpec::default());
+
 #[typetag::serde(name = "MountainCar-v0")]
 impl EnvSpec for MountainCarSpec {
     fn make(&self) -> Result<Box<dyn Environment>, EnvError> {

@@ -120,6 +120,8 @@ impl MountainCarContinuousSpec {
     }
 }
 
+gpstps_core::register!(Env MountainCarContinuousSpec as "MountainCarContinuous-v0": "Gymnasium's MountainCarContinuous-v0, step for step"; example = MountainCarContinuousSpec::default());
+
 #[typetag::serde(name = "MountainCarContinuous-v0")]
 impl EnvSpec for MountainCarContinuousSpec {
     fn make(&self) -> Result<Box<dyn Environment>, EnvError> {

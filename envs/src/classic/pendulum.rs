@@ -106,6 +106,8 @@ impl PendulumSpec {
     }
 }
 
+gpstps_core::register!(Env PendulumSpec as "Pendulum-v1": "Gymnasium's Pendulum-v1, step for step"; example = PendulumSpec::default());
+
 #[typetag::serde(name = "Pendulum-v1")]
 impl EnvSpec for PendulumSpec {
     fn make(&self) -> Result<Box<dyn Environment>, EnvError> {
