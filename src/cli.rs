@@ -5,6 +5,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use gpstps_core::engine::EpisodeMode;
 use gpstps_core::experiment::ExperimentConfig;
+use gpstps_core::registry::{self, Kind};
 use gpstps_core::shard::ShardSpec;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -128,7 +129,13 @@ enum Command {
         /// A results folder, or a study folder holding one results folder per setting.
         dir: PathBuf,
     },
-    /// List the environments a config can name (`[env] type = ...`), one line each.
+    /// List every type a config can name (environments, action and duration policies,
+    /// learners, kernels, return transforms) with a one-line description and its settings.
+    List {
+        /// Only this kind: envs, policies, durations, learners, kernels or transforms.
+        kind: Option<String>,
+    },
+    /// List the environments a config can name (`stps list envs`).
     Envs,
     /// Replay actions in an environment from a given internal state and print one JSON
     /// object per tick: {"obs": [...], "reward": R, "terminated": B, "truncated": B}.
@@ -291,10 +298,19 @@ pub fn main() -> Result<ExitCode> {
             actions,
             seed,
         } => rollout(&env, init_state.as_deref(), &actions, seed),
+        Command::List { kind } => {
+            let kind = match kind.as_deref() {
+                None => None,
+                Some(k) => Some(Kind::from_plural(k).with_context(|| {
+                    let all: Vec<&str> = Kind::ALL.iter().map(|k| k.plural()).collect();
+                    format!("`{k}`: list one of {}", all.join(", "))
+                })?),
+            };
+            print!("{}", listing(kind));
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Envs => {
-            for (name, line) in registered_envs() {
-                println!("{name:<28} {line}");
-            }
+            print!("{}", listing(Some(Kind::Env)));
             Ok(ExitCode::SUCCESS)
         }
         Command::Gp { file } => {
@@ -329,41 +345,43 @@ pub fn results_folders(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(found)
 }
 
-/// The environment types registered with `typetag`, with a one-line description
-/// (built from the type's default settings, when it has them; for the weak-observation
-/// wrappers, which have none, what they do and the settings they need, from
-/// [`gpstps_envs::wrappers::WRAPPERS`]).
-///
-/// typetag keeps its registry private; the list is read from the error it gives
-/// for an unknown type, which names every registered one, so it never goes stale.
-pub fn registered_envs() -> Vec<(String, String)> {
-    let probe = serde_json::from_str::<Box<dyn gpstps_core::EnvSpec>>(r#"{"type": "\u0000"}"#);
-    let message = probe.err().map(|e| e.to_string()).unwrap_or_default();
-    let names: Vec<String> = message
-        .split("expected one of ")
-        .nth(1)
-        .map(|list| {
-            list.split(", ")
-                .filter_map(|n| n.trim().strip_prefix('`').and_then(|n| n.split('`').next()))
-                .map(str::to_string)
-                .collect()
-        })
-        .unwrap_or_default();
-    names
+/// The registered types (of `kind`, or all), one per line with its description, and for
+/// types whose every setting has a default, those settings as a line of TOML.
+pub fn listing(kind: Option<Kind>) -> String {
+    let mut out = String::new();
+    for k in Kind::ALL
         .into_iter()
-        .map(|name| {
-            let json = serde_json::json!({ "type": name });
-            let line = serde_json::from_value::<Box<dyn gpstps_core::EnvSpec>>(json)
-                .map(|spec| spec.describe())
-                .unwrap_or_else(
-                    |e| match gpstps_envs::wrappers::wrapper_description(&name) {
-                        Some(line) => line.to_string(),
-                        None => format!("(needs settings: {e})"),
-                    },
-                );
-            (name, line)
-        })
-        .collect()
+        .filter(|k| kind.is_none_or(|w| w == *k))
+    {
+        let regs = registry::registered(Some(k));
+        out.push_str(&format!("{} ({} types):\n", k.plural(), regs.len()));
+        for r in regs {
+            out.push_str(&format!("  {:<26} {}\n", r.name, r.description));
+            if let Some(settings) = r
+                .example
+                .and_then(|f| f())
+                .and_then(|v| inline_settings(&v))
+            {
+                out.push_str(&format!("  {:<26}   defaults: {settings}\n", ""));
+            }
+        }
+    }
+    out
+}
+
+/// A table's settings as one line: `a = 1, b = { c = 2 }`.
+fn inline_settings(value: &toml::Value) -> Option<String> {
+    let table = value.as_table()?;
+    if table.is_empty() {
+        return None;
+    }
+    Some(
+        table
+            .iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+    )
 }
 
 /// Build an environment spec from a type name (default settings) or a TOML file.

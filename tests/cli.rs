@@ -430,14 +430,14 @@ fn envs_lists_registered_tasks() {
     let text = String::from_utf8_lossy(&output.stdout);
     let crane = text
         .lines()
-        .find(|l| l.starts_with("crane "))
+        .find(|l| l.starts_with("  crane "))
         .expect("crane is listed");
-    assert!(crane.contains("waste crane"), "{crane}");
-    assert!(text.lines().any(|l| l.starts_with("counter ")));
+    assert!(crane.contains("waste-crane"), "{crane}");
+    assert!(text.lines().any(|l| l.starts_with("  counter ")));
     // Wrappers have no default settings: their line says what they do and what they need.
     let hold = text
         .lines()
-        .find(|l| l.starts_with("sample_and_hold "))
+        .find(|l| l.starts_with("  sample_and_hold "))
         .expect("sample_and_hold is listed");
     assert!(
         hold.contains("wrapper: a slow sensor") && hold.contains("settings: every"),

@@ -1,4 +1,4 @@
-//! The binary GP action policy of the paper's crane (SPEC §2): "binary sparse GP
+//! The binary GP action policy of the paper's crane (docs/method.md): "binary sparse GP
 //! classification with m_f = 0.5 that regresses the probability of the action
 //! directly": GP regression on targets a in {0, 1} with prior mean 0.5, whose
 //! predictive mean, clipped, is P(a = 1). Its predictive uncertainty is ignored,
@@ -54,6 +54,8 @@ impl GpBinaryPolicy {
         Ok(p.clamp(self.min_probability, 1.0 - self.min_probability))
     }
 }
+
+gpstps_core::register!(Policy GpBinaryPolicy as "gp_binary": "two actions: GP regression on a in {0, 1} with prior mean 0.5, its clipped mean is P(a = 1) (the paper's)"; learned = ["fitted", "posterior", "input_dim"]; example = GpBinaryPolicy::default());
 
 #[typetag::serde(name = "gp_binary")]
 impl Policy for GpBinaryPolicy {

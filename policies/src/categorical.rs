@@ -1,6 +1,6 @@
 //! The multi-class GP action policy `gp_categorical`, for `Discrete { n }` tasks with
 //! `n >= 2`: **one-vs-rest probability regression**, the paper's binary `m_f = 0.5` policy
-//! (SPEC §2, [`GpBinaryPolicy`](crate::GpBinaryPolicy)) generalised to `n` classes.
+//! ([`GpBinaryPolicy`](crate::GpBinaryPolicy), docs/method.md) generalised to `n` classes.
 //!
 //! # Model
 //!
@@ -28,10 +28,10 @@
 //! # Config
 //!
 //! ```toml
-//! [action_policy]
+//! [methods.action]
 //! type = "gp_categorical"
 //! min_probability = 0.02     # default 0; must be below 1 / n
-//! [action_policy.gp]         # the template every class's GP starts from (see GpModel)
+//! [methods.action.gp]        # the template every class's GP starts from (see GpModel)
 //! inducing_points = 5
 //! ```
 //!
@@ -99,6 +99,8 @@ impl GpCategoricalPolicy {
         })
     }
 }
+
+gpstps_core::register!(Policy GpCategoricalPolicy as "gp_categorical": "n actions: one-vs-rest GP probability regression, clipped and renormalised"; learned = ["models", "fitted", "posterior", "input_dim"]; example = GpCategoricalPolicy::default());
 
 #[typetag::serde(name = "gp_categorical")]
 impl Policy for GpCategoricalPolicy {

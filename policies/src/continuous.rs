@@ -1,4 +1,4 @@
-//! A continuous GP action policy (SPEC §2): GP regression f on the chosen
+//! A continuous GP action policy (docs/method.md, "gp_continuous"): GP regression f on the chosen
 //! actions, p(a | f) = N(f, sigma_f²), clipped to the action bounds. For
 //! one-dimensional action boxes (every continuous classic-control task).
 
@@ -32,6 +32,17 @@ pub struct GpContinuousPolicy {
     pub action_bounds: Option<[f64; 2]>,
 }
 
+impl Default for GpContinuousPolicy {
+    fn default() -> Self {
+        GpContinuousPolicy {
+            model: GpModel::default(),
+            prior_mean: 0.0,
+            sample_latent: true,
+            action_bounds: None,
+        }
+    }
+}
+
 impl GpContinuousPolicy {
     fn moments(&self, obs: &[f64]) -> Result<(f64, f64), PolicyError> {
         let (mean, var_f) = self.model.predict(obs, self.prior_mean)?;
@@ -50,6 +61,8 @@ impl GpContinuousPolicy {
         })
     }
 }
+
+gpstps_core::register!(Policy GpContinuousPolicy as "gp_continuous": "a 1-D continuous action: GP regression plus Gaussian noise, clipped to the bounds"; learned = ["action_bounds", "fitted", "posterior", "input_dim"]; example = GpContinuousPolicy::default());
 
 #[typetag::serde(name = "gp_continuous")]
 impl Policy for GpContinuousPolicy {

@@ -1,4 +1,4 @@
-//! The GP duration policy (SPEC §2): GP regression g on the chosen durations,
+//! The GP duration policy (docs/method.md, "gp_duration"): GP regression g on the chosen durations,
 //! p(tau | g) = N(g, sigma_g²); a sampled tau is rounded and clipped to
 //! [1, tau_max]. Conditions on s (the paper) or on (s, a) (its Discussion).
 
@@ -72,6 +72,8 @@ impl GpDurationPolicy {
         }
     }
 }
+
+gpstps_core::register!(Duration GpDurationPolicy as "gp_duration": "GP regression on the durations plus Gaussian noise, rounded and clipped to 1..tau_max; input state or state_action"; learned = ["tau_max", "fitted", "posterior", "input_dim"]; example = GpDurationPolicy::default());
 
 #[typetag::serde(name = "gp_duration")]
 impl DurationPolicy for GpDurationPolicy {

@@ -1,4 +1,4 @@
-//! The variational policy-search learner (SPEC §3).
+//! The variational policy-search learner (docs/method.md, "The learner, iteration by iteration").
 //!
 //! Each iteration: keep the new batch (and up to `replay_batches` earlier ones),
 //! turn the episodes' returns into non-negative weights with mean 1 (the
@@ -30,13 +30,14 @@ fn yes() -> bool {
 /// Return-weighted variational policy search.
 ///
 /// Defaults: REPS weights with a KL bound of 1 nat, no replay (only the
-/// current batch), both policies fitted. See README.md for why.
+/// current batch), both policies fitted. The shipped configs choose otherwise (README.md,
+/// "Learning defaults, and why").
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VariationalLearner {
     /// How returns become weights.
     #[serde(default)]
-    pub transform: ReturnTransform,
+    pub transform: Box<dyn ReturnTransform>,
     /// Earlier batches kept and learned from again (0: the current batch only).
     #[serde(default)]
     pub replay_batches: usize,
@@ -57,7 +58,7 @@ pub struct VariationalLearner {
 impl Default for VariationalLearner {
     fn default() -> Self {
         VariationalLearner {
-            transform: ReturnTransform::default(),
+            transform: Box::default(),
             replay_batches: 0,
             group_by_start: false,
             fit_action: true,
@@ -66,6 +67,8 @@ impl Default for VariationalLearner {
         }
     }
 }
+
+gpstps_core::register!(Learner VariationalLearner as "variational": "return-weighted variational policy search: each decision weighted by its episode's transformed return, each policy fitted to the weighted decisions"; example = VariationalLearner::default());
 
 #[typetag::serde(name = "variational")]
 impl Learner for VariationalLearner {
@@ -99,7 +102,7 @@ impl Learner for VariationalLearner {
         let returns: Vec<f64> = episodes.iter().map(|e| e.episode_return).collect();
         let weights = if self.group_by_start {
             let starts: Vec<u64> = episodes.iter().map(|e| e.reset_seed).collect();
-            grouped_weights(&self.transform, &returns, &starts)?
+            grouped_weights(self.transform.as_ref(), &returns, &starts)?
         } else {
             self.transform.weights(&returns)?
         };
@@ -147,7 +150,7 @@ impl Learner for VariationalLearner {
 /// normalised to mean 1 (so the weights have mean 1 overall). The reported
 /// temperature is the mean over groups that have one.
 fn grouped_weights(
-    transform: &ReturnTransform,
+    transform: &dyn ReturnTransform,
     returns: &[f64],
     starts: &[u64],
 ) -> Result<Weights, LearnError> {
@@ -183,21 +186,22 @@ fn grouped_weights(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use gpstps_core::weights::{Reps, ShiftMin};
 
     #[test]
     fn grouped_weights_compare_within_starts_only() {
-        let transform = ReturnTransform::ShiftMin;
+        let transform: &dyn ReturnTransform = &ShiftMin {};
         // Start 7 has returns 0 and 2, start 3 has -100 and -90: each group's
         // better episode takes all of its group's weight, whatever the other group's scale.
         let returns = [0.0, -100.0, 2.0, -90.0];
         let starts = [7, 3, 7, 3];
-        let w = grouped_weights(&transform, &returns, &starts).unwrap();
+        let w = grouped_weights(transform, &returns, &starts).unwrap();
         assert_eq!(w.values, vec![0.0, 0.0, 2.0, 2.0]);
         // Globally, the better start-3 episode would get little: (-90 + 100) / mean.
         let global = transform.weights(&returns).unwrap();
         assert!((global.values[3] - 10.0 / 53.0).abs() < 1e-12);
         // REPS within groups: mean 1 in each group.
-        let reps = ReturnTransform::Reps { epsilon: 0.5 };
+        let reps = Reps { epsilon: 0.5 };
         let w = grouped_weights(&reps, &returns, &starts).unwrap();
         assert!((w.values[0] + w.values[2] - 2.0).abs() < 1e-12);
         assert!((w.values[1] + w.values[3] - 2.0).abs() < 1e-12);
@@ -207,7 +211,7 @@ mod tests {
 
     #[test]
     fn grouped_weights_need_shared_starts() {
-        let err = grouped_weights(&ReturnTransform::ShiftMin, &[1.0, 2.0], &[1, 2]).unwrap_err();
+        let err = grouped_weights(&ShiftMin {}, &[1.0, 2.0], &[1, 2]).unwrap_err();
         assert!(err.to_string().contains("episodes_per_start"), "{err}");
     }
 }

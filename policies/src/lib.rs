@@ -1,7 +1,7 @@
 //! Sparse GP models and the GP policies of GPSTPS, with the variational
 //! policy-search learner.
 //!
-//! - [`sgp`]: the weighted collapsed sparse-GP bound (SPEC §3), its analytic
+//! - [`sgp`]: the weighted collapsed sparse-GP bound (docs/method.md), its analytic
 //!   gradients, the optimal q(u) and predictions; [`linalg`]: Cholesky with
 //!   jitter escalation; [`optimise`]: L-BFGS (argmin) on the bound.
 //! - [`model`]: the GP shared by every GP policy; [`binary`], [`duration`],
@@ -9,6 +9,8 @@
 //!   `gp_continuous`, `gp_categorical`).
 //! - [`learner`]: return-weighted variational policy search (`variational`).
 //! - [`inspect`]: the backend of `stps gp FILE.json`.
+
+#![warn(missing_docs)]
 
 pub mod binary;
 pub mod categorical;
@@ -34,3 +36,10 @@ pub use sgp::{BoundGrad, GpError, Posterior, Prediction, SparseGp, WeightedData,
 /// Does nothing; calling it makes sure this crate (and its `typetag`
 /// registrations of policies, kernels and learners) is linked into the binary.
 pub fn link() {}
+
+// The kernels crate knows nothing of the core's registry; its kernels are registered here,
+// where the GP models that use them live.
+gpstps_core::register!(Kernel gpstps_kernels::SquaredExponentialArd as "se_ard":
+    "squared exponential with one lengthscale per input dimension (ARD); settings: variance, lengthscales");
+gpstps_core::register!(Kernel gpstps_kernels::Matern52Ard as "matern52_ard":
+    "Matérn 5/2 with one lengthscale per input dimension (ARD); settings: variance, lengthscales");

@@ -8,10 +8,12 @@
 //! and its own RNG streams. Every method sees the same episode streams for a given seed
 //! (common random numbers), which is what makes paired comparisons between methods fair.
 
+use crate::diagnose;
 use crate::env::EnvSpec;
-use crate::error::ExperimentError;
+use crate::error::{EnvError, ExperimentError, LearnError, PolicyError};
 use crate::learner::{Agent, Learner};
 use crate::policy::{DurationPolicy, Policy, TaskInfo};
+use crate::registry::{self, PathSegment};
 use crate::rng::derive_seed;
 use crate::run::RunId;
 use serde::{Deserialize, Serialize};
@@ -117,24 +119,76 @@ pub struct ExperimentConfig {
 }
 
 impl ExperimentConfig {
-    /// Parse a TOML config; errors name the offending field by its path.
+    /// Parse a TOML config; an error names the offending field by its full path and the
+    /// line of its key (see [`crate::diagnose`]).
     pub fn from_toml(text: &str) -> Result<Self, ExperimentError> {
         let de =
             toml::Deserializer::parse(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
         let cfg: ExperimentConfig = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let inner = e.into_inner().to_string();
-            let inner = inner.trim();
-            if path.is_empty() || path == "." {
-                ExperimentError::Config(inner.to_string())
-            } else {
-                ExperimentError::Config(format!("field `{path}`: {inner}"))
-            }
+            let path = registry::segments(e.path());
+            let message = e.into_inner().message().trim().to_string();
+            ExperimentError::Config(diagnose::locate(text, path, message).render())
         })?;
         let mut cfg = cfg;
-        cfg.expand_fixed_durations()?;
-        cfg.validate()?;
+        cfg.expand_fixed_durations()
+            .and_then(|()| cfg.validate())
+            .map_err(|e| cfg.locate_invalid(text, e))?;
         Ok(cfg)
+    }
+
+    /// A validation error of the config parsed from `text`, pointed at its field and line.
+    fn locate_invalid(&self, text: &str, e: ExperimentError) -> ExperimentError {
+        let method_path = |name: &str| -> Vec<PathSegment> {
+            match self.method_index(name) {
+                Some(i) => vec![PathSegment::Key("methods".into()), PathSegment::Index(i)],
+                None => Vec::new(),
+            }
+        };
+        let render = |path: Vec<PathSegment>, message: String, method: Option<&str>| {
+            let mut located = diagnose::Located {
+                line: diagnose::line_of(text, &path),
+                path,
+                message,
+            };
+            if let Some(m) = method {
+                located.message.push_str(&format!(" (method `{m}`)"));
+            }
+            ExperimentError::Config(located.render())
+        };
+        match e {
+            ExperimentError::Config(s) => {
+                match s.strip_prefix("field `").and_then(|r| r.split_once("`: ")) {
+                    Some((field, rest)) => render(parse_path(field), rest.to_string(), None),
+                    None => ExperimentError::Config(s),
+                }
+            }
+            ExperimentError::Policy {
+                method,
+                part,
+                source: PolicyError::BadConfig { field, message },
+            } if part == "action" || part == "duration" => {
+                let mut base = method_path(&method);
+                base.push(PathSegment::Key(part.into()));
+                render(
+                    diagnose::find_field(text, &base, &field),
+                    message,
+                    Some(&method),
+                )
+            }
+            ExperimentError::LearnerConfig {
+                method,
+                source: LearnError::BadConfig { field, message },
+            } => {
+                let mut base = method_path(&method);
+                base.push(PathSegment::Key("learner".into()));
+                render(
+                    diagnose::find_field(text, &base, &field),
+                    message,
+                    Some(&method),
+                )
+            }
+            other => other,
+        }
     }
 
     /// The config as run, every default filled in and `fixed_durations` expanded: what a
@@ -276,21 +330,26 @@ impl ExperimentConfig {
             action: method.action.clone(),
             duration: method.duration.clone(),
         };
-        agent
-            .prepare(task)
-            .map_err(|source| ExperimentError::Policy {
+        let failed = |part| {
+            move |source| ExperimentError::Policy {
                 method: method.name.clone(),
+                part,
                 source,
-            })?;
+            }
+        };
+        agent.action.prepare(task).map_err(failed("action"))?;
+        agent.duration.prepare(task).map_err(failed("duration"))?;
         Ok(agent)
     }
 
     /// The task as the policies see it (builds one environment to ask).
     pub fn task(&self) -> Result<TaskInfo, ExperimentError> {
-        let env = self
-            .env
-            .make()
-            .map_err(|e| ExperimentError::Config(format!("field `env`: {e}")))?;
+        let env = self.env.make().map_err(|e| match e {
+            EnvError::BadConfig { field, message } => {
+                ExperimentError::Config(format!("field `env.{field}`: {message}"))
+            }
+            other => ExperimentError::Config(format!("field `env`: {other}")),
+        })?;
         Ok(TaskInfo {
             observation_dim: env.observation_dim(),
             action_space: env.action_space(),
@@ -337,6 +396,33 @@ impl ExperimentConfig {
         let step = (g.max - g.min) / (g.points - 1) as f64;
         Some((0..g.points).map(|i| g.min + step * i as f64).collect())
     }
+}
+
+/// The segments of a path as written in messages (`methods[0].learner.transform`).
+fn parse_path(s: &str) -> Vec<PathSegment> {
+    let mut out = Vec::new();
+    for part in s.split('.') {
+        let mut rest = part;
+        if let Some(i) = rest.find('[') {
+            if i > 0 {
+                out.push(PathSegment::Key(rest[..i].to_string()));
+            }
+            rest = &rest[i..];
+            while let Some(r) = rest.strip_prefix('[') {
+                let Some((n, tail)) = r.split_once(']') else {
+                    break;
+                };
+                match n.parse() {
+                    Ok(i) => out.push(PathSegment::Index(i)),
+                    Err(_) => out.push(PathSegment::Key(n.to_string())),
+                }
+                rest = tail;
+            }
+        } else if !rest.is_empty() {
+            out.push(PathSegment::Key(rest.to_string()));
+        }
+    }
+    out
 }
 
 /// The first field in which two configs' canonical forms differ.

@@ -1,9 +1,10 @@
 //! The self-triggered episode engine.
 //!
-//! Gating (SPEC §1): o_t = 1 iff tau_{t-1} = 1, and o_1 = 1. At a decision the
+//! Gating (docs/engine.md): o_t = 1 iff tau_{t-1} = 1, and o_1 = 1. At a decision the
 //! action policy samples a_t ~ pi_a(a | s_t) and the duration policy
-//! tau_t ~ pi_tau(tau | s_t) (or pi_tau(tau | s_t, a_t)), clipped to
-//! [1, tau_max]. Between decisions the action is held and tau counts down by one
+//! tau_t ~ pi_tau(tau | s_t) (or pi_tau(tau | s_t, a_t)) in [1, tau_max] (the policies
+//! round and clip; a duration outside that range is an error that names the tick, not
+//! silently clipped here). Between decisions the action is held and tau counts down by one
 //! a tick; the observation is not shown to the policies. The environment is
 //! stepped once per tick and told where in its segment the tick lies.
 

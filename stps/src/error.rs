@@ -176,10 +176,12 @@ pub enum ExperimentError {
     #[error("config: {0}")]
     Config(String),
     /// A policy refused the task or its configuration.
-    #[error("method `{method}`: {source}")]
+    #[error("method `{method}`, {part} policy: {source}")]
     Policy {
         /// The method.
         method: String,
+        /// `action` or `duration` (`action and duration` when it cannot be told).
+        part: &'static str,
         /// The policy's error.
         #[source]
         source: PolicyError,

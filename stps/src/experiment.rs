@@ -231,6 +231,7 @@ impl<'a> Executor<'a> {
             let policy = match grid {
                 Some(g) => tabulate(&state.agent, g).map_err(|source| ExperimentError::Policy {
                     method: id.method.clone(),
+                    part: "action and duration",
                     source,
                 })?,
                 None => Vec::new(),
@@ -298,6 +299,7 @@ impl<'a> Executor<'a> {
                     .prepare(task)
                     .map_err(|source| ExperimentError::Policy {
                         method: id.method.clone(),
+                        part: "action and duration",
                         source,
                     })?;
                 return Ok(Start::From(Box::new(RunState {

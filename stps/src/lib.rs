@@ -10,7 +10,11 @@
 //! The core knows no concrete kernel, policy or task: those live in the other
 //! crates of the workspace and are named in configs through `typetag`.
 
+#![warn(missing_docs)]
+
+pub mod check;
 pub mod config;
+pub mod diagnose;
 pub mod engine;
 pub mod env;
 pub mod episode;
@@ -20,6 +24,7 @@ pub mod failpoint;
 pub mod learner;
 pub mod manifest;
 pub mod policy;
+pub mod registry;
 pub mod results;
 pub mod rng;
 pub mod run;

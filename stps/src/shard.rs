@@ -80,6 +80,7 @@ pub fn method_costs(cfg: &ExperimentConfig) -> Result<Vec<f64>, ExperimentError>
             let agent = cfg.prepared_agent(m, &task)?;
             let policy_err = |source| ExperimentError::Policy {
                 method: m.name.clone(),
+                part: "action and duration",
                 source,
             };
             let action = agent.action.mode(&obs).map_err(policy_err)?;

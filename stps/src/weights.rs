@@ -7,31 +7,39 @@
 
 use crate::error::LearnError;
 use serde::{Deserialize, Serialize};
+use std::fmt;
 
-/// How episode returns become non-negative weights.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ReturnTransform {
-    /// w ∝ R: the paper's weights; every return must be >= 0.
-    Raw,
-    /// w ∝ R - min R: the worst episode of the batch gets weight 0.
-    ShiftMin,
-    /// w ∝ exp((R - max R) / (temperature * std R)): a softmax of standardised returns.
-    Exponential {
-        /// Temperature in units of the returns' standard deviation.
-        temperature: f64,
-    },
-    /// w ∝ exp(R / eta) with eta from the dual of REPS, so that the KL divergence
-    /// between the weighted and the uniform distribution of episodes is at most `epsilon`.
-    Reps {
-        /// KL bound (nats).
-        epsilon: f64,
-    },
+/// How episode returns become non-negative weights: a `type`-tagged config table
+/// (`transform = { type = "reps", epsilon = 0.8 }`). The four below ship with gpstps; a new
+/// one is one struct and one `impl ReturnTransform` marked
+/// `#[typetag::serde(name = "...")]`.
+///
+/// An implementation only maps returns to unnormalised weights
+/// ([`ReturnTransform::unnormalised`]); [`weights`](trait.ReturnTransform.html#method.weights)
+/// checks the returns, handles a batch of equal returns and normalises to mean 1, for
+/// every transform alike.
+#[typetag::serde(tag = "type")]
+pub trait ReturnTransform: Send + Sync + fmt::Debug {
+    /// Check the parameters (field names as in the config).
+    fn validate(&self) -> Result<(), LearnError> {
+        Ok(())
+    }
+    /// Non-negative weights, one per return, not yet normalised, and the temperature used
+    /// (in return units), if the transform has one. `returns` are finite and not all equal.
+    fn unnormalised(&self, returns: &[f64]) -> Result<(Vec<f64>, Option<f64>), LearnError>;
+    /// A boxed copy.
+    fn clone_box(&self) -> Box<dyn ReturnTransform>;
 }
 
-impl Default for ReturnTransform {
+impl Clone for Box<dyn ReturnTransform> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
+impl Default for Box<dyn ReturnTransform> {
     fn default() -> Self {
-        ReturnTransform::Reps { epsilon: 1.0 }
+        Box::new(Reps { epsilon: 1.0 })
     }
 }
 
@@ -57,28 +65,7 @@ impl Weights {
     }
 }
 
-impl ReturnTransform {
-    /// Check the parameters.
-    pub fn validate(&self) -> Result<(), LearnError> {
-        let bad = |field: &str, message: &str| {
-            Err(LearnError::BadConfig {
-                field: field.into(),
-                message: message.into(),
-            })
-        };
-        match self {
-            ReturnTransform::Exponential { temperature }
-                if !(temperature.is_finite() && *temperature > 0.0) =>
-            {
-                bad("transform.temperature", "must be a positive number")
-            }
-            ReturnTransform::Reps { epsilon } if !(epsilon.is_finite() && *epsilon > 0.0) => {
-                bad("transform.epsilon", "must be a positive number")
-            }
-            _ => Ok(()),
-        }
-    }
-
+impl dyn ReturnTransform + '_ {
     /// Weights for `returns`, normalised to mean 1.
     ///
     /// When all returns are equal every transform gives weight 1 everywhere.
@@ -97,34 +84,131 @@ impl ReturnTransform {
         let (raw, temperature) = if max - min <= 1e-12 * max.abs().max(1.0) {
             (vec![1.0; returns.len()], None)
         } else {
-            match self {
-                ReturnTransform::Raw => {
-                    if min < 0.0 {
-                        return Err(LearnError::BadBatch(format!(
-                            "the `raw` transform needs non-negative returns, got {min}; use `shift_min`, `exponential` or `reps`"
-                        )));
-                    }
-                    (returns.to_vec(), None)
-                }
-                ReturnTransform::ShiftMin => (returns.iter().map(|r| r - min).collect(), None),
-                ReturnTransform::Exponential { temperature } => {
-                    let mean = returns.iter().sum::<f64>() / n;
-                    let var = returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n;
-                    let eta = temperature * var.sqrt();
-                    (softmax_weights(returns, max, eta), Some(eta))
-                }
-                ReturnTransform::Reps { epsilon } => {
-                    let eta = reps_temperature(returns, *epsilon);
-                    (softmax_weights(returns, max, eta), Some(eta))
-                }
-            }
+            self.unnormalised(returns)?
         };
         let total: f64 = raw.iter().sum();
+        if raw.len() != returns.len()
+            || raw.iter().any(|w| !(w.is_finite() && *w >= 0.0))
+            || !(total.is_finite() && total > 0.0)
+        {
+            return Err(LearnError::BadBatch(format!(
+                "the return transform {self:?} gave {} weights summing to {total}; \
+                 it must give one finite non-negative weight per episode, not all 0",
+                raw.len()
+            )));
+        }
         let values = raw.iter().map(|w| w * n / total).collect();
         Ok(Weights {
             values,
             temperature,
         })
+    }
+}
+
+fn positive(field: &str, value: f64) -> Result<(), LearnError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(LearnError::BadConfig {
+            field: format!("transform.{field}"),
+            message: "must be a positive number".into(),
+        })
+    }
+}
+
+/// `raw`: w ∝ R, the paper's weights; every return must be >= 0.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Raw {}
+
+crate::register!(Transform Raw as "raw": "w = R / mean R, the paper's weights (returns must be >= 0)"; example = Raw::default());
+
+#[typetag::serde(name = "raw")]
+impl ReturnTransform for Raw {
+    fn unnormalised(&self, returns: &[f64]) -> Result<(Vec<f64>, Option<f64>), LearnError> {
+        let min = returns.iter().cloned().fold(f64::INFINITY, f64::min);
+        if min < 0.0 {
+            return Err(LearnError::BadBatch(format!(
+                "the `raw` transform needs non-negative returns, got {min}; use `shift_min`, `exponential` or `reps`"
+            )));
+        }
+        Ok((returns.to_vec(), None))
+    }
+    fn clone_box(&self) -> Box<dyn ReturnTransform> {
+        Box::new(self.clone())
+    }
+}
+
+/// `shift_min`: w ∝ R - min R, the worst episode of the batch gets weight 0.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShiftMin {}
+
+crate::register!(Transform ShiftMin as "shift_min": "w proportional to R - min R"; example = ShiftMin::default());
+
+#[typetag::serde(name = "shift_min")]
+impl ReturnTransform for ShiftMin {
+    fn unnormalised(&self, returns: &[f64]) -> Result<(Vec<f64>, Option<f64>), LearnError> {
+        let min = returns.iter().cloned().fold(f64::INFINITY, f64::min);
+        Ok((returns.iter().map(|r| r - min).collect(), None))
+    }
+    fn clone_box(&self) -> Box<dyn ReturnTransform> {
+        Box::new(self.clone())
+    }
+}
+
+/// `exponential`: w ∝ exp((R - max R) / (temperature * std R)), a softmax of
+/// standardised returns.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Exponential {
+    /// Temperature in units of the returns' standard deviation.
+    pub temperature: f64,
+}
+
+crate::register!(Transform Exponential as "exponential": "a softmax of the returns at temperature x their std; settings: temperature");
+
+#[typetag::serde(name = "exponential")]
+impl ReturnTransform for Exponential {
+    fn validate(&self) -> Result<(), LearnError> {
+        positive("temperature", self.temperature)
+    }
+    fn unnormalised(&self, returns: &[f64]) -> Result<(Vec<f64>, Option<f64>), LearnError> {
+        let n = returns.len() as f64;
+        let max = returns.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let mean = returns.iter().sum::<f64>() / n;
+        let var = returns.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n;
+        let eta = self.temperature * var.sqrt();
+        Ok((softmax_weights(returns, max, eta), Some(eta)))
+    }
+    fn clone_box(&self) -> Box<dyn ReturnTransform> {
+        Box::new(self.clone())
+    }
+}
+
+/// `reps`: w ∝ exp(R / eta) with eta from the dual of REPS, so that the KL divergence
+/// between the weighted and the uniform distribution of episodes is at most `epsilon`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Reps {
+    /// KL bound (nats).
+    pub epsilon: f64,
+}
+
+crate::register!(Transform Reps as "reps": "exp(R / eta), eta from the REPS dual so that the weights are within epsilon nats (KL) of uniform; settings: epsilon");
+
+#[typetag::serde(name = "reps")]
+impl ReturnTransform for Reps {
+    fn validate(&self) -> Result<(), LearnError> {
+        positive("epsilon", self.epsilon)
+    }
+    fn unnormalised(&self, returns: &[f64]) -> Result<(Vec<f64>, Option<f64>), LearnError> {
+        let max = returns.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let eta = reps_temperature(returns, self.epsilon);
+        Ok((softmax_weights(returns, max, eta), Some(eta)))
+    }
+    fn clone_box(&self) -> Box<dyn ReturnTransform> {
+        Box::new(self.clone())
     }
 }
 
@@ -178,6 +262,40 @@ pub fn reps_temperature(returns: &[f64], epsilon: f64) -> f64 {
 mod tests {
     use super::*;
 
+    #[test]
+    fn configs_read_as_before() {
+        let t: Box<dyn ReturnTransform> = toml::from_str("type = \"reps\"\nepsilon = 0.8").unwrap();
+        assert_eq!(format!("{t:?}"), "Reps { epsilon: 0.8 }");
+        let t: Box<dyn ReturnTransform> = toml::from_str("type = \"shift_min\"").unwrap();
+        assert_eq!(toml::to_string(&t).unwrap().trim(), "type = \"shift_min\"");
+        assert!(
+            toml::from_str::<Box<dyn ReturnTransform>>("type = \"reps\"\nepsilonn = 1.0").is_err()
+        );
+        let bad = Reps { epsilon: -1.0 };
+        assert!(bad.validate().unwrap_err().to_string().contains("epsilon"));
+    }
+
+    /// A transform with a bug: a negative weight.
+    #[derive(Clone, Debug, Serialize, Deserialize)]
+    struct Negative {}
+
+    #[typetag::serde(name = "test_negative")]
+    impl ReturnTransform for Negative {
+        fn unnormalised(&self, returns: &[f64]) -> Result<(Vec<f64>, Option<f64>), LearnError> {
+            Ok((returns.iter().map(|_| -1.0).collect(), None))
+        }
+        fn clone_box(&self) -> Box<dyn ReturnTransform> {
+            Box::new(self.clone())
+        }
+    }
+
+    #[test]
+    fn a_transform_that_gives_bad_weights_is_refused() {
+        let bad: &dyn ReturnTransform = &Negative {};
+        let e = bad.weights(&[1.0, 2.0]).unwrap_err();
+        assert!(e.to_string().contains("non-negative"), "{e}");
+    }
+
     fn kl_to_uniform(w: &[f64]) -> f64 {
         let n = w.len() as f64;
         let s: f64 = w.iter().sum();
@@ -191,11 +309,12 @@ mod tests {
     #[test]
     fn weights_have_mean_one() {
         let r = [0.5, -1.0, 2.0, 3.0, 0.0];
-        for t in [
-            ReturnTransform::ShiftMin,
-            ReturnTransform::Exponential { temperature: 1.0 },
-            ReturnTransform::Reps { epsilon: 1.0 },
-        ] {
+        let all: [Box<dyn ReturnTransform>; 3] = [
+            Box::new(ShiftMin {}),
+            Box::new(Exponential { temperature: 1.0 }),
+            Box::new(Reps { epsilon: 1.0 }),
+        ];
+        for t in all {
             let w = t.weights(&r).unwrap();
             let mean = w.values.iter().sum::<f64>() / r.len() as f64;
             assert!((mean - 1.0).abs() < 1e-12, "{t:?}");
@@ -209,15 +328,18 @@ mod tests {
 
     #[test]
     fn shift_min_gives_zero_to_worst() {
-        let w = ReturnTransform::ShiftMin.weights(&[1.0, 2.0, 4.0]).unwrap();
+        let w = (&ShiftMin {} as &dyn ReturnTransform)
+            .weights(&[1.0, 2.0, 4.0])
+            .unwrap();
         assert_eq!(w.values[0], 0.0);
         assert!((w.values[2] / w.values[1] - 3.0).abs() < 1e-12);
     }
 
     #[test]
     fn raw_refuses_negative_returns() {
-        assert!(ReturnTransform::Raw.weights(&[1.0, -2.0]).is_err());
-        let w = ReturnTransform::Raw.weights(&[1.0, 3.0]).unwrap();
+        let raw: &dyn ReturnTransform = &Raw {};
+        assert!(raw.weights(&[1.0, -2.0]).is_err());
+        let w = raw.weights(&[1.0, 3.0]).unwrap();
         assert!((w.values[0] - 0.5).abs() < 1e-12 && (w.values[1] - 1.5).abs() < 1e-12);
     }
 
@@ -228,7 +350,8 @@ mod tests {
             .map(|i| ((i * 37 % 11) as f64).sin() * 3.0 + i as f64 * 0.1)
             .collect();
         for eps in [0.1, 0.5, 1.0, 2.0] {
-            let w = ReturnTransform::Reps { epsilon: eps }.weights(&r).unwrap();
+            let reps: &dyn ReturnTransform = &Reps { epsilon: eps };
+            let w = reps.weights(&r).unwrap();
             let kl = kl_to_uniform(&w.values);
             assert!((kl - eps).abs() < 1e-6, "eps {eps}: kl {kl}");
         }
@@ -246,15 +369,14 @@ mod tests {
 
     #[test]
     fn equal_returns_give_unit_weights() {
-        let w = ReturnTransform::Reps { epsilon: 1.0 }
-            .weights(&[2.0; 4])
-            .unwrap();
+        let reps: &dyn ReturnTransform = &Reps { epsilon: 1.0 };
+        let w = reps.weights(&[2.0; 4]).unwrap();
         assert_eq!(w.values, vec![1.0; 4]);
     }
 
     #[test]
     fn non_finite_return_is_named() {
-        let e = ReturnTransform::ShiftMin
+        let e = (&ShiftMin {} as &dyn ReturnTransform)
             .weights(&[1.0, f64::NAN])
             .unwrap_err();
         assert!(e.to_string().contains("episode 1"), "{e}");
