@@ -1,4 +1,4 @@
-//! [`FixedDuration`]: the duration policy of GPPS (SPEC §5), tau = d always.
+//! [`FixedDuration`]: the duration policy of GPPS (docs/method.md, "Baselines"), tau = d always.
 
 use gpstps_core::{
     Action, DecisionData, DurationInput, DurationPolicy, FitReport, PolicyError, StpsRng, TaskInfo,
@@ -14,14 +14,36 @@ use serde::{Deserialize, Serialize};
 pub struct FixedDuration {
     /// The duration every decision chooses, in `1..=tau_max`.
     pub duration: u32,
+    /// Observation length of the task it was prepared for (0 before `prepare`).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub observation_dim: usize,
+}
+
+fn is_zero(v: &usize) -> bool {
+    *v == 0
 }
 
 impl FixedDuration {
     /// A policy that always chooses `duration`.
     pub fn new(duration: u32) -> Self {
-        Self { duration }
+        Self {
+            duration,
+            observation_dim: 0,
+        }
+    }
+
+    /// The duration, after checking the observation (a fixed duration ignores it, but a
+    /// wrong length is the caller's bug all the same).
+    fn checked(&self, obs: &[f64]) -> Result<u32, PolicyError> {
+        if self.observation_dim == 0 {
+            return Err(gpstps_core::policy::not_prepared("fixed"));
+        }
+        gpstps_core::policy::check_input_len("the observation", self.observation_dim, obs.len())?;
+        Ok(self.duration)
     }
 }
+
+gpstps_core::register!(Duration FixedDuration as "fixed": "always the same duration (GPPS, the paper's fixed-duration baseline); settings: duration");
 
 #[typetag::serde(name = "fixed")]
 impl DurationPolicy for FixedDuration {
@@ -35,7 +57,7 @@ impl DurationPolicy for FixedDuration {
                 ),
             });
         }
-        Ok(())
+        gpstps_core::policy::prepare_observation_dim(&mut self.observation_dim, task, "fixed")
     }
 
     fn input(&self) -> DurationInput {
@@ -44,23 +66,24 @@ impl DurationPolicy for FixedDuration {
 
     fn sample(
         &self,
-        _obs: &[f64],
+        obs: &[f64],
         _action: &Action,
         _rng: &mut StpsRng,
     ) -> Result<u32, PolicyError> {
-        Ok(self.duration)
+        self.checked(obs)
     }
 
-    fn mean(&self, _obs: &[f64], _action: &Action) -> Result<f64, PolicyError> {
-        Ok(f64::from(self.duration))
+    fn mean(&self, obs: &[f64], _action: &Action) -> Result<f64, PolicyError> {
+        Ok(f64::from(self.checked(obs)?))
     }
 
-    fn std(&self, _obs: &[f64], _action: &Action) -> Result<f64, PolicyError> {
+    fn std(&self, obs: &[f64], _action: &Action) -> Result<f64, PolicyError> {
+        self.checked(obs)?;
         Ok(0.0)
     }
 
-    fn mode(&self, _obs: &[f64], _action: &Action) -> Result<u32, PolicyError> {
-        Ok(self.duration)
+    fn mode(&self, obs: &[f64], _action: &Action) -> Result<u32, PolicyError> {
+        self.checked(obs)
     }
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {

@@ -1,4 +1,4 @@
-//! Baselines for gpstps (SPEC §5).
+//! Baselines for gpstps (docs/method.md, "Baselines").
 //!
 //! - [`FixedDuration`] (`type = "fixed"`): the duration policy of GPPS, a GP action policy
 //!   that always holds its action for the same number of ticks.
@@ -16,15 +16,21 @@
 #![warn(missing_docs)]
 
 pub mod fixed;
+#[cfg(feature = "nn")]
 pub mod mlp;
+#[cfg(feature = "nn")]
 pub mod nn_action;
+#[cfg(feature = "nn")]
 pub mod nn_duration;
 
 pub use fixed::FixedDuration;
+#[cfg(feature = "nn")]
 pub use mlp::{Activation, Init, InputScaling, MlpParams, NetState, Scaler};
+#[cfg(feature = "nn")]
 pub use nn_action::{ActionState, NnActionPolicy};
+#[cfg(feature = "nn")]
 pub use nn_duration::{DurationState, NnDurationPolicy};
 
 /// Does nothing; the binary calls it so that the `typetag` registrations of this crate
-/// (`fixed`, `nn_action`, `nn_duration`) are linked in.
+/// (`fixed`, and with the `nn` feature `nn_action` and `nn_duration`) are linked in.
 pub fn link() {}

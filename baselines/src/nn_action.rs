@@ -1,4 +1,4 @@
-//! [`NnActionPolicy`]: the NN-STPS action policy pi_a(a | s), an MLP (SPEC §5).
+//! [`NnActionPolicy`]: the NN-STPS action policy pi_a(a | s), an MLP (docs/method.md, "NN-STPS").
 
 use crate::mlp::{
     self, bad, Activation, Head, Init, InputScaling, NetSettings, NetState, TrainData,
@@ -312,6 +312,8 @@ fn clip(v: Vec<f64>, space: &ActionSpace) -> Vec<f64> {
         ActionSpace::Discrete { .. } => v,
     }
 }
+
+gpstps_core::register!(Policy NnActionPolicy as "nn_action": "a multilayer perceptron trained with Adam on the weighted log-likelihood (NN-STPS)"; learned = ["state"]; example = NnActionPolicy::default());
 
 #[typetag::serde(name = "nn_action")]
 impl Policy for NnActionPolicy {

@@ -1,5 +1,5 @@
 //! [`NnDurationPolicy`]: the NN-STPS duration policy pi_tau(tau | s) or pi_tau(tau | s, a),
-//! an MLP with a Gaussian output (SPEC §5).
+//! an MLP with a Gaussian output (docs/method.md, "NN-STPS").
 
 use crate::mlp::{
     self, bad, Activation, Head, Init, InputScaling, NetSettings, NetState, TrainData,
@@ -221,6 +221,8 @@ impl NnDurationPolicy {
         self.min_std + mlp::softplus(st.net.rho.first().map_or(0.0, |r| f64::from(*r)))
     }
 }
+
+gpstps_core::register!(Duration NnDurationPolicy as "nn_duration": "a multilayer perceptron Gaussian duration, rounded and clipped (NN-STPS)"; learned = ["state"]; example = NnDurationPolicy::default());
 
 #[typetag::serde(name = "nn_duration")]
 impl DurationPolicy for NnDurationPolicy {

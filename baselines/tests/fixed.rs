@@ -37,7 +37,12 @@ fn always_the_same_duration() {
     let report = p.fit(&data).expect("no-op");
     assert_eq!(report.points, 1);
     assert!(report.note.contains("nothing to fit"));
-    assert_eq!(p, FixedDuration::new(3));
+    let mut prepared = FixedDuration::new(3);
+    prepared.prepare(&task()).unwrap();
+    assert_eq!(p, prepared, "fitting changes nothing");
+    // Used before prepare, or on an observation of the wrong length: an error.
+    assert!(FixedDuration::new(3).mode(&[0.0], &a).is_err());
+    assert!(p.mode(&[0.0, 1.0], &a).is_err());
 }
 
 #[test]
@@ -55,11 +60,15 @@ fn refuses_durations_outside_one_to_tau_max() {
 
 #[test]
 fn typetag_config_round_trip() {
-    let p: Box<dyn DurationPolicy> =
+    let mut p: Box<dyn DurationPolicy> =
         serde_json::from_str(r#"{"type": "fixed", "duration": 2}"#).expect("parses");
-    assert_eq!(p.mode(&[0.0], &Action::Discrete(0)).unwrap(), 2);
     let json = serde_json::to_string(&p).expect("serialises");
     assert_eq!(json, r#"{"type":"fixed","duration":2}"#);
+    p.prepare(&task()).unwrap();
+    assert_eq!(p.mode(&[0.0], &Action::Discrete(0)).unwrap(), 2);
+    // A prepared policy keeps the task facts it acts on.
+    let json = serde_json::to_string(&p).expect("serialises");
+    assert_eq!(json, r#"{"type":"fixed","duration":2,"observation_dim":1}"#);
     assert!(serde_json::from_str::<Box<dyn DurationPolicy>>(
         r#"{"type":"fixed","duration":2,"x":1}"#
     )
@@ -89,8 +98,12 @@ fn fixed_durations_expand_into_fixed_methods() {
     assert_eq!(names, ["learned", "gpps-d1", "gpps-d4"]);
     assert!(cfg.fixed_durations.is_empty());
     let a = Action::Discrete(0);
-    assert_eq!(cfg.methods[2].duration.mode(&[0.0], &a).unwrap(), 4);
-    assert_eq!(cfg.methods[1].duration.mode(&[0.0], &a).unwrap(), 1);
+    let task = cfg.task().unwrap();
+    let obs = [0.0; 5];
+    let d4 = cfg.prepared_agent(&cfg.methods[2], &task).unwrap();
+    let d1 = cfg.prepared_agent(&cfg.methods[1], &task).unwrap();
+    assert_eq!(d4.duration.mode(&obs, &a).unwrap(), 4);
+    assert_eq!(d1.duration.mode(&obs, &a).unwrap(), 1);
     // The copies keep the first method's action policy and learner.
     assert_eq!(
         serde_json::to_string(&cfg.methods[1].action).unwrap(),

@@ -209,6 +209,23 @@ pub fn prepare_tau_max(
     Ok(())
 }
 
+/// Set a policy's `observation_dim` from the task at `prepare`: a fresh policy (0) takes
+/// the task's, a saved one must have been prepared for the same.
+pub fn prepare_observation_dim(
+    observation_dim: &mut usize,
+    task: &TaskInfo,
+    policy: &str,
+) -> Result<(), PolicyError> {
+    if *observation_dim != 0 && *observation_dim != task.observation_dim {
+        return Err(PolicyError::Incompatible(format!(
+            "{policy} was prepared for observations of length {}, the task has {}",
+            observation_dim, task.observation_dim
+        )));
+    }
+    *observation_dim = task.observation_dim;
+    Ok(())
+}
+
 /// The error of a policy used before [`Policy::prepare`] (or [`DurationPolicy::prepare`]).
 pub fn not_prepared(policy: &str) -> PolicyError {
     PolicyError::Act {

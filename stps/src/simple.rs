@@ -23,22 +23,36 @@ pub struct UniformAction {
     /// Number of actions of the task it was prepared for (0 before `prepare`).
     #[serde(default, skip_serializing_if = "is_zero")]
     actions: usize,
+    /// Observation length of the task it was prepared for (0 before `prepare`).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    observation_dim: usize,
 }
 
 impl UniformAction {
-    fn n(&self) -> Result<usize, PolicyError> {
+    /// The number of actions, after checking the observation's length.
+    fn n(&self, obs: &[f64]) -> Result<usize, PolicyError> {
         match self.actions {
             0 => Err(crate::policy::not_prepared("uniform_action")),
-            n => Ok(n),
+            n => {
+                crate::policy::check_input_len("the observation", self.observation_dim, obs.len())?;
+                Ok(n)
+            }
         }
     }
 }
+
+crate::register!(Policy UniformAction as "uniform_action": "a uniformly random discrete action (a random baseline)"; learned = ["actions"]; example = UniformAction::default());
 
 #[typetag::serde(name = "uniform_action")]
 impl Policy for UniformAction {
     fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
         match task.action_space {
             ActionSpace::Discrete { n } if n > 0 && (self.actions == 0 || self.actions == n) => {
+                crate::policy::prepare_observation_dim(
+                    &mut self.observation_dim,
+                    task,
+                    "uniform_action",
+                )?;
                 self.actions = n;
                 Ok(())
             }
@@ -51,15 +65,15 @@ impl Policy for UniformAction {
             )),
         }
     }
-    fn sample(&self, _obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError> {
-        Ok(Action::Discrete(rng.random_range(0..self.n()?)))
+    fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError> {
+        Ok(Action::Discrete(rng.random_range(0..self.n(obs)?)))
     }
-    fn mode(&self, _obs: &[f64]) -> Result<Action, PolicyError> {
-        self.n()?;
+    fn mode(&self, obs: &[f64]) -> Result<Action, PolicyError> {
+        self.n(obs)?;
         Ok(Action::Discrete(0))
     }
-    fn probabilities(&self, _obs: &[f64]) -> Result<Option<Vec<f64>>, PolicyError> {
-        let n = self.n()?;
+    fn probabilities(&self, obs: &[f64]) -> Result<Option<Vec<f64>>, PolicyError> {
+        let n = self.n(obs)?;
         Ok(Some(vec![1.0 / n as f64; n]))
     }
     fn fit(&mut self, _data: &DecisionData) -> Result<FitReport, PolicyError> {
@@ -80,44 +94,53 @@ pub struct UniformDuration {
     /// tau_max of the task it was prepared for (0 before `prepare`).
     #[serde(default, skip_serializing_if = "is_zero")]
     tau_max: u32,
+    /// Observation length of the task it was prepared for (0 before `prepare`).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    observation_dim: usize,
 }
 
 impl UniformDuration {
-    fn tau_max(&self) -> Result<u32, PolicyError> {
+    /// tau_max, after checking the observation's length.
+    fn tau_max(&self, obs: &[f64]) -> Result<u32, PolicyError> {
         match self.tau_max {
             0 => Err(crate::policy::not_prepared("uniform_duration")),
-            t => Ok(t),
+            t => {
+                crate::policy::check_input_len("the observation", self.observation_dim, obs.len())?;
+                Ok(t)
+            }
         }
     }
 }
 
+crate::register!(Duration UniformDuration as "uniform_duration": "a uniformly random duration in 1..tau_max"; learned = ["tau_max"]; example = UniformDuration::default());
+
 #[typetag::serde(name = "uniform_duration")]
 impl DurationPolicy for UniformDuration {
     fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
+        crate::policy::prepare_observation_dim(
+            &mut self.observation_dim,
+            task,
+            "uniform_duration",
+        )?;
         crate::policy::prepare_tau_max(&mut self.tau_max, task, "uniform_duration")
     }
     fn input(&self) -> DurationInput {
         DurationInput::State
     }
-    fn sample(
-        &self,
-        _obs: &[f64],
-        _action: &Action,
-        rng: &mut StpsRng,
-    ) -> Result<u32, PolicyError> {
-        Ok(rng.random_range(1..=self.tau_max()?))
+    fn sample(&self, obs: &[f64], _action: &Action, rng: &mut StpsRng) -> Result<u32, PolicyError> {
+        Ok(rng.random_range(1..=self.tau_max(obs)?))
     }
-    fn mean(&self, _obs: &[f64], _action: &Action) -> Result<f64, PolicyError> {
-        Ok((1.0 + self.tau_max()? as f64) / 2.0)
+    fn mean(&self, obs: &[f64], _action: &Action) -> Result<f64, PolicyError> {
+        Ok((1.0 + self.tau_max(obs)? as f64) / 2.0)
     }
-    fn std(&self, _obs: &[f64], _action: &Action) -> Result<f64, PolicyError> {
-        let n = self.tau_max()? as f64;
+    fn std(&self, obs: &[f64], _action: &Action) -> Result<f64, PolicyError> {
+        let n = self.tau_max(obs)? as f64;
         Ok(((n * n - 1.0) / 12.0).sqrt())
     }
     fn mode(&self, obs: &[f64], action: &Action) -> Result<u32, PolicyError> {
         Ok(crate::policy::round_duration(
             self.mean(obs, action)?,
-            self.tau_max()?,
+            self.tau_max(obs)?,
         ))
     }
     fn fit(&mut self, _data: &DecisionData) -> Result<FitReport, PolicyError> {
@@ -135,6 +158,8 @@ impl DurationPolicy for UniformDuration {
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NoLearning {}
+
+crate::register!(Learner NoLearning as "none": "changes nothing (for baselines that do not learn)"; example = NoLearning::default());
 
 #[typetag::serde(name = "none")]
 impl Learner for NoLearning {
@@ -224,6 +249,8 @@ impl Environment for CounterEnv {
         })
     }
 }
+
+crate::register!(Env CounterTask as "counter": "echoes the engine's tick context (for tests)");
 
 #[typetag::serde(name = "counter")]
 impl EnvSpec for CounterTask {
