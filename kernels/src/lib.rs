@@ -14,6 +14,7 @@
 mod error;
 mod matern52;
 mod se;
+mod simd;
 mod stationary;
 
 pub use error::KernelError;
@@ -271,6 +272,68 @@ pub(crate) mod testutil {
         assert!(k.matrix(wrong.view(), x2.view()).is_err());
         assert!(k.input_vjp(x1.view(), wrong.view(), dk.view()).is_err());
         assert!(k.eval(&vec![0.0; d + 1], &vec![0.0; d]).is_err());
+    }
+
+    /// The contiguous (vectorised) paths of `matrix_into` and `fused_vjp` against the generic
+    /// indexed ones, on sizes that are not multiples of any vector width: values bit for bit,
+    /// VJPs (whose sums are ordered differently) to 1e-13.
+    pub fn check_fast_paths(k: &dyn Kernel) {
+        let d = k.input_dim();
+        let (n1, n2) = (13, 37);
+        let x1 = points(n1, d, 31);
+        let mut x2 = points(n2, d, 32);
+        x2.row_mut(5).assign(&x1.row(3));
+        // Strided copies take the generic paths.
+        let wide1 = Array2::from_shape_fn((n1, 2 * d), |(i, j)| x1[[i, j / 2]]);
+        let wide2 = Array2::from_shape_fn((n2, 2 * d), |(i, j)| x2[[i, j / 2]]);
+        let s1 = wide1.slice(ndarray::s![.., ..;2]);
+        let s2 = wide2.slice(ndarray::s![.., ..;2]);
+        assert!(s1.as_slice().is_none());
+        let mut generic = Array2::zeros((n1, n2));
+        k.matrix_into(s1, s2, generic.view_mut()).unwrap();
+        let mut col_major = Array2::zeros((n1, n2).f());
+        k.matrix_into(x1.view(), x2.view(), col_major.view_mut())
+            .unwrap();
+        let row_major = k.matrix(x1.view(), x2.view()).unwrap();
+        assert_eq!(col_major, generic, "column-major matrix_into");
+        assert_eq!(row_major, generic, "row-major matrix_into");
+        for i in 0..n1 {
+            for j in 0..n2 {
+                let e = k
+                    .eval(x1.row(i).as_slice().unwrap(), x2.row(j).as_slice().unwrap())
+                    .unwrap();
+                assert_eq!(e, generic[[i, j]], "eval ({i}, {j})");
+            }
+        }
+        let dk = points(n1, n2, 33);
+        let mut dk_f = Array2::zeros((n1, n2).f());
+        dk_f.assign(&dk);
+        dk_f[[2, 4]] = 0.0;
+        let (g_slow, gx_slow) = k.fused_vjp(s1, s2, generic.view(), dk_f.view()).unwrap();
+        let (g_fast, gx_fast) = k
+            .fused_vjp(x1.view(), x2.view(), col_major.view(), dk_f.view())
+            .unwrap();
+        for (a, b) in g_fast.iter().zip(&g_slow) {
+            assert!(
+                (a - b).abs() <= 1e-13 * b.abs().max(1.0),
+                "fused param {a} vs {b}"
+            );
+        }
+        for (a, b) in gx_fast.iter().zip(gx_slow.iter()) {
+            assert!(
+                (a - b).abs() <= 1e-13 * b.abs().max(1.0),
+                "fused input {a} vs {b}"
+            );
+        }
+        // No point on one side: zeros, not a panic.
+        let empty = Array2::<f64>::zeros((0, d));
+        let mut none = Array2::zeros((0, n2).f());
+        k.matrix_into(empty.view(), x2.view(), none.view_mut())
+            .unwrap();
+        let (g0, gx0) = k
+            .fused_vjp(empty.view(), x2.view(), none.view(), none.view())
+            .unwrap();
+        assert!(g0.iter().all(|&v| v == 0.0) && gx0.is_empty());
     }
 
     /// `K(x, x)` symmetric with the variance on the diagonal, `K(x1, x2) = K(x2, x1)^T`, and

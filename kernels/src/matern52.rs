@@ -37,19 +37,19 @@ impl Matern52Ard {
 struct Matern52Profile;
 
 impl Profile for Matern52Profile {
-    #[inline]
+    #[inline(always)]
     fn value(s: f64) -> f64 {
         let r = s.max(0.0).sqrt();
-        (1.0 + SQRT5 * r + 5.0 / 3.0 * s) * (-SQRT5 * r).exp()
+        (1.0 + SQRT5 * r + 5.0 / 3.0 * s) * crate::simd::exp(-SQRT5 * r)
     }
-    #[inline]
+    #[inline(always)]
     fn value_and_deriv(s: f64) -> (f64, f64) {
         let r = s.max(0.0).sqrt();
-        let e = (-SQRT5 * r).exp();
+        let e = crate::simd::exp(-SQRT5 * r);
         let a = 1.0 + SQRT5 * r;
         ((a + 5.0 / 3.0 * s) * e, -5.0 / 6.0 * a * e)
     }
-    #[inline]
+    #[inline(always)]
     fn deriv_from_value(s: f64, g: f64) -> f64 {
         // g' = -5/6 a e and g = (a + 5/3 s) e, so g' = -5/6 a g / (a + 5/3 s) (denominator >= 1).
         let a = 1.0 + SQRT5 * s.max(0.0).sqrt();
@@ -91,6 +91,7 @@ mod tests {
     fn gradients_match_finite_differences() {
         let k = Matern52Ard::new(1.1, vec![0.9, 1.4]).unwrap();
         check_all_gradients(&k);
+        check_fast_paths(&k);
     }
 
     #[test]

@@ -33,16 +33,16 @@ impl SquaredExponentialArd {
 struct SeProfile;
 
 impl Profile for SeProfile {
-    #[inline]
+    #[inline(always)]
     fn value(s: f64) -> f64 {
-        (-0.5 * s).exp()
+        crate::simd::exp(-0.5 * s)
     }
-    #[inline]
+    #[inline(always)]
     fn value_and_deriv(s: f64) -> (f64, f64) {
-        let e = (-0.5 * s).exp();
+        let e = crate::simd::exp(-0.5 * s);
         (e, -0.5 * e)
     }
-    #[inline]
+    #[inline(always)]
     fn deriv_from_value(_s: f64, g: f64) -> f64 {
         -0.5 * g
     }
@@ -82,6 +82,7 @@ mod tests {
     fn gradients_match_finite_differences() {
         let k = SquaredExponentialArd::new(1.3, vec![0.7, 1.9]).unwrap();
         check_all_gradients(&k);
+        check_fast_paths(&k);
     }
 
     #[test]

@@ -111,9 +111,8 @@ impl Stationary {
     /// is refused rather than silently overridden.
     pub fn from_raw(raw: &StationaryRaw) -> Result<Self, KernelError> {
         let mut k = Self::new(raw.variance, &raw.lengthscales)?;
-        let agrees = |log: f64, value: f64| {
-            log.is_finite() && (log.exp() / value - 1.0).abs() <= 1e-12
-        };
+        let agrees =
+            |log: f64, value: f64| log.is_finite() && (log.exp() / value - 1.0).abs() <= 1e-12;
         if let Some(lv) = raw.log_variance {
             if !agrees(lv, k.variance) {
                 return Err(KernelError::InconsistentLog {
@@ -285,19 +284,24 @@ impl Stationary {
         check_dim("output rows", x1.nrows(), out.nrows())?;
         check_dim("output columns", x2.nrows(), out.ncols())?;
         let dim = self.input_dim();
-        let n1 = x1.nrows();
-        if let (Some(x1s), Some(x2s), Some(outs)) = (
-            x1.as_slice(),
-            x2.as_slice(),
-            out.view_mut().reversed_axes().into_slice(),
-        ) {
-            // Column-major output (the sparse GP's K_mn): fill column by column.
-            for (b, col) in x2s.chunks_exact(dim).zip(outs.chunks_exact_mut(n1)) {
-                for (a, o) in x1s.chunks_exact(dim).zip(col) {
-                    *o = self.variance * P::value(self.sq_dist(a, b));
-                }
+        let (n1, n2) = (x1.nrows(), x2.nrows());
+        if let (Some(x1s), Some(x2s)) = (x1.as_slice(), x2.as_slice()) {
+            if out.view_mut().reversed_axes().into_slice().is_some() {
+                // Column-major output (the sparse GP's K_mn): one column per point of x2.
+                let inner = transpose(x1s, n1, dim);
+                let outs = out
+                    .reversed_axes()
+                    .into_slice()
+                    .expect("checked contiguous above");
+                self.fill_rows::<P>(x2s, &inner, n1, outs);
+                return Ok(());
             }
-            return Ok(());
+            if let Some(outs) = out.as_slice_mut() {
+                // Row-major output: one row per point of x1.
+                let inner = transpose(x2s, n2, dim);
+                self.fill_rows::<P>(x1s, &inner, n2, outs);
+                return Ok(());
+            }
         }
         for (i, a) in x1.rows().into_iter().enumerate() {
             for (j, b) in x2.rows().into_iter().enumerate() {
@@ -305,6 +309,60 @@ impl Stationary {
             }
         }
         Ok(())
+    }
+
+    /// Writes `v g(s(a, b))` for every point `a` of `outer` (row-major, `D` columns) and every
+    /// point `b` of `inner_t` (`inner` transposed: `D x n_inner`), one contiguous row of
+    /// `out` per outer point. The distances are written first and the profile applied in one
+    /// pass over all of `out`, so that the loop with the exponential vectorises even when
+    /// the rows are short.
+    fn fill_rows<P: Profile>(
+        &self,
+        outer: &[f64],
+        inner_t: &[f64],
+        n_inner: usize,
+        out: &mut [f64],
+    ) {
+        let dim = self.input_dim();
+        let v = self.variance;
+        let il = &self.inv_l2[..];
+        #[inline(always)]
+        fn body<P: Profile>(
+            outer: &[f64],
+            inner_t: &[f64],
+            n_inner: usize,
+            dim: usize,
+            v: f64,
+            il: &[f64],
+            out: &mut [f64],
+        ) {
+            if n_inner == 0 {
+                return;
+            }
+            for (a, row) in outer.chunks_exact(dim).zip(out.chunks_exact_mut(n_inner)) {
+                // s = sum_d (b_d - a_d)^2 / l_d^2 in the order d = 0, 1, ... (the first term
+                // written, not added to 0.0: the same value, one pass less).
+                let (&a0, &il0) = (&a[0], &il[0]);
+                for (o, &b0) in row.iter_mut().zip(&inner_t[..n_inner]) {
+                    let e = b0 - a0;
+                    *o = e * e * il0;
+                }
+                for ((&ad, &ild), bt) in a[1..]
+                    .iter()
+                    .zip(&il[1..])
+                    .zip(inner_t[n_inner..].chunks_exact(n_inner))
+                {
+                    for (o, &bd) in row.iter_mut().zip(bt) {
+                        let e = bd - ad;
+                        *o += e * e * ild;
+                    }
+                }
+            }
+            for o in out.iter_mut() {
+                *o = v * P::value(*o);
+            }
+        }
+        crate::simd::dispatch!(body::<P>(outer, inner_t, n_inner, dim, v, il, out));
     }
 
     pub fn diag(&self, x: ArrayView2<f64>) -> Result<Array1<f64>, KernelError> {
@@ -412,24 +470,10 @@ impl Stationary {
             dk.t().as_slice(),
         ) {
             // The sparse GP's case: row-major inputs, column-major K_mn and dF/dK_mn, so
-            // each data point's column is contiguous. Slices, no index checks; the
-            // x1 gradient (M x D) stays in cache.
-            for ((b, vcol), dkcol) in x2s
-                .chunks_exact(dim)
-                .zip(vs.chunks_exact(n1))
-                .zip(dks.chunks_exact(n1))
-            {
-                for (((a, row), &k), &w) in x1s
-                    .chunks_exact(dim)
-                    .zip(gxs.chunks_exact_mut(dim))
-                    .zip(vcol)
-                    .zip(dkcol)
-                {
-                    if w != 0.0 {
-                        self.add_pair_vjp::<P>(a, b, k, w, &mut diff, &mut g, row);
-                    }
-                }
-            }
+            // each data point's column is contiguous. The loops run over x1 (the
+            // pseudo-inputs) with per-point partial sums, so they vectorise; the partial
+            // sums are added in a fixed order at the end.
+            self.fused_cols::<P>(x1s, n1, x2s, vs, dks, &mut g, gxs);
         } else {
             for ((a, row), (vrow, dkrow)) in x1
                 .rows()
@@ -446,6 +490,121 @@ impl Stationary {
         }
         Ok((g, gx))
     }
+}
+
+impl Stationary {
+    /// The column-major fast path of [`Stationary::fused_vjp`]: `x1s` is `n1 x D` row-major,
+    /// `vs` and `dks` hold one contiguous length-`n1` column per point of `x2s`. Adds the
+    /// parameter gradient to `g` and writes the `x1` gradient (row-major) into `gxs`.
+    #[allow(clippy::too_many_arguments)]
+    fn fused_cols<P: Profile>(
+        &self,
+        x1s: &[f64],
+        n1: usize,
+        x2s: &[f64],
+        vs: &[f64],
+        dks: &[f64],
+        g: &mut [f64],
+        gxs: &mut [f64],
+    ) {
+        let dim = self.input_dim();
+        if n1 == 0 {
+            return;
+        }
+        let zt = transpose(x1s, n1, dim);
+        let mut acc_v = vec![0.0; n1];
+        let mut acc_l = vec![0.0; dim * n1];
+        let mut gxt = vec![0.0; dim * n1];
+        let mut s = vec![0.0; n1];
+        let mut c = vec![0.0; n1];
+        let v = self.variance;
+        let il = &self.inv_l2[..];
+        #[inline(always)]
+        #[allow(clippy::too_many_arguments)]
+        fn body<P: Profile>(
+            zt: &[f64],
+            n1: usize,
+            x2s: &[f64],
+            vs: &[f64],
+            dks: &[f64],
+            v: f64,
+            il: &[f64],
+            acc_v: &mut [f64],
+            acc_l: &mut [f64],
+            gxt: &mut [f64],
+            s: &mut [f64],
+            c: &mut [f64],
+        ) {
+            let dim = il.len();
+            for ((b, vcol), dkcol) in x2s
+                .chunks_exact(dim)
+                .zip(vs.chunks_exact(n1))
+                .zip(dks.chunks_exact(n1))
+            {
+                s.fill(0.0);
+                for ((&bd, &ild), zd) in b.iter().zip(il).zip(zt.chunks_exact(n1)) {
+                    for (si, &ad) in s.iter_mut().zip(zd) {
+                        let e = ad - bd;
+                        *si += e * e * ild;
+                    }
+                }
+                // The terms of param_vjp and input_vjp, with g(s) = k / v; a zero cotangent
+                // adds zeros (no branch, so that the loop vectorises).
+                for ((((ci, av), &si), &k), &w) in c
+                    .iter_mut()
+                    .zip(acc_v.iter_mut())
+                    .zip(s.iter())
+                    .zip(vcol)
+                    .zip(dkcol)
+                {
+                    *ci = 2.0 * w * v * P::deriv_from_value(si, k / v);
+                    *av += w * k;
+                }
+                for ((((&bd, &ild), zd), ld), gd) in b
+                    .iter()
+                    .zip(il)
+                    .zip(zt.chunks_exact(n1))
+                    .zip(acc_l.chunks_exact_mut(n1))
+                    .zip(gxt.chunks_exact_mut(n1))
+                {
+                    for (((&ad, &ci), l), gx) in zd
+                        .iter()
+                        .zip(c.iter())
+                        .zip(ld.iter_mut())
+                        .zip(gd.iter_mut())
+                    {
+                        let e = ad - bd;
+                        let t = ci * e * ild;
+                        *l -= t * e;
+                        *gx += t;
+                    }
+                }
+            }
+        }
+        crate::simd::dispatch!(body::<P>(
+            &zt, n1, x2s, vs, dks, v, il, &mut acc_v, &mut acc_l, &mut gxt, &mut s, &mut c
+        ));
+        g[0] += acc_v.iter().sum::<f64>();
+        for (gd, ld) in g[1..].iter_mut().zip(acc_l.chunks_exact(n1)) {
+            *gd += ld.iter().sum::<f64>();
+        }
+        for (i, row) in gxs.chunks_exact_mut(dim).enumerate() {
+            for (d, r) in row.iter_mut().enumerate() {
+                *r += gxt[d * n1 + i];
+            }
+        }
+    }
+}
+
+/// `n x dim` row-major points as `dim x n` (one contiguous row per coordinate).
+fn transpose(x: &[f64], n: usize, dim: usize) -> Vec<f64> {
+    let mut t = vec![0.0; n * dim];
+    for (i, p) in x.chunks_exact(dim).enumerate() {
+        for (d, &v) in p.iter().enumerate() {
+            t[d * n + i] = v;
+        }
+    }
+    t
 }
 
 /// `g(0)`: every profile here is normalised so that `k(x, x) = v`.
