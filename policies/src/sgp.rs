@@ -46,10 +46,12 @@
 //! `sigma^2 = noise_floor + exp(log_noise)`: the floor (config-set, may be 0) keeps the
 //! exploration noise of a policy from collapsing. The optimiser works on `log_noise`.
 
+mod blocked;
+
 use crate::linalg::{symmetrise, Cholesky};
+use blocked::Layout;
 use gpstps_kernels::{Kernel, KernelError};
-use ndarray::linalg::general_mat_mul;
-use ndarray::{Array1, Array2, ArrayView1, ArrayView2, ArrayViewMut2, ShapeBuilder};
+use ndarray::{Array1, Array2, ArrayView1, ArrayView2};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -213,27 +215,18 @@ impl WeightedData {
     }
 }
 
-/// Reusable `M x N` buffers, so that repeated bound evaluations (inside L-BFGS) do not
-/// allocate the large matrices each time. Resized automatically when the shapes change.
+/// Reusable buffers (`K_mn` and per-chunk blocks), so that repeated bound evaluations
+/// (inside L-BFGS) do not allocate the large arrays each time. Resized automatically when the
+/// shapes change.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
-    /// `K_mn` (column-major).
-    kmn: Array2<f64>,
-    /// `A`, then reused for `dF/dK_mn` (column-major).
-    a: Array2<f64>,
+    bufs: blocked::Buffers,
 }
 
 impl Workspace {
     /// An empty workspace.
     pub fn new() -> Self {
         Self::default()
-    }
-
-    fn ensure(&mut self, m: usize, n: usize) {
-        if self.kmn.dim() != (m, n) {
-            self.kmn = Array2::zeros((m, n).f());
-            self.a = Array2::zeros((m, n).f());
-        }
     }
 }
 
@@ -275,6 +268,7 @@ pub struct SparseGp {
 
 /// Internal results of the factorisation shared by bound, gradient and posterior.
 struct Factors {
+    layout: Layout,
     lk: Cholesky,
     lb: Cholesky,
     kmm: Array2<f64>,
@@ -666,29 +660,34 @@ impl SparseGp {
         let m = self.num_inducing();
         let n = data.len();
         let z = self.inducing.view();
-        let x = data.x();
+        let x = data.x.as_standard_layout();
         let kmm = self.kernel.matrix(z, z)?;
         let lk = Cholesky::with_jitter(kmm.view(), self.jitter)?;
-        ws.ensure(m, n);
-        self.kernel.matrix_into(z, x, ws.kmn.view_mut())?;
-        let kdiag = self.kernel.diag(x)?;
+        let layout = Layout::new(m, n);
+        ws.bufs.ensure(&layout, n);
+        let kdiag = self.kernel.diag(x.view())?;
         let sigma2 = self.noise_variance();
         let p = data.w().mapv(|w| w / sigma2);
         let r = data.y().mapv(|y| y - self.mean);
         let sp = p.mapv(f64::sqrt);
-
-        ws.a.assign(&ws.kmn);
-        scale_columns(ws.a.view_mut(), sp.view());
-        lk.solve_lower_in_place(ws.a.view_mut())?;
-
-        let mut aat = Array2::zeros((m, m));
-        general_mat_mul(1.0, &ws.a, &ws.a.t(), 0.0, &mut aat);
-        let aat = symmetrise(aat);
+        let spr = &sp * &r;
+        let pass = blocked::pass1(
+            self.kernel.as_ref(),
+            z,
+            x.view(),
+            as_slice(&sp),
+            as_slice(&spr),
+            &lk,
+            &layout,
+            &mut ws.bufs,
+        )?;
+        let aat = pass.aat;
         let b = &aat + &Array2::<f64>::eye(m);
         let lb = Cholesky::new(b.view(), 0.0)?;
-        let mut c = ws.a.dot(&(&sp * &r));
+        let mut c = Array1::from(pass.c);
         lb.solve_lower_vec_in_place(c.view_mut())?;
         Ok(Factors {
+            layout,
             lk,
             lb,
             kmm,
@@ -738,39 +737,42 @@ impl SparseGp {
         let t = linv.t().dot(&f.aat).dot(&linv);
         let dk = symmetrise(0.5 * (&kinv - &phiinv - &bbt - &t));
         // dF/dU = beta (P r)^T + G U P, G = K^-1 - Phi^-1 - beta beta^T; column i is
-        // p_i (G u_i + r_i beta). Written into ws.a (A is no longer needed).
+        // p_i (G u_i + r_i beta), formed and contracted block by block.
         let g = &kinv - &phiinv - &bbt;
-        let s = ws.kmn.t().dot(&beta);
-        general_mat_mul(1.0, &g, &ws.kmn, 0.0, &mut ws.a);
-        for (i, mut col) in ws.a.columns_mut().into_iter().enumerate() {
-            col *= f.p[i];
-            col.scaled_add(f.p[i] * f.r[i], &beta);
-        }
-        let du = ws.a.view();
+        let xs = data.x.as_standard_layout();
+        let pass = blocked::pass2(
+            self.kernel.as_ref(),
+            z,
+            xs.view(),
+            g.view(),
+            as_slice(&beta),
+            as_slice(&f.p),
+            as_slice(&f.r),
+            &f.layout,
+            &mut ws.bufs,
+        )?;
+        let mut gk = pass.gk;
+        let mut gz = pass.gz;
 
-        // Kernel parameters.
-        let (mut gk, mut gz) = self.kernel.fused_vjp(z, x, ws.kmn.view(), du)?;
-        let gkk = self.kernel.param_vjp(z, z, dk.view())?;
+        // Kernel parameters and pseudo-inputs through K_mm (both arguments: dK is exactly
+        // symmetric, and so is K_mm, so the second argument's share equals the first's).
+        let (gkk, gzz) = self.kernel.fused_vjp(z, z, f.kmm.t(), dk.t())?;
         let ddiag = f.p.mapv(|p| -0.5 * p);
         let gkd = self.kernel.diag_param_vjp(x, ddiag.view())?;
         for ((a, b), c) in gk.iter_mut().zip(&gkk).zip(&gkd) {
             *a += b + c;
         }
-
-        // Pseudo-inputs: through K_mn (first argument) and K_mm (both arguments).
-        gz += &self.kernel.input_vjp(z, z, dk.view())?;
-        gz += &self.kernel.input_vjp(z, z, dk.t())?;
+        gz += &(2.0 * &gzz);
 
         // Noise and mean.
-        let resid = &f.r - &s;
-        let sum_p_rs2: f64 = f.p.iter().zip(&resid).map(|(p, e)| p * e * e).sum();
+        let sum_p_rs2 = pass.sum_p_rs2;
         let sum_pk: f64 = f.p.iter().zip(&f.kdiag).map(|(p, k)| p * k).sum();
         let lbinv = f.lb.inverse_factor();
         let tr_binv: f64 = lbinv.iter().map(|v| v * v).sum();
         let tr_aat = f.aat.diag().sum();
         let d_sigma2 =
             -0.5 / f.sigma2 * (n as f64 - (m as f64 - tr_binv) - sum_p_rs2 - sum_pk + tr_aat);
-        let d_mean: f64 = f.p.iter().zip(&resid).map(|(p, e)| p * e).sum();
+        let d_mean = pass.d_mean;
 
         Ok(BoundGrad {
             kernel: gk,
@@ -798,10 +800,9 @@ fn log_excess(noise_variance: f64, floor: f64) -> Result<f64, GpError> {
     }
 }
 
-fn scale_columns(mut a: ArrayViewMut2<f64>, s: ArrayView1<f64>) {
-    for (mut col, &v) in a.columns_mut().into_iter().zip(s.iter()) {
-        col *= v;
-    }
+/// The elements of a freshly built (hence contiguous) vector.
+fn as_slice(v: &Array1<f64>) -> &[f64] {
+    v.as_slice().expect("a freshly built vector is contiguous")
 }
 
 fn outer(v: &Array1<f64>) -> Array2<f64> {
@@ -870,42 +871,49 @@ impl Posterior {
         shape("posterior K_mm columns", m, self.k_mm.ncols())
     }
 
-    fn kx(&self, x: &[f64]) -> Result<Vec<f64>, GpError> {
+    /// Runs `f` on `k(x, Z)` (length `M`), held on the stack for `M <= 64`: a prediction
+    /// per decision allocates nothing.
+    fn with_kx<R>(&self, x: &[f64], f: impl FnOnce(&[f64]) -> R) -> Result<R, GpError> {
         self.check()?;
         shape("prediction input length", self.inducing.ncols(), x.len())?;
         let m = self.inducing.nrows();
-        let mut kx = vec![0.0; m];
-        let xv = ArrayView2::from_shape((1, x.len()), x).map_err(|_| GpError::ShapeMismatch {
-            what: "prediction input".into(),
-            expected: self.inducing.ncols(),
-            found: x.len(),
-        })?;
-        let out =
-            ArrayViewMut2::from_shape((1, m), &mut kx).map_err(|_| GpError::ShapeMismatch {
-                what: "prediction buffer".into(),
-                expected: m,
-                found: m,
-            })?;
-        self.kernel.matrix_into(xv, self.inducing.view(), out)?;
-        Ok(kx)
-    }
-
-    /// Predictive mean at one point (length-`D` slice); one length-`M` allocation.
-    pub fn predict_mean_point(&self, x: &[f64]) -> Result<f64, GpError> {
-        let kx = self.kx(x)?;
-        Ok(self.prior_mean + kx.iter().zip(&self.beta).map(|(k, b)| k * b).sum::<f64>())
-    }
-
-    /// Predictive `(mean, var_f)` at one point (length-`D` slice); one length-`M` allocation.
-    pub fn predict_point(&self, x: &[f64]) -> Result<(f64, f64), GpError> {
-        let kx = self.kx(x)?;
-        let mean = self.prior_mean + kx.iter().zip(&self.beta).map(|(k, b)| k * b).sum::<f64>();
-        let mut quad = 0.0;
-        for (i, ki) in kx.iter().enumerate() {
-            let row = self.v.row(i);
-            let vk: f64 = row.iter().zip(&kx).map(|(v, k)| v * k).sum();
-            quad += ki * vk;
+        let mut stack = [0.0f64; 64];
+        let mut heap = Vec::new();
+        let kx: &mut [f64] = if m <= stack.len() {
+            &mut stack[..m]
+        } else {
+            heap.resize(m, 0.0);
+            &mut heap
+        };
+        for (k, z) in kx.iter_mut().zip(self.inducing.rows()) {
+            *k = match z.as_slice() {
+                Some(z) => self.kernel.eval(x, z)?,
+                None => self.kernel.eval(x, &z.to_vec())?,
+            };
         }
+        Ok(f(kx))
+    }
+
+    /// Predictive mean at one point (length-`D` slice); allocation-free for `M <= 64`.
+    pub fn predict_mean_point(&self, x: &[f64]) -> Result<f64, GpError> {
+        self.with_kx(x, |kx| {
+            self.prior_mean + kx.iter().zip(&self.beta).map(|(k, b)| k * b).sum::<f64>()
+        })
+    }
+
+    /// Predictive `(mean, var_f)` at one point (length-`D` slice); allocation-free for
+    /// `M <= 64`.
+    pub fn predict_point(&self, x: &[f64]) -> Result<(f64, f64), GpError> {
+        let (mean, quad) = self.with_kx(x, |kx| {
+            let mean =
+                self.prior_mean + kx.iter().zip(&self.beta).map(|(k, b)| k * b).sum::<f64>();
+            let mut quad = 0.0;
+            for (ki, row) in kx.iter().zip(self.v.rows()) {
+                let vk: f64 = row.iter().zip(kx).map(|(v, k)| v * k).sum();
+                quad += ki * vk;
+            }
+            (mean, quad)
+        })?;
         let var = (self.kernel.eval(x, x)? - quad).max(0.0);
         Ok((mean, var))
     }

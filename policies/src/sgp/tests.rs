@@ -598,3 +598,251 @@ fn packed_parameters_round_trip() {
     assert!(back.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-14));
     assert!((gp.mean() - q[q.len() - 1]).abs() < 1e-15);
 }
+
+// ----- (g) the blocked, parallel passes against the unblocked computation -----
+
+/// The bound and gradient computed as before the blocked passes: whole-`N` matrices
+/// (`K_mn`, `A`, `dF/dK_mn`), ndarray products, separate kernel VJPs for `K_mm`.
+fn unblocked_bound_and_grad(gp: &SparseGp, data: &WeightedData) -> (f64, BoundGrad) {
+    use ndarray::linalg::general_mat_mul;
+    use ndarray::ShapeBuilder;
+    let k = gp.kernel();
+    let m = gp.num_inducing();
+    let n = data.len();
+    let z = gp.inducing();
+    let x = data.x();
+    let kmm = k.matrix(z, z).unwrap();
+    let lk = Cholesky::with_jitter(kmm.view(), gp.jitter()).unwrap();
+    let mut kmn = Array2::zeros((m, n).f());
+    k.matrix_into(z, x, kmn.view_mut()).unwrap();
+    let kdiag = k.diag(x).unwrap();
+    let sigma2 = gp.noise_variance();
+    let p = data.w().mapv(|w| w / sigma2);
+    let r = data.y().mapv(|y| y - gp.mean());
+    let sp = p.mapv(f64::sqrt);
+    let mut a = kmn.clone();
+    for (mut col, &v) in a.columns_mut().into_iter().zip(sp.iter()) {
+        col *= v;
+    }
+    lk.solve_lower_in_place(a.view_mut()).unwrap();
+    let aat = symmetrise(a.dot(&a.t()));
+    let b = &aat + &Array2::<f64>::eye(m);
+    let lb = Cholesky::new(b.view(), 0.0).unwrap();
+    let mut c = a.dot(&(&sp * &r));
+    lb.solve_lower_vec_in_place(c.view_mut()).unwrap();
+    let nf = n as f64;
+    let sum_log_p: f64 = p.iter().map(|p| p.ln()).sum();
+    let sum_log_w: f64 = data.w().iter().map(|w| w.ln()).sum();
+    let sum_prr: f64 = p.iter().zip(&r).map(|(p, r)| p * r * r).sum();
+    let sum_pk: f64 = p.iter().zip(&kdiag).map(|(p, k)| p * k).sum();
+    let value = -0.5 * nf * LN_2PI + 0.5 * sum_log_p - lb.half_log_det() - 0.5 * sum_prr
+        + 0.5 * c.dot(&c)
+        - 0.5 * sum_pk
+        + 0.5 * aat.diag().sum()
+        + 0.5 * sum_log_w;
+
+    let mut beta = c.clone();
+    lb.solve_upper_vec_in_place(beta.view_mut()).unwrap();
+    lk.solve_upper_vec_in_place(beta.view_mut()).unwrap();
+    let linv = lk.inverse_factor();
+    let kinv = symmetrise(linv.t().dot(&linv));
+    let mut xl = linv.clone();
+    lb.solve_lower_in_place(xl.view_mut()).unwrap();
+    let phiinv = symmetrise(xl.t().dot(&xl));
+    let bbt = outer(&beta);
+    let t = linv.t().dot(&aat).dot(&linv);
+    let dk = symmetrise(0.5 * (&kinv - &phiinv - &bbt - &t));
+    let g = &kinv - &phiinv - &bbt;
+    let s = kmn.t().dot(&beta);
+    let mut du = Array2::zeros((m, n).f());
+    general_mat_mul(1.0, &g, &kmn, 0.0, &mut du);
+    for (i, mut col) in du.columns_mut().into_iter().enumerate() {
+        col *= p[i];
+        col.scaled_add(p[i] * r[i], &beta);
+    }
+    let mut gk = k.param_vjp(z, x, du.view()).unwrap();
+    let mut gz = k.input_vjp(z, x, du.view()).unwrap();
+    let gkk = k.param_vjp(z, z, dk.view()).unwrap();
+    let gkd = k.diag_param_vjp(x, p.mapv(|p| -0.5 * p).view()).unwrap();
+    for ((a, b), c) in gk.iter_mut().zip(&gkk).zip(&gkd) {
+        *a += b + c;
+    }
+    gz += &k.input_vjp(z, z, dk.view()).unwrap();
+    gz += &k.input_vjp(z, z, dk.t()).unwrap();
+    let resid = &r - &s;
+    let sum_p_rs2: f64 = p.iter().zip(&resid).map(|(p, e)| p * e * e).sum();
+    let lbinv = lb.inverse_factor();
+    let tr_binv: f64 = lbinv.iter().map(|v| v * v).sum();
+    let tr_aat = aat.diag().sum();
+    let d_sigma2 = -0.5 / sigma2 * (nf - (m as f64 - tr_binv) - sum_p_rs2 - sum_pk + tr_aat);
+    let d_mean: f64 = p.iter().zip(&resid).map(|(p, e)| p * e).sum();
+    let grad = BoundGrad {
+        kernel: gk,
+        noise_variance: d_sigma2,
+        log_noise: d_sigma2 * gp.log_noise().exp(),
+        mean: d_mean,
+        inducing: gz,
+        jitter_used: lk.jitter(),
+    };
+    (value, grad)
+}
+
+/// A problem large enough for several blocks and chunks (`N` not a multiple of the block).
+fn large_problem(
+    kernel: Box<dyn Kernel>,
+    n: usize,
+    m: usize,
+    d: usize,
+    seed: u64,
+) -> (SparseGp, WeightedData) {
+    let mut rng = Lcg::new(seed);
+    let x = rng.matrix(n, d, -2.0, 2.0);
+    let y = Array1::from_iter(
+        x.rows()
+            .into_iter()
+            .map(|r| r.iter().map(|v| v.sin()).sum::<f64>() + 0.1 * rng.uniform(-1.0, 1.0)),
+    );
+    let w = rng.vector(n, 0.05, 3.0);
+    let z = rng.matrix(m, d, -1.8, 1.8);
+    let gp = SparseGp::new(kernel, z, 0.3, 0.01, 0.2, 1e-6).unwrap();
+    (gp, WeightedData::new(x, y, w).unwrap())
+}
+
+fn assert_grads_close(a: &BoundGrad, b: &BoundGrad, tol: f64, label: &str) {
+    let close = |x: f64, y: f64, what: &str| {
+        assert!(
+            (x - y).abs() <= tol * y.abs().max(1.0),
+            "{label}: {what}: {x} vs {y}"
+        );
+    };
+    for (i, (x, y)) in a.kernel.iter().zip(&b.kernel).enumerate() {
+        close(*x, *y, &format!("kernel[{i}]"));
+    }
+    close(a.noise_variance, b.noise_variance, "noise");
+    close(a.mean, b.mean, "mean");
+    let scale = b.inducing.iter().fold(1.0f64, |s, v| s.max(v.abs()));
+    for (x, y) in a.inducing.iter().zip(b.inducing.iter()) {
+        assert!((x - y).abs() <= tol * scale, "{label}: Z {x} vs {y}");
+    }
+    assert_eq!(a.jitter_used, b.jitter_used);
+}
+
+fn grad_vector(g: &BoundGrad) -> Vec<f64> {
+    let mut v = g.kernel.clone();
+    v.push(g.noise_variance);
+    v.push(g.mean);
+    v.extend(g.inducing.iter().copied());
+    v
+}
+
+#[test]
+fn blocked_passes_equal_the_unblocked_computation() {
+    for (name, mk) in [
+        ("se", se as fn(usize) -> Box<dyn Kernel>),
+        ("matern", matern),
+    ] {
+        for &(n, m, d) in &[(7, 3, 2), (600, 7, 1), (3_001, 20, 3), (9_000, 64, 2)] {
+            let (mut gp, data) = large_problem(mk(d), n, m, d, 11 + n as u64);
+            // Lengthscales that keep K_mm well conditioned at this density of pseudo-inputs,
+            // so that rounding differences stay near machine precision.
+            let ell = 1.5 / (m as f64).powf(1.0 / d as f64);
+            let mut kernel = gp.kernel().clone_box();
+            let mut params = kernel.params();
+            for t in params.iter_mut().skip(1) {
+                *t = ell.ln();
+            }
+            kernel.set_params(&params).unwrap();
+            gp.set_kernel(kernel).unwrap();
+            let (v, g) = gp.bound_and_grad(&data).unwrap();
+            let (rv, rg) = unblocked_bound_and_grad(&gp, &data);
+            let label = format!("{name} N {n} M {m} D {d}");
+            assert!(rel(v, rv) < 1e-12, "{label}: bound {v} vs {rv}");
+            assert_grads_close(&g, &rg, 1e-10, &label);
+            assert_eq!(gp.bound(&data).unwrap(), v, "{label}: bound alone");
+        }
+    }
+}
+
+/// On an ill-conditioned problem (K_mm's smallest Cholesky pivot about 2e-3) the gradient
+/// moves in the 8th digit under any reordering of its sums; the blocked result must be as
+/// close to the unblocked one as the unblocked one is to itself on reversed data.
+#[test]
+fn blocked_passes_are_within_the_reference_rounding_noise() {
+    let (gp, data) = large_problem(se(2), 9_000, 64, 2, 9_011);
+    let (x, y, w) = data.clone().into_parts();
+    let rev: Vec<usize> = (0..data.len()).rev().collect();
+    let ax = ndarray::Axis(0);
+    let reversed =
+        WeightedData::new(x.select(ax, &rev), y.select(ax, &rev), w.select(ax, &rev)).unwrap();
+    let blocked = grad_vector(&gp.bound_and_grad(&data).unwrap().1);
+    let reference = grad_vector(&unblocked_bound_and_grad(&gp, &data).1);
+    let noise = grad_vector(&unblocked_bound_and_grad(&gp, &reversed).1);
+    let dist = |a: &[f64], b: &[f64]| -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let d_blocked = dist(&blocked, &reference);
+    let d_noise = dist(&noise, &reference);
+    let norm = dist(&reference, &vec![0.0; reference.len()]);
+    assert!(
+        d_noise > 0.0 && d_noise < 1e-7 * norm,
+        "noise {d_noise}, norm {norm}"
+    );
+    assert!(
+        d_blocked <= 10.0 * d_noise,
+        "blocked {d_blocked} against the reference's own noise {d_noise}"
+    );
+}
+
+#[test]
+fn bound_and_gradient_are_bit_identical_on_one_and_two_threads() {
+    let (gp, data) = large_problem(se(3), 20_000, 30, 3, 5);
+    assert!(blocked::Layout::new(30, 20_000).chunks.len() > 2);
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut ws = Workspace::new();
+                let (v, g) = gp.bound_and_grad_with(&data, &mut ws).unwrap();
+                let post = gp.posterior_with(&data, &mut ws).unwrap();
+                (v, g, post.beta().to_owned(), post.v().to_owned())
+            })
+    };
+    let (v1, g1, b1, p1) = on(1);
+    let (v2, g2, b2, p2) = on(2);
+    assert_eq!(v1.to_bits(), v2.to_bits());
+    assert_eq!(g1, g2);
+    assert_eq!(b1, b2);
+    assert_eq!(p1, p2);
+    let bits = |g: &BoundGrad| -> Vec<u64> {
+        g.kernel
+            .iter()
+            .chain(g.inducing.iter())
+            .chain([g.noise_variance, g.mean].iter())
+            .map(|v| v.to_bits())
+            .collect()
+    };
+    assert_eq!(bits(&g1), bits(&g2));
+    // The fit on top is then identical too.
+    let fit = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut gp = gp.clone();
+                let opts = crate::optimise::FitOptions {
+                    max_iters: 5,
+                    ..Default::default()
+                };
+                let out = crate::optimise::fit_sparse_gp(&mut gp, &data, &opts).unwrap();
+                (out, gp.packed_params())
+            })
+    };
+    assert_eq!(fit(1), fit(2));
+}
