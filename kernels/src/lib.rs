@@ -325,6 +325,22 @@ pub(crate) mod testutil {
                 "fused input {a} vs {b}"
             );
         }
+        let dk_c = dk_f.as_standard_layout().to_owned();
+        let (g_rows, gx_rows) = k
+            .fused_vjp(x1.view(), x2.view(), row_major.view(), dk_c.view())
+            .unwrap();
+        for (a, b) in g_rows.iter().zip(&g_slow) {
+            assert!(
+                (a - b).abs() <= 1e-13 * b.abs().max(1.0),
+                "row-major param {a} vs {b}"
+            );
+        }
+        for (a, b) in gx_rows.iter().zip(gx_slow.iter()) {
+            assert!(
+                (a - b).abs() <= 1e-13 * b.abs().max(1.0),
+                "row-major input {a} vs {b}"
+            );
+        }
         // No point on one side: zeros, not a panic.
         let empty = Array2::<f64>::zeros((0, d));
         let mut none = Array2::zeros((0, n2).f());

@@ -46,6 +46,12 @@ impl Profile for SeProfile {
     fn deriv_from_value(_s: f64, g: f64) -> f64 {
         -0.5 * g
     }
+    const USES_S: bool = false;
+    #[inline(always)]
+    fn vjp_factor(_s: f64, k: f64, _v: f64) -> f64 {
+        // 2 v g'(s) = 2 v (-g / 2) = -k.
+        -k
+    }
 }
 
 impl_stationary_kernel!(SquaredExponentialArd, SeProfile, "se_ard");

@@ -16,6 +16,13 @@ pub(crate) trait Profile {
     fn value_and_deriv(s: f64) -> (f64, f64);
     /// `dg/ds` given `s` and `g(s)` already known, without transcendental functions.
     fn deriv_from_value(s: f64, g: f64) -> f64;
+    /// Whether [`Profile::vjp_factor`] reads `s` (if not, the VJP loops do not compute it).
+    const USES_S: bool = true;
+    /// `2 v g'(s)` from `k = v g(s)`: the factor of every pair's VJP terms.
+    #[inline(always)]
+    fn vjp_factor(s: f64, k: f64, v: f64) -> f64 {
+        2.0 * v * Self::deriv_from_value(s, k / v)
+    }
 }
 
 /// Serialised form of every stationary ARD kernel: raw (positive) values, plus the exact
@@ -248,7 +255,7 @@ impl Stationary {
         }
         // The terms of param_vjp and input_vjp, with g(s) = k / v.
         let v = self.variance;
-        let c = 2.0 * w * v * P::deriv_from_value(s, k / v);
+        let c = w * P::vjp_factor(s, k, v);
         g[0] += w * k;
         for (((gd, r), &e), &il) in g[1..]
             .iter_mut()
@@ -474,6 +481,15 @@ impl Stationary {
             // pseudo-inputs) with per-point partial sums, so they vectorise; the partial
             // sums are added in a fixed order at the end.
             self.fused_cols::<P>(x1s, n1, x2s, vs, dks, &mut g, gxs);
+        } else if let (Some(x1s), Some(x2s), Some(vs), Some(dks)) = (
+            x1.as_slice(),
+            x2.as_slice(),
+            values.as_slice(),
+            dk.as_slice(),
+        ) {
+            // Row-major K(x1, x2) and cotangents (the sparse GP's blocks): the loops run over
+            // x2 (long rows even when x1 has few points).
+            self.fused_rows::<P>(x1s, x2s, x2.nrows(), vs, dks, &mut g, gxs);
         } else {
             for ((a, row), (vrow, dkrow)) in x1
                 .rows()
@@ -541,11 +557,13 @@ impl Stationary {
                 .zip(vs.chunks_exact(n1))
                 .zip(dks.chunks_exact(n1))
             {
-                s.fill(0.0);
-                for ((&bd, &ild), zd) in b.iter().zip(il).zip(zt.chunks_exact(n1)) {
-                    for (si, &ad) in s.iter_mut().zip(zd) {
-                        let e = ad - bd;
-                        *si += e * e * ild;
+                if P::USES_S {
+                    s.fill(0.0);
+                    for ((&bd, &ild), zd) in b.iter().zip(il).zip(zt.chunks_exact(n1)) {
+                        for (si, &ad) in s.iter_mut().zip(zd) {
+                            let e = ad - bd;
+                            *si += e * e * ild;
+                        }
                     }
                 }
                 // The terms of param_vjp and input_vjp, with g(s) = k / v; a zero cotangent
@@ -557,7 +575,7 @@ impl Stationary {
                     .zip(vcol)
                     .zip(dkcol)
                 {
-                    *ci = 2.0 * w * v * P::deriv_from_value(si, k / v);
+                    *ci = w * P::vjp_factor(si, k, v);
                     *av += w * k;
                 }
                 for ((((&bd, &ild), zd), ld), gd) in b
@@ -593,6 +611,117 @@ impl Stationary {
                 *r += gxt[d * n1 + i];
             }
         }
+    }
+}
+
+impl Stationary {
+    /// The row-major fast path of [`Stationary::fused_vjp`]: `vs` and `dks` hold one
+    /// contiguous row of length `n2` per point of `x1s`. Sums over the row use eight fixed
+    /// lanes (element `j` goes to lane `j % 8`), added in lane order at the end of the row, so
+    /// they vectorise and their order does not depend on the vector unit.
+    #[allow(clippy::too_many_arguments)]
+    fn fused_rows<P: Profile>(
+        &self,
+        x1s: &[f64],
+        x2s: &[f64],
+        n2: usize,
+        vs: &[f64],
+        dks: &[f64],
+        g: &mut [f64],
+        gxs: &mut [f64],
+    ) {
+        let dim = self.input_dim();
+        if n2 == 0 {
+            return;
+        }
+        let xt = transpose(x2s, n2, dim);
+        let mut s = vec![0.0; n2];
+        let mut c = vec![0.0; n2];
+        let v = self.variance;
+        let il = &self.inv_l2[..];
+        #[inline(always)]
+        #[allow(clippy::too_many_arguments)]
+        fn body<P: Profile>(
+            x1s: &[f64],
+            xt: &[f64],
+            n2: usize,
+            vs: &[f64],
+            dks: &[f64],
+            v: f64,
+            il: &[f64],
+            s: &mut [f64],
+            c: &mut [f64],
+            g: &mut [f64],
+            gxs: &mut [f64],
+        ) {
+            let dim = il.len();
+            for (((a, vrow), dkrow), gxrow) in x1s
+                .chunks_exact(dim)
+                .zip(vs.chunks_exact(n2))
+                .zip(dks.chunks_exact(n2))
+                .zip(gxs.chunks_exact_mut(dim))
+            {
+                if P::USES_S {
+                    for (si, &b0) in s.iter_mut().zip(&xt[..n2]) {
+                        let e = a[0] - b0;
+                        *si = e * e * il[0];
+                    }
+                    for ((&ad, &ild), bt) in
+                        a[1..].iter().zip(&il[1..]).zip(xt[n2..].chunks_exact(n2))
+                    {
+                        for (si, &bd) in s.iter_mut().zip(bt) {
+                            let e = ad - bd;
+                            *si += e * e * ild;
+                        }
+                    }
+                }
+                for (((ci, &si), &k), &w) in c.iter_mut().zip(s.iter()).zip(vrow).zip(dkrow) {
+                    *ci = w * P::vjp_factor(si, k, v);
+                }
+                let mut av = [0.0; 8];
+                let (kc, kr) = vrow.as_chunks::<8>();
+                let (wc, wr) = dkrow.as_chunks::<8>();
+                for (k8, w8) in kc.iter().zip(wc) {
+                    for l in 0..8 {
+                        av[l] += w8[l] * k8[l];
+                    }
+                }
+                for ((acc, &k), &w) in av.iter_mut().zip(kr).zip(wr) {
+                    *acc += w * k;
+                }
+                g[0] += av.iter().sum::<f64>();
+                let (cc, cr) = c.as_chunks::<8>();
+                for (((&ad, &ild), bt), (gd, gx)) in a
+                    .iter()
+                    .zip(il)
+                    .zip(xt.chunks_exact(n2))
+                    .zip(g[1..].iter_mut().zip(gxrow.iter_mut()))
+                {
+                    let mut al = [0.0; 8];
+                    let mut ax = [0.0; 8];
+                    let (bc, br) = bt.as_chunks::<8>();
+                    for (b8, c8) in bc.iter().zip(cc) {
+                        for l in 0..8 {
+                            let e = ad - b8[l];
+                            let t = c8[l] * e * ild;
+                            al[l] -= t * e;
+                            ax[l] += t;
+                        }
+                    }
+                    for (((l, x), &bd), &ci) in al.iter_mut().zip(ax.iter_mut()).zip(br).zip(cr) {
+                        let e = ad - bd;
+                        let t = ci * e * ild;
+                        *l -= t * e;
+                        *x += t;
+                    }
+                    *gd += al.iter().sum::<f64>();
+                    *gx += ax.iter().sum::<f64>();
+                }
+            }
+        }
+        crate::simd::dispatch!(body::<P>(
+            x1s, &xt, n2, vs, dks, v, il, &mut s, &mut c, g, gxs
+        ));
     }
 }
 

@@ -905,8 +905,7 @@ impl Posterior {
     /// `M <= 64`.
     pub fn predict_point(&self, x: &[f64]) -> Result<(f64, f64), GpError> {
         let (mean, quad) = self.with_kx(x, |kx| {
-            let mean =
-                self.prior_mean + kx.iter().zip(&self.beta).map(|(k, b)| k * b).sum::<f64>();
+            let mean = self.prior_mean + kx.iter().zip(&self.beta).map(|(k, b)| k * b).sum::<f64>();
             let mut quad = 0.0;
             for (ki, row) in kx.iter().zip(self.v.rows()) {
                 let vk: f64 = row.iter().zip(kx).map(|(v, k)| v * k).sum();

@@ -1,7 +1,9 @@
 //! The `O(N M^2)` passes of the bound and its gradient, over fixed blocks of data columns.
 //!
 //! The `N` data points are cut into blocks of [`block_cols`] columns (a block of `K_mn`, `A`
-//! and `dF/dK_mn` stays in the L2 cache), and the blocks into at most [`MAX_CHUNKS`] chunks of
+//! and `dF/dK_mn` stays in the L2 cache), each block held row-major (`M x w`, one contiguous
+//! row per pseudo-input, so that the elementwise loops run over long rows even for small
+//! `M`), and the blocks into at most [`MAX_CHUNKS`] chunks of
 //! consecutive blocks. Chunks run in parallel (rayon); each accumulates its blocks in order
 //! into its own partial sums, and the partial sums are added in chunk order. The layout depends
 //! only on `N` and `M`, never on the number of threads, so the results are bit-identical
@@ -54,7 +56,7 @@ impl Layout {
 /// arrays again at each L-BFGS step.
 #[derive(Debug, Clone, Default)]
 pub(super) struct Buffers {
-    /// `K_mn`, column-major (`M x N`).
+    /// `K_mn`, block after block, each block row-major (`M x w`).
     pub kmn: Vec<f64>,
     /// One `M x nb` block buffer per chunk (`A`, then `dF/dK_mn`).
     pub scratch: Vec<Vec<f64>>,
@@ -120,20 +122,73 @@ fn each_chunk<T: Send>(
     }
 }
 
-fn col_major<'a>(buf: &'a [f64], m: usize, w: usize) -> MatRef<'a, f64> {
-    MatRef::from_column_major_slice(&buf[..m * w], m, w)
+fn fa(buf: &[f64], m: usize, w: usize) -> MatRef<'_, f64> {
+    MatRef::from_row_major_slice(&buf[..m * w], m, w)
 }
 
-fn col_major_mut<'a>(buf: &'a mut [f64], m: usize, w: usize) -> MatMut<'a, f64> {
-    MatMut::from_column_major_slice_mut(&mut buf[..m * w], m, w)
+fn fa_mut(buf: &mut [f64], m: usize, w: usize) -> MatMut<'_, f64> {
+    MatMut::from_row_major_slice_mut(&mut buf[..m * w], m, w)
 }
 
 fn nd_mut(buf: &mut [f64], m: usize, w: usize) -> ArrayViewMut2<'_, f64> {
-    ArrayViewMut2::from_shape((m, w).f(), &mut buf[..m * w]).expect("length m * w")
+    ArrayViewMut2::from_shape((m, w), &mut buf[..m * w]).expect("length m * w")
 }
 
 fn nd(buf: &[f64], m: usize, w: usize) -> ArrayView2<'_, f64> {
-    ArrayView2::from_shape((m, w).f(), &buf[..m * w]).expect("length m * w")
+    ArrayView2::from_shape((m, w), &buf[..m * w]).expect("length m * w")
+}
+
+/// Runs `$body` compiled for AVX-512 or AVX2 when the processor has them (the elementwise
+/// block loops; no fused multiply-add, so the results do not depend on it).
+macro_rules! wide {
+    ($body:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx512f")]
+            unsafe fn w512<R>(f: impl FnOnce() -> R) -> R {
+                f()
+            }
+            #[target_feature(enable = "avx2")]
+            unsafe fn w256<R>(f: impl FnOnce() -> R) -> R {
+                f()
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the feature was detected at run time.
+                unsafe { w512(|| $body) }
+            } else if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the feature was detected at run time.
+                unsafe { w256(|| $body) }
+            } else {
+                $body
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            $body
+        }
+    }};
+}
+
+/// `a = k diag(sp)` for row-major `M x w` blocks.
+#[inline(always)]
+fn scale_rows(a: &mut [f64], k: &[f64], sp: &[f64]) {
+    let w = sp.len();
+    for (arow, krow) in a.chunks_exact_mut(w).zip(k.chunks_exact(w)) {
+        for ((ai, &ki), &spj) in arow.iter_mut().zip(krow).zip(sp) {
+            *ai = ki * spj;
+        }
+    }
+}
+
+/// `dF/dK_mn` from `G K_mn` in place: `u_ij = p_j u_ij + p_j r_j beta_i` (row-major).
+#[inline(always)]
+fn cotangent_rows(du: &mut [f64], p: &[f64], r: &[f64], beta: &[f64]) {
+    let w = p.len();
+    for (row, &b) in du.chunks_exact_mut(w).zip(beta) {
+        for ((u, &pj), &rj) in row.iter_mut().zip(p).zip(r) {
+            *u = *u * pj + pj * rj * b;
+        }
+    }
 }
 
 /// Result of the first pass: `A A^T` (full, symmetric) and `A (sqrt(p) . r)`.
@@ -167,17 +222,9 @@ pub(super) fn pass1(
             let kb = &mut cb.kmn[off..off + m * w];
             kernel.matrix_into(z, x.slice(s![j0..j1, ..]), nd_mut(kb, m, w))?;
             let a = &mut cb.scratch[..m * w];
-            for ((acol, kcol), &spj) in a
-                .chunks_exact_mut(m)
-                .zip(kb.chunks_exact(m))
-                .zip(&sp[j0..j1])
-            {
-                for (ai, &ki) in acol.iter_mut().zip(kcol) {
-                    *ai = ki * spj;
-                }
-            }
+            wide!(scale_rows(a, kb, &sp[j0..j1]));
             lk.solve_lower_in_place(nd_mut(a, m, w))?;
-            let av = col_major(a, m, w);
+            let av = fa(a, m, w);
             tri_matmul(
                 aat.view_mut().into_faer(),
                 BlockStructure::TriangularLower,
@@ -189,11 +236,14 @@ pub(super) fn pass1(
                 1.0,
                 Par::Seq,
             );
-            for (acol, &v) in a.chunks_exact(m).zip(&spr[j0..j1]) {
-                for (ci, &ai) in c.iter_mut().zip(acol) {
-                    *ci += ai * v;
-                }
-            }
+            matmul(
+                MatMut::from_column_major_slice_mut(&mut c, m, 1),
+                Accum::Add,
+                av,
+                MatRef::from_column_major_slice(&spr[j0..j1], w, 1),
+                1.0,
+                Par::Seq,
+            );
             j0 = j1;
         }
         Ok((aat, c))
@@ -255,16 +305,9 @@ pub(super) fn pass2(
             let w = j1 - j0;
             let off = (j0 - cb.cols.start) * m;
             let kb = &cb.kmn[off..off + m * w];
-            let kf = col_major(kb, m, w);
+            let kf = fa(kb, m, w);
             let du = &mut cb.scratch[..m * w];
-            matmul(
-                col_major_mut(du, m, w),
-                Accum::Replace,
-                gf,
-                kf,
-                1.0,
-                Par::Seq,
-            );
+            matmul(fa_mut(du, m, w), Accum::Replace, gf, kf, 1.0, Par::Seq);
             let sb = &mut cb.s[..w];
             matmul(
                 MatMut::from_column_major_slice_mut(sb, w, 1),
@@ -274,20 +317,13 @@ pub(super) fn pass2(
                 1.0,
                 Par::Seq,
             );
-            for (((col, &sj), &pj), &rj) in du
-                .chunks_exact_mut(m)
-                .zip(sb.iter())
-                .zip(&p[j0..j1])
-                .zip(&r[j0..j1])
-            {
+            let (pb, rb) = (&p[j0..j1], &r[j0..j1]);
+            for ((&sj, &pj), &rj) in sb.iter().zip(pb).zip(rb) {
                 let e = rj - sj;
                 sum_p_rs2 += pj * e * e;
                 d_mean += pj * e;
-                let pr = pj * rj;
-                for (u, &b) in col.iter_mut().zip(beta) {
-                    *u = *u * pj + pr * b;
-                }
             }
+            wide!(cotangent_rows(du, pb, rb, beta));
             let (bk, bz) =
                 kernel.fused_vjp(z, x.slice(s![j0..j1, ..]), nd(kb, m, w), nd(du, m, w))?;
             for (a, b) in gk.iter_mut().zip(&bk) {
@@ -325,7 +361,10 @@ mod tests {
     fn layout_covers_the_columns_in_whole_blocks() {
         for m in [1, 5, 20, 64, 200, 500, 5000] {
             let nb = block_cols(m);
-            assert!(nb >= 64 && nb <= 512 && nb % 8 == 0, "m {m}: {nb}");
+            assert!(
+                (64..=512).contains(&nb) && nb.is_multiple_of(8),
+                "m {m}: {nb}"
+            );
             for n in [0, 1, 63, 64, 65, 1000, 10_000, 100_003, 1_000_000] {
                 let l = Layout::new(m, n);
                 assert!(l.chunks.len() <= MAX_CHUNKS);
@@ -334,7 +373,7 @@ mod tests {
                 for c in &l.chunks {
                     assert_eq!(c.start, next);
                     assert!(c.end > c.start);
-                    assert!(c.start % nb == 0);
+                    assert!(c.start.is_multiple_of(nb));
                     next = c.end;
                 }
                 assert_eq!(next, n);
