@@ -41,9 +41,14 @@ fn spec(name: &str) -> Box<dyn EnvSpec> {
 fn actions(space: &ActionSpace, n: usize, rng: &mut Lcg) -> Vec<Action> {
     (0..n)
         .map(|_| match space {
-            ActionSpace::Discrete { n } => Action::Discrete(((rng.next() * *n as f64) as usize).min(n - 1)),
+            ActionSpace::Discrete { n } => {
+                Action::Discrete(((rng.next() * *n as f64) as usize).min(n - 1))
+            }
             ActionSpace::Continuous { low, high } => Action::Continuous(
-                low.iter().zip(high).map(|(&l, &h)| rng.uniform(l, h)).collect(),
+                low.iter()
+                    .zip(high)
+                    .map(|(&l, &h)| rng.uniform(l, h))
+                    .collect(),
             ),
         })
         .collect()
@@ -52,7 +57,9 @@ fn actions(space: &ActionSpace, n: usize, rng: &mut Lcg) -> Vec<Action> {
 fn step_rates(c: &mut Criterion) {
     let mut group = c.benchmark_group("env_steps");
     group.throughput(Throughput::Elements(STEPS as u64));
-    group.sample_size(20).measurement_time(Duration::from_secs(3));
+    group
+        .sample_size(20)
+        .measurement_time(Duration::from_secs(3));
     for name in ENVS {
         let mut env = spec(name).make().unwrap();
         let acts = actions(&env.action_space(), STEPS, &mut Lcg::new(3));

@@ -43,8 +43,16 @@ kernel = { type = "se_ard", variance = 1.0, lengthscales = [1.0] }"#,
     let mut env = spec.make().expect("env");
     let episodes: Vec<_> = (0..20)
         .map(|i| {
-            run_episode(env.as_mut(), &agent, TAU_MAX, 10_000, EpisodeMode::Stochastic, &mut rng, i)
-                .expect("episode")
+            run_episode(
+                env.as_mut(),
+                &agent,
+                TAU_MAX,
+                10_000,
+                EpisodeMode::Stochastic,
+                &mut rng,
+                i,
+            )
+            .expect("episode")
         })
         .collect();
     let refs: Vec<_> = episodes.iter().collect();
@@ -56,7 +64,9 @@ kernel = { type = "se_ard", variance = 1.0, lengthscales = [1.0] }"#,
 
 fn episodes(c: &mut Criterion) {
     let mut group = c.benchmark_group("episode");
-    group.sample_size(20).measurement_time(Duration::from_secs(4));
+    group
+        .sample_size(20)
+        .measurement_time(Duration::from_secs(4));
     let cases = [
         (
             "Pendulum-v1",
@@ -82,15 +92,31 @@ kernel = { type = "se_ard", variance = 0.25, lengthscales = [1.0] }"#,
         let mut env = spec.make().expect("env");
         let mut rng = stream_rng(2, &[2]);
         // Ticks per episode, for the throughput.
-        let probe = run_episode(env.as_mut(), &agent, TAU_MAX, 10_000, EpisodeMode::Stochastic, &mut rng, 0)
-            .expect("episode");
+        let probe = run_episode(
+            env.as_mut(),
+            &agent,
+            TAU_MAX,
+            10_000,
+            EpisodeMode::Stochastic,
+            &mut rng,
+            0,
+        )
+        .expect("episode");
         group.throughput(Throughput::Elements(probe.ticks.len() as u64));
         let mut i = 0;
         group.bench_function(format!("{task}_M20"), |b| {
             b.iter(|| {
                 i += 1;
-                run_episode(env.as_mut(), &agent, TAU_MAX, 10_000, EpisodeMode::Stochastic, &mut rng, i)
-                    .expect("episode")
+                run_episode(
+                    env.as_mut(),
+                    &agent,
+                    TAU_MAX,
+                    10_000,
+                    EpisodeMode::Stochastic,
+                    &mut rng,
+                    i,
+                )
+                .expect("episode")
             })
         });
     }

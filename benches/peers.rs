@@ -25,13 +25,19 @@ fn load(path: &str) -> (SparseGp, WeightedData) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let inp: InspectInput = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"));
     let d = inp.lengthscales.len();
-    let rows = |v: &[Vec<f64>]| {
-        Array2::from_shape_fn((v.len(), d), |(i, j)| v[i][j])
-    };
+    let rows = |v: &[Vec<f64>]| Array2::from_shape_fn((v.len(), d), |(i, j)| v[i][j]);
     let data = WeightedData::new(rows(&inp.x), Array1::from(inp.y), Array1::from(inp.w)).unwrap();
     let kernel: Box<dyn Kernel> =
         Box::new(SquaredExponentialArd::new(inp.kernel_variance, inp.lengthscales).unwrap());
-    let gp = SparseGp::new(kernel, rows(&inp.z), inp.noise_variance, 0.0, inp.mean, inp.jitter).unwrap();
+    let gp = SparseGp::new(
+        kernel,
+        rows(&inp.z),
+        inp.noise_variance,
+        0.0,
+        inp.mean,
+        inp.jitter,
+    )
+    .unwrap();
     (gp, data)
 }
 
@@ -57,8 +63,9 @@ fn bound(path: &str, reps: usize) {
         let pool = pool(threads);
         let mut ws = Workspace::new();
         pool.install(|| gp.bound_and_grad_with(&data, &mut ws).unwrap());
-        let (times, (value, _)) =
-            timed(reps, || pool.install(|| gp.bound_and_grad_with(&data, &mut ws).unwrap()));
+        let (times, (value, _)) = timed(reps, || {
+            pool.install(|| gp.bound_and_grad_with(&data, &mut ws).unwrap())
+        });
         println!(
             r#"{{"kind":"bound","N":{n},"M":{m},"D":{d},"threads":{threads},"times":{},"bound":{value}}}"#,
             times_json(&times)
@@ -87,16 +94,28 @@ fn fit(path: &str, reps: usize) {
 
 fn envs(steps: usize, reps: usize) {
     gpstps_envs::link();
-    for name in ["CartPole-v1", "Pendulum-v1", "MountainCarContinuous-v0", "MountainCar-v0", "Acrobot-v1"] {
-        let spec: Box<dyn EnvSpec> = serde_json::from_str(&format!(r#"{{"type": "{name}"}}"#)).unwrap();
+    for name in [
+        "CartPole-v1",
+        "Pendulum-v1",
+        "MountainCarContinuous-v0",
+        "MountainCar-v0",
+        "Acrobot-v1",
+    ] {
+        let spec: Box<dyn EnvSpec> =
+            serde_json::from_str(&format!(r#"{{"type": "{name}"}}"#)).unwrap();
         let mut env = spec.make().unwrap();
         let mut rng = Lcg::new(3);
         let acts: Vec<Action> = (0..steps)
             .map(|_| match env.action_space() {
-                ActionSpace::Discrete { n } => Action::Discrete(((rng.next() * n as f64) as usize).min(n - 1)),
-                ActionSpace::Continuous { low, high } => {
-                    Action::Continuous(low.iter().zip(&high).map(|(&l, &h)| rng.uniform(l, h)).collect())
+                ActionSpace::Discrete { n } => {
+                    Action::Discrete(((rng.next() * n as f64) as usize).min(n - 1))
                 }
+                ActionSpace::Continuous { low, high } => Action::Continuous(
+                    low.iter()
+                        .zip(&high)
+                        .map(|(&l, &h)| rng.uniform(l, h))
+                        .collect(),
+                ),
             })
             .collect();
         let mut episode = 0;
@@ -104,7 +123,12 @@ fn envs(steps: usize, reps: usize) {
             env.reset(episode);
             let mut t = 0;
             for a in &acts {
-                let ctx = TickContext { tick: t, starts_segment: true, remaining: 1, segment_duration: 1 };
+                let ctx = TickContext {
+                    tick: t,
+                    starts_segment: true,
+                    remaining: 1,
+                    segment_duration: 1,
+                };
                 let s = env.step(a, &ctx).unwrap();
                 t += 1;
                 if s.terminated || s.truncated || t >= 200 {
@@ -114,7 +138,10 @@ fn envs(steps: usize, reps: usize) {
                 }
             }
         });
-        println!(r#"{{"kind":"env","env":"{name}","steps":{steps},"times":{}}}"#, times_json(&times));
+        println!(
+            r#"{{"kind":"env","env":"{name}","steps":{steps},"times":{}}}"#,
+            times_json(&times)
+        );
     }
 }
 

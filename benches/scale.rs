@@ -22,7 +22,13 @@ fn time_one(n: usize, m: usize, d: usize) -> f64 {
     let pool = pool(2);
     let mut ws = Workspace::new();
     let work = bound_grad_flops(n, m);
-    let reps = if work > 2e10 { 1 } else if work > 1e9 { 3 } else { 5 };
+    let reps = if work > 2e10 {
+        1
+    } else if work > 1e9 {
+        3
+    } else {
+        5
+    };
     pool.install(|| gp.bound_and_grad_with(&data, &mut ws).unwrap());
     let mut t: Vec<f64> = (0..reps)
         .map(|_| {
@@ -44,7 +50,10 @@ fn peak_rss_mib() -> Option<f64> {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .collect();
     if args.first().map(String::as_str) == Some("--one") {
         let p = |i: usize| -> usize { args[i].parse().expect("--one N M D") };
         let (n, m, d) = (p(1), p(2), p(3));
@@ -69,7 +78,10 @@ fn main() {
         for m in MS {
             // K_mn alone is 8 N M bytes: leave out what would not fit the 2 GiB budget.
             if n * m > 200_000_000 {
-                print!(" (K_mn {:.0} GiB) |", (8 * n * m) as f64 / (1u64 << 30) as f64);
+                print!(
+                    " (K_mn {:.0} GiB) |",
+                    (8 * n * m) as f64 / (1u64 << 30) as f64
+                );
                 continue;
             }
             let t = time_one(n, m, D);

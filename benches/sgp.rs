@@ -14,7 +14,8 @@ use gpstps_policies::{fit_sparse_gp, FitOptions, Workspace};
 use std::time::Duration;
 
 /// (N, M, D) of issue 9's bound-plus-gradient targets.
-pub const BOUND_SIZES: [(usize, usize, usize); 3] = [(1_000, 20, 2), (10_000, 50, 2), (100_000, 200, 2)];
+pub const BOUND_SIZES: [(usize, usize, usize); 3] =
+    [(1_000, 20, 2), (10_000, 50, 2), (100_000, 200, 2)];
 
 fn bound_and_grad(c: &mut Criterion) {
     let mut group = c.benchmark_group("bound_grad");
@@ -22,9 +23,13 @@ fn bound_and_grad(c: &mut Criterion) {
         let (gp, data) = problem(n, m, d, 1);
         group.throughput(Throughput::Elements(common::bound_grad_flops(n, m) as u64));
         if n >= 100_000 {
-            group.sample_size(10).measurement_time(Duration::from_secs(10));
+            group
+                .sample_size(10)
+                .measurement_time(Duration::from_secs(10));
         } else {
-            group.sample_size(30).measurement_time(Duration::from_secs(3));
+            group
+                .sample_size(30)
+                .measurement_time(Duration::from_secs(3));
         }
         for threads in [1, 2] {
             let pool = pool(threads);
@@ -43,7 +48,9 @@ fn bound_and_grad(c: &mut Criterion) {
 /// reaches on this machine.
 fn faer_matmul(c: &mut Criterion) {
     let mut group = c.benchmark_group("faer_matmul");
-    group.sample_size(10).measurement_time(Duration::from_secs(5));
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(5));
     for &(n, m) in &[(10_000usize, 50usize), (100_000, 200)] {
         let a = Mat::<f64>::from_fn(m, n, |i, j| ((i * 7 + j * 3) % 11) as f64 * 0.1);
         let g = Mat::<f64>::from_fn(m, m, |i, j| ((i + 2 * j) % 5) as f64 * 0.2);
@@ -51,14 +58,46 @@ fn faer_matmul(c: &mut Criterion) {
         let mut cmn = Mat::<f64>::zeros(m, n);
         group.throughput(Throughput::Elements((2 * n * m * m) as u64));
         for threads in [1, 2] {
-            let par = if threads == 1 { Par::Seq } else { Par::rayon(threads) };
+            let par = if threads == 1 {
+                Par::Seq
+            } else {
+                Par::rayon(threads)
+            };
             let pool = pool(threads);
-            group.bench_function(BenchmarkId::new(format!("AAt_N{n}_M{m}"), format!("{threads}t")), |b| {
-                b.iter(|| pool.install(|| matmul(cmm.as_mut(), Accum::Replace, a.as_ref(), a.transpose(), 1.0, par)))
-            });
-            group.bench_function(BenchmarkId::new(format!("GB_N{n}_M{m}"), format!("{threads}t")), |b| {
-                b.iter(|| pool.install(|| matmul(cmn.as_mut(), Accum::Replace, g.as_ref(), a.as_ref(), 1.0, par)))
-            });
+            group.bench_function(
+                BenchmarkId::new(format!("AAt_N{n}_M{m}"), format!("{threads}t")),
+                |b| {
+                    b.iter(|| {
+                        pool.install(|| {
+                            matmul(
+                                cmm.as_mut(),
+                                Accum::Replace,
+                                a.as_ref(),
+                                a.transpose(),
+                                1.0,
+                                par,
+                            )
+                        })
+                    })
+                },
+            );
+            group.bench_function(
+                BenchmarkId::new(format!("GB_N{n}_M{m}"), format!("{threads}t")),
+                |b| {
+                    b.iter(|| {
+                        pool.install(|| {
+                            matmul(
+                                cmn.as_mut(),
+                                Accum::Replace,
+                                g.as_ref(),
+                                a.as_ref(),
+                                1.0,
+                                par,
+                            )
+                        })
+                    })
+                },
+            );
         }
     }
     group.finish();
@@ -68,7 +107,9 @@ fn faer_matmul(c: &mut Criterion) {
 /// policy-search sizes, one thread.
 fn fits(c: &mut Criterion) {
     let mut group = c.benchmark_group("fit");
-    group.sample_size(10).measurement_time(Duration::from_secs(3));
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(3));
     let pool = pool(1);
     for &(n, m, d) in &[(100usize, 5usize, 1usize), (300, 10, 2), (1_000, 20, 3)] {
         let (gp, data) = problem(n, m, d, 2);

@@ -32,12 +32,16 @@ pub(super) fn block_cols(m: usize) -> usize {
 /// The fixed split of `N` columns into chunks of whole blocks.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Layout {
+    /// Pseudo-inputs `M` (rows of a block).
     pub m: usize,
+    /// Columns per block (the last block of a chunk may be shorter).
     pub nb: usize,
+    /// Column ranges of the chunks, in order.
     pub chunks: Vec<Range<usize>>,
 }
 
 impl Layout {
+    /// The layout of `N` columns for `M` pseudo-inputs.
     pub fn new(m: usize, n: usize) -> Self {
         let nb = block_cols(m);
         let blocks = n.div_ceil(nb);
@@ -65,6 +69,7 @@ pub(super) struct Buffers {
 }
 
 impl Buffers {
+    /// Sizes the buffers for `layout` (no allocation when they already fit).
     pub fn ensure(&mut self, layout: &Layout, n: usize) {
         let m = layout.m;
         if self.kmn.len() != m * n {
