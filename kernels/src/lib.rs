@@ -21,6 +21,7 @@ mod error;
 mod matern52;
 mod se;
 pub mod stationary;
+mod simd;
 
 pub use error::KernelError;
 pub use matern52::Matern52Ard;
@@ -135,6 +136,7 @@ pub(crate) mod testutil {
     //! Checks of the stationary kernels' raw values, shared by their tests (the contract of
     //! every kernel is checked by [`crate::check::check_kernel`]).
     use super::*;
+    use ndarray::ShapeBuilder;
 
     /// Deterministic pseudo-random points in `[-1.5, 1.5]^d`.
     pub fn points(n: usize, d: usize, seed: u64) -> Array2<f64> {
@@ -151,6 +153,84 @@ pub(crate) mod testutil {
             let report = crate::check::check_kernel(k, &options);
             assert!(report.is_ok(), "{report}");
         }
+    }
+
+    /// The contiguous (vectorised) paths of `matrix_into` and `fused_vjp` against the generic
+    /// indexed ones, on sizes that are not multiples of any vector width: values bit for bit,
+    /// VJPs (whose sums are ordered differently) to 1e-13.
+    pub fn check_fast_paths(k: &dyn Kernel) {
+        let d = k.input_dim();
+        let (n1, n2) = (13, 37);
+        let x1 = points(n1, d, 31);
+        let mut x2 = points(n2, d, 32);
+        x2.row_mut(5).assign(&x1.row(3));
+        // Strided copies take the generic paths.
+        let wide1 = Array2::from_shape_fn((n1, 2 * d), |(i, j)| x1[[i, j / 2]]);
+        let wide2 = Array2::from_shape_fn((n2, 2 * d), |(i, j)| x2[[i, j / 2]]);
+        let s1 = wide1.slice(ndarray::s![.., ..;2]);
+        let s2 = wide2.slice(ndarray::s![.., ..;2]);
+        assert!(s1.as_slice().is_none());
+        let mut generic = Array2::zeros((n1, n2));
+        k.matrix_into(s1, s2, generic.view_mut()).unwrap();
+        let mut col_major = Array2::zeros((n1, n2).f());
+        k.matrix_into(x1.view(), x2.view(), col_major.view_mut())
+            .unwrap();
+        let row_major = k.matrix(x1.view(), x2.view()).unwrap();
+        assert_eq!(col_major, generic, "column-major matrix_into");
+        assert_eq!(row_major, generic, "row-major matrix_into");
+        for i in 0..n1 {
+            for j in 0..n2 {
+                let e = k
+                    .eval(x1.row(i).as_slice().unwrap(), x2.row(j).as_slice().unwrap())
+                    .unwrap();
+                assert_eq!(e, generic[[i, j]], "eval ({i}, {j})");
+            }
+        }
+        let dk = points(n1, n2, 33);
+        let mut dk_f = Array2::zeros((n1, n2).f());
+        dk_f.assign(&dk);
+        dk_f[[2, 4]] = 0.0;
+        let (g_slow, gx_slow) = k.fused_vjp(s1, s2, generic.view(), dk_f.view()).unwrap();
+        let (g_fast, gx_fast) = k
+            .fused_vjp(x1.view(), x2.view(), col_major.view(), dk_f.view())
+            .unwrap();
+        for (a, b) in g_fast.iter().zip(&g_slow) {
+            assert!(
+                (a - b).abs() <= 1e-13 * b.abs().max(1.0),
+                "fused param {a} vs {b}"
+            );
+        }
+        for (a, b) in gx_fast.iter().zip(gx_slow.iter()) {
+            assert!(
+                (a - b).abs() <= 1e-13 * b.abs().max(1.0),
+                "fused input {a} vs {b}"
+            );
+        }
+        let dk_c = dk_f.as_standard_layout().to_owned();
+        let (g_rows, gx_rows) = k
+            .fused_vjp(x1.view(), x2.view(), row_major.view(), dk_c.view())
+            .unwrap();
+        for (a, b) in g_rows.iter().zip(&g_slow) {
+            assert!(
+                (a - b).abs() <= 1e-13 * b.abs().max(1.0),
+                "row-major param {a} vs {b}"
+            );
+        }
+        for (a, b) in gx_rows.iter().zip(gx_slow.iter()) {
+            assert!(
+                (a - b).abs() <= 1e-13 * b.abs().max(1.0),
+                "row-major input {a} vs {b}"
+            );
+        }
+        // No point on one side: zeros, not a panic.
+        let empty = Array2::<f64>::zeros((0, d));
+        let mut none = Array2::zeros((0, n2).f());
+        k.matrix_into(empty.view(), x2.view(), none.view_mut())
+            .unwrap();
+        let (g0, gx0) = k
+            .fused_vjp(empty.view(), x2.view(), none.view(), none.view())
+            .unwrap();
+        assert!(g0.iter().all(|&v| v == 0.0) && gx0.is_empty());
     }
 
     /// The serialised form is the stationary kernels' one, under `tag`.

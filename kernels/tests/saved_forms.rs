@@ -1,5 +1,7 @@
-//! The shipped kernels' serialised forms, values and gradients, bit for bit, as they were
-//! before the stationary building blocks became public (saved results hold these kernels).
+//! The shipped kernels' serialised forms, values and gradients, bit for bit (saved results
+//! hold these kernels, and a resumed run must compute exactly what the killed one would
+//! have): a change to any of them is a numerics change, to be made on purpose and its
+//! learning figures re-measured.
 //! The fingerprint is FNV-1a over a text of JSON forms, the bits of values and of every
 //! vector-Jacobian product on fixed inputs, and the error messages of bad saved forms.
 
@@ -82,5 +84,5 @@ fn shipped_kernels_are_bit_identical() {
     let text = fingerprint_text();
     assert!(text.starts_with(r#"{"type":"se_ard","variance":1.3,"lengthscales":[0.7,1.9]}"#));
     assert_eq!(text.len(), 11321, "{text}");
-    assert_eq!(fnv1a(&text), 0x1b8b_d046_6ae6_a4fc, "{text}");
+    assert_eq!(fnv1a(&text), 0x4ec8_6921_48ad_31c9, "{text}");
 }
