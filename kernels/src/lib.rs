@@ -20,8 +20,8 @@ pub mod check;
 mod error;
 mod matern52;
 mod se;
-pub mod stationary;
 mod simd;
+pub mod stationary;
 
 pub use error::KernelError;
 pub use matern52::Matern52Ard;
