@@ -983,3 +983,6 @@ impl Posterior {
 
 #[cfg(test)]
 pub(crate) mod tests;
+
+#[cfg(test)]
+mod props;
