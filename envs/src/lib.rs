@@ -7,6 +7,8 @@
 //! * [`grid`]: a grid maze seen only through a noisy, coarse distance sensor (`grid-beacon`).
 //! * [`wrappers`]: weak-observation wrappers around any task (`observation_noise`,
 //!   `quantise`, `drop_dims`, `sample_and_hold`).
+//! * [`decision_cost`]: a price on decisions, the reward lowered at every tick that opens a
+//!   segment (`decision_cost`).
 //! * [`rollout`]: policy-free rollouts under plain decision rules, used for the crane's
 //!   reference figures.
 //!
@@ -19,11 +21,13 @@ pub mod bucket;
 pub mod checks;
 pub mod classic;
 pub mod crane;
+pub mod decision_cost;
 pub mod grid;
 pub mod rollout;
 pub mod wrappers;
 
 pub use crane::{Crane, CraneSpec, GRASP, SCATTER};
+pub use decision_cost::{DecisionCost, DecisionCostSpec};
 pub use grid::{GridBeacon, GridBeaconSpec};
 pub use rollout::{fixed_duration_rule, mean_return, run_rule, threshold_rule, Rollout};
 pub use wrappers::{

@@ -173,6 +173,14 @@ fn cases() -> Vec<Case> {
             slack: 0.0,
             markov: false,
         });
+        out.push(Case {
+            label: format!("decision_cost around {}", base.label),
+            table: json!({"type": "decision_cost", "cost": 0.5, "inner": inner}),
+            start: base.start,
+            limits: base.limits.clone(),
+            slack: 0.0,
+            markov: base.markov,
+        });
         out.push(base);
     }
     out
