@@ -19,7 +19,8 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// GPSTPS with a replay buffer (learner state to checkpoint) and a fixed duration, on the
+/// GPSTPS with a replay buffer (learner state to checkpoint), the per-decision learner (its
+/// buffer of segments and its value function to checkpoint) and a fixed duration, on the
 /// crane: 3 seeds x 6 iterations.
 const CONFIG: &str = r#"
 seeds = 3
@@ -53,6 +54,28 @@ optimiser = { max_iters = 60, lengthscale_bounds = [0.3, 2.0], variance_bounds =
 type = "variational"
 transform = { type = "reps", epsilon = 0.8 }
 replay_batches = 1
+
+[[methods]]
+name = "gpstps-advantage"
+[methods.action]
+type = "gp_binary"
+[methods.action.gp]
+inducing_points = 5
+kernel = { type = "se_ard", variance = 0.25, lengthscales = [1.0] }
+optimiser = { max_iters = 60, lengthscale_bounds = [0.3, 2.0] }
+[methods.duration]
+type = "gp_duration"
+input = "state_action"
+[methods.duration.gp]
+inducing_points = 5
+noise_floor = 0.3
+noise_variance = 2.0
+optimiser = { max_iters = 60, lengthscale_bounds = [0.3, 2.0], variance_bounds = [1.0, 10.0] }
+[methods.learner]
+type = "advantage"
+gamma = 0.95
+replay_batches = 1
+baseline = { inducing_points = 5, optimiser = { max_iters = 40 } }
 "#;
 
 /// The files that must be byte-identical between two results folders.
@@ -447,11 +470,11 @@ fn shards_merge_into_the_unsharded_results() {
     let o = merge(&merged, &[&shard(1), &shard(2), &shard(3)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_same_results(&reference, &merged);
-    // The shards are disjoint and every run is in exactly one (6 runs over 3 shards).
+    // The shards are disjoint and every run is in exactly one (9 runs over 3 shards).
     let counts: Vec<usize> = (1..=3)
         .map(|i| std::fs::read_dir(shard(i).join("runs")).unwrap().count())
         .collect();
-    assert_eq!(counts.iter().sum::<usize>(), 6, "{counts:?}");
+    assert_eq!(counts.iter().sum::<usize>(), 9, "{counts:?}");
     assert!(counts.iter().all(|&c| c >= 1), "{counts:?}");
 
     // One shared folder, merged in place.

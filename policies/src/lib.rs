@@ -15,6 +15,7 @@
 pub mod binary;
 pub mod categorical;
 pub mod continuous;
+pub mod credit;
 pub mod duration;
 pub mod inspect;
 pub mod learner;
@@ -26,6 +27,7 @@ pub mod sgp;
 pub use binary::GpBinaryPolicy;
 pub use categorical::GpCategoricalPolicy;
 pub use continuous::GpContinuousPolicy;
+pub use credit::AdvantageLearner;
 pub use duration::GpDurationPolicy;
 pub use inspect::evaluate_json;
 pub use learner::VariationalLearner;

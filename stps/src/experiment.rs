@@ -369,7 +369,13 @@ impl<'a> Executor<'a> {
                 source,
             })?;
         state.fits.add(&report);
-        for (policy, fit) in [("action", &report.action), ("duration", &report.duration)] {
+        let fits = [
+            ("action", Some(&report.action)),
+            ("duration", Some(&report.duration)),
+        ];
+        let value = [("value function", report.value.as_ref())];
+        for (policy, fit) in fits.into_iter().chain(value) {
+            let Some(fit) = fit else { continue };
             if fit.fell_back {
                 state.fallbacks.push(FitFallback {
                     iteration,

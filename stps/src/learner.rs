@@ -33,6 +33,9 @@ pub struct LearnReport {
     pub action: FitReport,
     /// The duration policy's fit.
     pub duration: FitReport,
+    /// The fit of a learner's own value function (a state baseline), if it has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value: Option<FitReport>,
     /// Effective sample size of the return weights, in episodes.
     pub effective_episodes: f64,
     /// Extra numbers a learner wants logged (e.g. a temperature).

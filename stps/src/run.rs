@@ -144,6 +144,16 @@ pub struct FitTally {
     pub duration_fitted: usize,
     /// Duration-policy fits that fell back.
     pub duration_fell_back: usize,
+    /// Fits of a learner's value function that changed it (learners with a baseline).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub value_fitted: usize,
+    /// Fits of a learner's value function that fell back (the previous one kept).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub value_fell_back: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 impl FitTally {
@@ -166,6 +176,9 @@ impl FitTally {
             &mut self.duration_fitted,
             &mut self.duration_fell_back,
         );
+        if let Some(value) = &report.value {
+            count(value, &mut self.value_fitted, &mut self.value_fell_back);
+        }
     }
 
     /// The policies that tried to fit and never did (`action`, `duration`).
@@ -180,9 +193,9 @@ impl FitTally {
         out
     }
 
-    /// Fits that fell back, both policies.
+    /// Fits that fell back: both policies and a learner's value function.
     pub fn fell_back(&self) -> usize {
-        self.action_fell_back + self.duration_fell_back
+        self.action_fell_back + self.duration_fell_back + self.value_fell_back
     }
 }
 

@@ -1,0 +1,462 @@
+//! The per-decision credit learner (docs/method.md, "Per-decision credit").
+//!
+//! The paper's learner ([`crate::VariationalLearner`]) weights every decision of an episode by
+//! that episode's return. This one weights each decision by its own advantage: the discounted
+//! reward-to-go from the tick the decision was made, over its own segment and every later one,
+//! minus a learned baseline of the state,
+//!
+//! ```text
+//! G_j = sum_{t = t_j}^{T - 1} gamma^(t - t_j) r_t  [+ gamma^(T - t_j) V(s_T) if truncated]
+//! A_j = G_j - V(s_j)
+//! ```
+//!
+//! where `t_j` is the decision's tick, `T` the episode's length and `V` a sparse GP regression
+//! of the reward-to-go on the observation, refitted every iteration to the decisions kept.
+//! A decision's duration decides when the next decision comes, so its credit spans its whole
+//! segment: the duration and the action of a decision share one `A_j`. The advantages become
+//! weights through the same transforms as returns (REPS by default), and the policies' fits are
+//! the same weighted sparse-GP fits as the paper's learner: only the weights change.
+
+use crate::model::GpModel;
+use gpstps_core::episode::Decision;
+use gpstps_core::policy::DecisionData;
+use gpstps_core::{Agent, Episode, LearnError, LearnReport, Learner, PolicyError, ReturnTransform};
+use gpstps_kernels::SquaredExponentialArd;
+use ndarray::Array2;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+fn yes() -> bool {
+    true
+}
+
+fn default_gamma() -> f64 {
+    0.99
+}
+
+/// The value function's default model: 20 pseudo-inputs on standardised returns-to-go (unit
+/// prior variance), noise 0.1 of their variance.
+fn default_baseline() -> GpModel {
+    GpModel {
+        kernel: Box::new(SquaredExponentialArd::new(1.0, vec![1.0]).expect("positive defaults")),
+        inducing_points: 20,
+        noise_variance: 0.1,
+        noise_floor: 1e-4,
+        ..GpModel::default()
+    }
+}
+
+/// One segment of an episode, as the learner keeps it: the decision that opened it, the
+/// discounted sum of its rewards (`sum gamma^(t - t_j) r_t` over its ticks) and its length.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Segment {
+    /// The decision that opened the segment.
+    pub decision: Decision,
+    /// Discounted reward of the segment's own ticks, from its first tick.
+    pub reward: f64,
+    /// Ticks the segment ran (its duration, or fewer if the episode ended first).
+    pub ticks: u32,
+}
+
+/// An episode reduced to its segments, plus where its reward-to-go is bootstrapped.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CreditEpisode {
+    /// The segments, in order.
+    pub segments: Vec<Segment>,
+    /// The final observation of an episode cut by a time limit (not terminated), where
+    /// the value function continues its return; `None` for a terminated episode.
+    pub bootstrap: Option<Vec<f64>>,
+}
+
+impl CreditEpisode {
+    /// Splits `episode` into its segments with discount `gamma`. Fails on an episode whose
+    /// decisions do not follow its ticks.
+    pub fn new(episode: &Episode, gamma: f64) -> Result<Self, LearnError> {
+        let n = episode.ticks.len();
+        let mut segments = Vec::with_capacity(episode.decisions.len());
+        for (j, d) in episode.decisions.iter().enumerate() {
+            let end = episode.decisions.get(j + 1).map_or(n, |next| next.tick);
+            if d.tick >= end || end > n {
+                return Err(LearnError::BadBatch(format!(
+                    "decision {j} at tick {} does not open a segment of the episode's {n} ticks \
+                     (the next starts at {end}); per-decision credit needs the episode's ticks",
+                    d.tick
+                )));
+            }
+            let mut reward = 0.0;
+            let mut discount = 1.0;
+            for tick in &episode.ticks[d.tick..end] {
+                reward += discount * tick.reward;
+                discount *= gamma;
+            }
+            segments.push(Segment {
+                decision: d.clone(),
+                reward,
+                ticks: (end - d.tick) as u32,
+            });
+        }
+        Ok(CreditEpisode {
+            segments,
+            bootstrap: (episode.truncated && !episode.terminated)
+                .then(|| episode.final_observation.clone()),
+        })
+    }
+
+    /// `G_j` for every segment, backwards from the bootstrap value `end_value` (0 if the
+    /// episode terminated).
+    pub fn returns_to_go(&self, gamma: f64, end_value: f64) -> Vec<f64> {
+        let mut out = vec![0.0; self.segments.len()];
+        let mut g = end_value;
+        for (j, s) in self.segments.iter().enumerate().rev() {
+            g = s.reward + gamma.powi(s.ticks as i32) * g;
+            out[j] = g;
+        }
+        out
+    }
+}
+
+/// The fitted state baseline: a sparse GP on returns-to-go standardised by `offset` and
+/// `scale`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct ValueFunction {
+    model: GpModel,
+    offset: f64,
+    scale: f64,
+}
+
+impl ValueFunction {
+    fn value(&self, observation: &[f64]) -> Result<f64, PolicyError> {
+        let (mean, _) = self.model.predict(observation, 0.0)?;
+        Ok(self.offset + self.scale * mean)
+    }
+}
+
+/// What the learner carries between iterations (its checkpoint).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+struct CreditState {
+    buffer: VecDeque<Vec<CreditEpisode>>,
+    value: Option<ValueFunction>,
+}
+
+/// Policy search with per-decision credit: each decision weighted by its transformed advantage
+/// (see the [module docs](self)).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdvantageLearner {
+    /// How advantages become weights (the same transforms as for returns).
+    #[serde(default)]
+    pub transform: Box<dyn ReturnTransform>,
+    /// Discount per tick, in (0, 1].
+    #[serde(default = "default_gamma")]
+    pub gamma: f64,
+    /// Subtract the learned value of the decision's state (off: the raw reward-to-go).
+    #[serde(default = "yes")]
+    pub state_baseline: bool,
+    /// The value function's sparse GP (settings only; it is fitted to standardised
+    /// returns-to-go, so unit variance suits any task's scale).
+    #[serde(default = "default_baseline")]
+    pub baseline: GpModel,
+    /// Earlier batches kept and learned from again (0: the current batch only).
+    #[serde(default)]
+    pub replay_batches: usize,
+    /// Fit the action policy.
+    #[serde(default = "yes")]
+    pub fit_action: bool,
+    /// Fit the duration policy.
+    #[serde(default = "yes")]
+    pub fit_duration: bool,
+    #[serde(skip)]
+    state: CreditState,
+}
+
+impl Default for AdvantageLearner {
+    fn default() -> Self {
+        AdvantageLearner {
+            transform: Box::default(),
+            gamma: default_gamma(),
+            state_baseline: true,
+            baseline: default_baseline(),
+            replay_batches: 0,
+            fit_action: true,
+            fit_duration: true,
+            state: CreditState::default(),
+        }
+    }
+}
+
+gpstps_core::register!(Learner AdvantageLearner as "advantage": "per-decision credit: each decision weighted by its transformed advantage (discounted reward-to-go from its tick minus a sparse-GP value of its state)"; example = AdvantageLearner::default());
+
+fn bad_config(field: &str, message: impl Into<String>) -> LearnError {
+    LearnError::BadConfig {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+impl AdvantageLearner {
+    /// The advantages (or, without a baseline, the returns-to-go) of every kept decision,
+    /// in buffer order; the value function's fit goes into `report` (a fit that fails keeps
+    /// the previous value function, and is counted as a fallback).
+    fn advantages(&mut self, report: &mut LearnReport) -> Result<Vec<f64>, LearnError> {
+        let value =
+            |v: &Option<ValueFunction>, obs: &Option<Vec<f64>>| -> Result<f64, LearnError> {
+                match (v, obs) {
+                    (Some(v), Some(obs)) => Ok(v.value(obs)?),
+                    _ => Ok(0.0),
+                }
+            };
+        let mut returns = Vec::new();
+        for episode in self.state.buffer.iter().flatten() {
+            let end = value(&self.state.value, &episode.bootstrap)?;
+            returns.extend(episode.returns_to_go(self.gamma, end));
+        }
+        if !self.state_baseline {
+            return Ok(returns);
+        }
+        let observations: Vec<&[f64]> = self
+            .state
+            .buffer
+            .iter()
+            .flatten()
+            .flat_map(|e| e.segments.iter().map(|s| s.decision.observation.as_slice()))
+            .collect();
+        let dim = observations.first().map_or(0, |o| o.len());
+        let inputs = Array2::from_shape_fn((observations.len(), dim), |(i, k)| observations[i][k]);
+        let (offset, spread) = gpstps_core::stats::mean_std(&returns);
+        let scale = if spread > 0.0 { spread } else { 1.0 };
+        let targets: Vec<f64> = returns.iter().map(|g| (g - offset) / scale).collect();
+        let mut model = match self.state.value.take() {
+            Some(v) => v.model,
+            None => {
+                let mut m = self.baseline.clone();
+                m.prepare(dim, 0.0).map_err(|e| match e {
+                    PolicyError::BadConfig { field, message } => {
+                        bad_config(&format!("baseline.{field}"), message)
+                    }
+                    other => LearnError::Policy(other),
+                })?;
+                m
+            }
+        };
+        let fit = model.fit(&inputs, &targets, &vec![1.0; targets.len()], 0.0)?;
+        report.value = Some(fit);
+        let value = ValueFunction {
+            model,
+            offset,
+            scale,
+        };
+        let advantages = observations
+            .iter()
+            .zip(&returns)
+            .map(|(obs, g)| Ok(g - value.value(obs)?))
+            .collect::<Result<Vec<f64>, PolicyError>>()?;
+        self.state.value = Some(value);
+        Ok(advantages)
+    }
+}
+
+#[typetag::serde(name = "advantage")]
+impl Learner for AdvantageLearner {
+    fn validate(&self) -> Result<(), LearnError> {
+        self.transform.validate()?;
+        if !(self.gamma > 0.0 && self.gamma <= 1.0) {
+            return Err(bad_config("gamma", "must be in (0, 1]"));
+        }
+        if self.replay_batches > 1000 {
+            return Err(bad_config(
+                "replay_batches",
+                "at most 1000 earlier batches can be kept",
+            ));
+        }
+        // The value model's settings, checked as they will be used (any input length).
+        self.baseline.clone().prepare(1, 0.0).map_err(|e| match e {
+            PolicyError::BadConfig { field, message } => {
+                bad_config(&format!("baseline.{field}"), message)
+            }
+            other => LearnError::Policy(other),
+        })?;
+        Ok(())
+    }
+
+    fn update(
+        &mut self,
+        agent: &mut Agent,
+        batch: &[Episode],
+        _iteration: usize,
+    ) -> Result<LearnReport, LearnError> {
+        if batch.is_empty() {
+            return Err(LearnError::BadBatch("the batch has no episodes".into()));
+        }
+        let episodes = batch
+            .iter()
+            .map(|e| CreditEpisode::new(e, self.gamma))
+            .collect::<Result<Vec<_>, _>>()?;
+        self.state.buffer.push_back(episodes);
+        while self.state.buffer.len() > self.replay_batches + 1 {
+            self.state.buffer.pop_front();
+        }
+        let mut report = LearnReport::default();
+        let advantages = self.advantages(&mut report)?;
+        if advantages.is_empty() {
+            return Err(LearnError::BadBatch("the batch has no decisions".into()));
+        }
+        let weights = self.transform.weights(&advantages)?;
+        let n_episodes = self.state.buffer.iter().map(Vec::len).sum::<usize>();
+        // Kish's size in decisions, expressed in episodes of the buffer's mean length.
+        report.effective_episodes =
+            weights.effective_size() * n_episodes as f64 / advantages.len() as f64;
+        if let Some(eta) = weights.temperature {
+            report.extra.push(("temperature".into(), eta));
+        }
+        let data = self.decision_data(weights.values);
+        if self.fit_action {
+            report.action = agent.action.fit(&data)?;
+        }
+        if self.fit_duration {
+            report.duration = agent.duration.fit(&data)?;
+        }
+        Ok(report)
+    }
+
+    fn clone_box(&self) -> Box<dyn Learner> {
+        Box::new(self.clone())
+    }
+
+    fn state(&self) -> Result<serde_json::Value, LearnError> {
+        serde_json::to_value(&self.state).map_err(|e| LearnError::State {
+            message: "the per-decision learner's buffer and value function".into(),
+            source: Some(e),
+        })
+    }
+
+    fn restore(&mut self, state: serde_json::Value) -> Result<(), LearnError> {
+        self.state = serde_json::from_value(state).map_err(|e| LearnError::State {
+            message: "the per-decision learner's buffer and value function".into(),
+            source: Some(e),
+        })?;
+        Ok(())
+    }
+}
+
+impl AdvantageLearner {
+    /// Every kept decision with its own weight (`weights` in buffer order).
+    fn decision_data(&self, weights: Vec<f64>) -> DecisionData {
+        let segments: Vec<&Segment> = self
+            .state
+            .buffer
+            .iter()
+            .flatten()
+            .flat_map(|e| e.segments.iter())
+            .collect();
+        let dim = segments.first().map_or(0, |s| s.decision.observation.len());
+        DecisionData {
+            observations: Array2::from_shape_fn((segments.len(), dim), |(i, k)| {
+                segments[i].decision.observation[k]
+            }),
+            actions: segments.iter().map(|s| s.decision.action.clone()).collect(),
+            durations: segments.iter().map(|s| s.decision.duration).collect(),
+            weights,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gpstps_core::episode::Tick;
+    use gpstps_core::Action;
+
+    /// An episode of segments with the given durations (the last may be cut short by
+    /// `len`), rewards `r_t = t + 1` and observations `[t]`.
+    fn episode(durations: &[u32], len: usize, truncated: bool) -> Episode {
+        let mut ticks = Vec::new();
+        let mut decisions = Vec::new();
+        for &tau in durations {
+            let start = ticks.len();
+            decisions.push(Decision {
+                tick: start,
+                observation: vec![start as f64],
+                action: Action::Discrete(0),
+                duration: tau,
+            });
+            for k in 0..tau {
+                if ticks.len() == len {
+                    break;
+                }
+                let t = ticks.len();
+                ticks.push(Tick {
+                    observation: vec![t as f64],
+                    action: Action::Discrete(0),
+                    remaining: tau - k,
+                    decision: k == 0,
+                    reward: (t + 1) as f64,
+                });
+            }
+        }
+        Episode {
+            episode_return: ticks.iter().map(|t| t.reward).sum(),
+            ticks,
+            decisions,
+            terminated: !truncated,
+            truncated,
+            final_observation: vec![len as f64],
+            reset_seed: 0,
+        }
+    }
+
+    #[test]
+    fn returns_to_go_match_the_sum_over_ticks() {
+        let gamma = 0.9;
+        // Segments of 3, 1 and 4 ticks, the last cut to 2 by the episode's end at 6 ticks.
+        let e = episode(&[3, 1, 4], 6, true);
+        let credit = CreditEpisode::new(&e, gamma).unwrap();
+        assert_eq!(
+            credit.segments.iter().map(|s| s.ticks).collect::<Vec<_>>(),
+            vec![3, 1, 2]
+        );
+        assert_eq!(credit.bootstrap, Some(vec![6.0]));
+        let end_value = 10.0;
+        let g = credit.returns_to_go(gamma, end_value);
+        // Directly: G_j = sum_{t >= t_j} gamma^(t - t_j) r_t + gamma^(T - t_j) V(s_T).
+        for (j, d) in e.decisions.iter().enumerate() {
+            let direct: f64 = (d.tick..e.ticks.len())
+                .map(|t| gamma.powi((t - d.tick) as i32) * e.ticks[t].reward)
+                .sum::<f64>()
+                + gamma.powi((e.ticks.len() - d.tick) as i32) * end_value;
+            assert!((g[j] - direct).abs() < 1e-12, "G_{j}: {} vs {direct}", g[j]);
+        }
+        // Undiscounted, terminated: G_0 is the return.
+        let e = episode(&[2, 2], 4, false);
+        let credit = CreditEpisode::new(&e, 1.0).unwrap();
+        assert_eq!(credit.bootstrap, None);
+        assert_eq!(credit.returns_to_go(1.0, 0.0), vec![10.0, 7.0]);
+    }
+
+    #[test]
+    fn decisions_that_do_not_follow_the_ticks_are_refused() {
+        let mut e = episode(&[2, 2], 4, false);
+        e.ticks.clear();
+        let err = CreditEpisode::new(&e, 0.9).unwrap_err();
+        assert!(
+            err.to_string().contains("needs the episode's ticks"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn bad_settings_name_their_field() {
+        let learner = AdvantageLearner {
+            gamma: 1.5,
+            ..AdvantageLearner::default()
+        };
+        assert!(learner
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("gamma"));
+        let mut learner = AdvantageLearner::default();
+        learner.baseline.inducing_points = 0;
+        let err = learner.validate().unwrap_err().to_string();
+        assert!(err.contains("baseline.inducing_points"), "{err}");
+    }
+}
