@@ -119,6 +119,33 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// The return-versus-decisions study of a config: every method as configured, and its
+    /// self-triggered methods again under each decision cost (reward minus the cost at every
+    /// decision), on one figure of task return against decisions per episode. Resumable
+    /// like `stps run`.
+    Tradeoff {
+        /// The experiment config (TOML).
+        config: PathBuf,
+        /// Decision costs besides 0, comma-separated (e.g. `0.1,0.5,1`).
+        #[arg(long, value_delimiter = ',', required = true)]
+        costs: Vec<f64>,
+        /// Study folder (default: results/<config file stem>-tradeoff/); one results folder
+        /// per cost inside, and tradeoff.{csv,md,png,svg}.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Number of seeds (overrides the config's `seeds`).
+        #[arg(long)]
+        seeds: Option<usize>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Discard the study's earlier runs and start again.
+        #[arg(long)]
+        restart: bool,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Redraw the figures of a results folder (or of each setting folder under it).
     Plot {
         /// A results folder, or a study folder holding one results folder per setting.
@@ -252,6 +279,52 @@ pub fn main() -> Result<ExitCode> {
                 println!("mean_ticks     {}", report.mean_ticks);
             }
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Tradeoff {
+            config,
+            costs,
+            out,
+            seeds,
+            threads,
+            restart,
+            quiet,
+        } => {
+            let cfg = config_as_run(&config, seeds)?;
+            let dir = out.unwrap_or_else(|| {
+                Path::new("results").join(format!("{}-tradeoff", config_stem(&config)))
+            });
+            let req = crate::tradeoff::TradeoffRequest {
+                cfg: &cfg,
+                costs,
+                dir: dir.clone(),
+                threads,
+                quiet,
+                restart,
+            };
+            match crate::tradeoff::run_tradeoff(&req)? {
+                crate::tradeoff::TradeoffEnd::Finished(files) => {
+                    let table = std::fs::read_to_string(dir.join("tradeoff.md"))?;
+                    print!("{table}");
+                    for f in files {
+                        println!("wrote {}", f.display());
+                    }
+                    Ok(ExitCode::SUCCESS)
+                }
+                crate::tradeoff::TradeoffEnd::Interrupted(folder) => {
+                    let mut again = format!("stps tradeoff {}", config.display());
+                    let costs: Vec<String> = req.costs.iter().map(|c| c.to_string()).collect();
+                    again.push_str(&format!(" --costs {}", costs.join(",")));
+                    if let Some(s) = seeds {
+                        again.push_str(&format!(" --seeds {s}"));
+                    }
+                    again.push_str(&format!(" --out {}", dir.display()));
+                    eprintln!(
+                        "interrupted in {}: the runs are checkpointed; resume with:\n  {again}",
+                        folder.display()
+                    );
+                    Ok(ExitCode::from(EXIT_INTERRUPTED))
+                }
+            }
         }
         Command::Reproduce {
             quick,

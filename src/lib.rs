@@ -64,6 +64,7 @@ pub mod evaluate;
 pub mod lifecycle;
 pub mod reproduce;
 pub mod slurm;
+pub mod tradeoff;
 
 /// Make sure every crate whose types a config can name is linked into the
 /// program (an implementation in a crate that is never linked is not

@@ -500,8 +500,9 @@ fn readme_config_parses() {
     let readme = read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md"));
     let block = readme
         .split("```toml\n")
-        .nth(1)
-        .and_then(|b| b.split("```").next())
+        .skip(1)
+        .filter_map(|b| b.split("```").next())
+        .find(|b| b.contains("[[methods]]"))
         .expect("README has a TOML config");
     gpstps::core::experiment::ExperimentConfig::from_toml(block).unwrap();
 }

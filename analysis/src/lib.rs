@@ -23,6 +23,7 @@ pub mod plot;
 pub mod report;
 pub mod stats;
 pub mod task;
+pub mod tradeoff;
 
 pub use data::{load_results, EvalMode, Results, RunCounts};
 pub use error::AnalysisError;
@@ -31,3 +32,4 @@ pub use plot::{plot_dir, plot_results};
 pub use report::{report_dir, report_study};
 pub use stats::{paired_t_test, welch_t_test, TTest};
 pub use task::{ResolvedTask, TaskInfo};
+pub use tradeoff::{tradeoff_points, write_tradeoff, CostFolder, TradeoffPoint};

@@ -70,17 +70,17 @@ pub fn palette(i: usize) -> RGBColor {
 
 /// One line of a figure, optionally with a shaded band.
 #[derive(Clone, Debug)]
-struct Line {
+pub(crate) struct Line {
     /// Legend label (`None`: not in the legend).
-    label: Option<String>,
-    color: RGBColor,
-    width: u32,
+    pub(crate) label: Option<String>,
+    pub(crate) color: RGBColor,
+    pub(crate) width: u32,
     /// `(x, y)`, sorted by x.
-    points: Vec<(f64, f64)>,
+    pub(crate) points: Vec<(f64, f64)>,
     /// `(x, low, high)` of the band, sorted by x; empty for none.
-    band: Vec<(f64, f64, f64)>,
+    pub(crate) band: Vec<(f64, f64, f64)>,
     /// Drawn after the other lines (the legend keeps the list order).
-    on_top: bool,
+    pub(crate) on_top: bool,
 }
 
 impl Line {
@@ -92,18 +92,18 @@ impl Line {
 
 /// A figure to draw: lines and bands in one chart, with a legend strip on the right.
 #[derive(Clone, Debug)]
-struct Figure {
-    title: String,
-    x_label: String,
-    y_label: String,
+pub(crate) struct Figure {
+    pub(crate) title: String,
+    pub(crate) x_label: String,
+    pub(crate) y_label: String,
     /// Drawn in order (bands of all lines first, then the lines).
-    lines: Vec<Line>,
+    pub(crate) lines: Vec<Line>,
     /// Extra legend entries drawn as a shaded box: `(label, colour)`.
-    band_notes: Vec<(String, RGBColor)>,
+    pub(crate) band_notes: Vec<(String, RGBColor)>,
     /// Legend entries without a sample, such as methods whose every run failed.
-    notes: Vec<String>,
+    pub(crate) notes: Vec<String>,
     /// Fixed y range, else the data's range padded by 5 %.
-    y_range: Option<(f64, f64)>,
+    pub(crate) y_range: Option<(f64, f64)>,
 }
 
 /// An axis tick label: integers without decimals, others with at most 3 decimals and no
@@ -323,7 +323,12 @@ impl Figure {
     }
 
     /// Write `<base>.png` and `<base>.svg`.
-    fn write(&self, base: &Path, width: u32, height: u32) -> Result<Vec<PathBuf>, AnalysisError> {
+    pub(crate) fn write(
+        &self,
+        base: &Path,
+        width: u32,
+        height: u32,
+    ) -> Result<Vec<PathBuf>, AnalysisError> {
         ensure_font()?;
         let png = base.with_extension("png");
         let svg = base.with_extension("svg");

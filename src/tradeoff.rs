@@ -1,0 +1,129 @@
+//! `stps tradeoff`: the return-versus-decisions study of a config.
+//!
+//! The config is run as it is (every method, decision cost 0) into `OUT/cost-0/`, and its
+//! self-triggered methods (every method not named `gpps-d<d>`) again under each positive
+//! decision cost `c` (the config's environment wrapped in `decision_cost`) into
+//! `OUT/cost-<c>/`. Each folder is an ordinary results folder, so an interrupted study resumes
+//! where it stopped. Then `OUT/tradeoff.{csv,md,png,svg}` put every method at every cost on
+//! one axis of task return against decisions per episode (docs/tasks.md, "Decisions as a
+//! cost").
+
+use crate::lifecycle::{run_in_folder, RunEnd, RunRequest};
+use anyhow::{bail, Context, Result};
+use gpstps_analysis::tradeoff::{tradeoff_points, write_tradeoff, CostFolder};
+use gpstps_core::experiment::ExperimentConfig;
+use std::path::{Path, PathBuf};
+
+/// What `stps tradeoff` is asked to do.
+pub struct TradeoffRequest<'a> {
+    /// The config as run (`--seeds` applied, its name set).
+    pub cfg: &'a ExperimentConfig,
+    /// Decision costs besides 0 (each finite and > 0).
+    pub costs: Vec<f64>,
+    /// The study folder.
+    pub dir: PathBuf,
+    /// Worker threads.
+    pub threads: Option<usize>,
+    /// No progress bars.
+    pub quiet: bool,
+    /// Discard earlier runs.
+    pub restart: bool,
+}
+
+/// How a study ended.
+pub enum TradeoffEnd {
+    /// Every folder is complete; the files written.
+    Finished(Vec<PathBuf>),
+    /// Stopped by Ctrl-C in the folder named.
+    Interrupted(PathBuf),
+}
+
+fn is_fixed(name: &str) -> bool {
+    name.strip_prefix("gpps-d")
+        .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+}
+
+/// A cost's folder name: `cost-0.5`, `cost-2`.
+pub fn cost_folder(dir: &Path, cost: f64) -> PathBuf {
+    dir.join(format!("cost-{cost}"))
+}
+
+/// `cfg` with its environment wrapped in `decision_cost` at `cost` and only its
+/// self-triggered methods.
+pub fn priced_config(cfg: &ExperimentConfig, cost: f64) -> Result<ExperimentConfig> {
+    let mut value = cfg.to_toml_value()?;
+    let table = value
+        .as_table_mut()
+        .context("the canonical config is not a TOML table")?;
+    let env = table.remove("env").context("the config has no [env]")?;
+    let mut priced = toml::Table::new();
+    priced.insert("type".into(), "decision_cost".into());
+    priced.insert("cost".into(), toml::Value::Float(cost));
+    priced.insert("inner".into(), env);
+    table.insert("env".into(), toml::Value::Table(priced));
+    // The fixed durations are measured at cost 0 only.
+    table.remove("fixed_durations");
+    if let Some(toml::Value::Array(methods)) = table.get_mut("methods") {
+        methods.retain(|m| {
+            m.get("name")
+                .and_then(|n| n.as_str())
+                .is_some_and(|n| !is_fixed(n))
+        });
+        if methods.is_empty() {
+            bail!("the config has no self-triggered method (every method is a gpps-d<d>)");
+        }
+    }
+    if let Some(name) = table.get_mut("name") {
+        *name = format!("{}-cost-{cost}", name.as_str().unwrap_or("experiment")).into();
+    }
+    let text = toml::to_string(&value).context("writing the priced config")?;
+    ExperimentConfig::from_toml(&text)
+        .with_context(|| format!("the config with decision cost {cost}"))
+}
+
+/// Run (or resume) the study and write its table and figure.
+pub fn run_tradeoff(req: &TradeoffRequest) -> Result<TradeoffEnd> {
+    if let Some(c) = req.costs.iter().find(|c| !(c.is_finite() && **c > 0.0)) {
+        bail!("--costs: {c} is not a positive number (cost 0, the config as it is, is always run)");
+    }
+    let mut costs = vec![0.0];
+    for &c in &req.costs {
+        if !costs.contains(&c) {
+            costs.push(c);
+        }
+    }
+    let mut folders = Vec::new();
+    for &cost in &costs {
+        let priced;
+        let cfg = if cost == 0.0 {
+            req.cfg
+        } else {
+            priced = priced_config(req.cfg, cost)?;
+            &priced
+        };
+        let dir = cost_folder(&req.dir, cost);
+        if !req.quiet {
+            eprintln!("decision cost {cost}: {}", dir.display());
+        }
+        let run = RunRequest {
+            cfg,
+            dir: dir.clone(),
+            methods: Vec::new(),
+            shard: None,
+            threads: req.threads,
+            quiet: req.quiet,
+            restart: req.restart,
+            write_results: true,
+        };
+        match run_in_folder(&run)? {
+            RunEnd::Interrupted(_) => return Ok(TradeoffEnd::Interrupted(dir)),
+            RunEnd::Finished { .. } | RunEnd::AlreadyComplete => {}
+        }
+        folders.push(CostFolder { cost, dir });
+    }
+    let points = tradeoff_points(&folders)?;
+    let title = req.cfg.name.clone().unwrap_or_else(|| "experiment".into());
+    Ok(TradeoffEnd::Finished(write_tradeoff(
+        &req.dir, &title, &points,
+    )?))
+}
