@@ -1,6 +1,7 @@
 //! The paper's learner against per-decision credit, on every task of the goals table: the
 //! first method of each shipped config (its fixed durations left out), once with the
-//! `variational` learner and once with `advantage`, the rest of the config unchanged.
+//! `variational` learner and once with `advantage` (each with the settings below, whichever
+//! the config ships), the rest of the config unchanged.
 //! Prints greedy and stochastic returns, seeds at the goal, decisions per episode and wall
 //! time, then paired t-tests (same seeds) between the learners.
 //!
@@ -25,6 +26,8 @@ struct Task {
     iterations: Option<i64>,
     /// The advantage learner's discount per tick.
     gamma: f64,
+    /// Extra settings of the variational learner (beside REPS 0.8 and one replayed batch).
+    variational_extra: &'static str,
 }
 
 const TASKS: [Task; 5] = [
@@ -35,6 +38,7 @@ const TASKS: [Task; 5] = [
         goal: -400.0,
         iterations: None,
         gamma: 0.95,
+        variational_extra: "group_by_start = true\n",
     },
     Task {
         key: "cartpole",
@@ -43,6 +47,7 @@ const TASKS: [Task; 5] = [
         goal: 500.0,
         iterations: None,
         gamma: 0.98,
+        variational_extra: "",
     },
     Task {
         key: "cartpole-weak",
@@ -51,14 +56,16 @@ const TASKS: [Task; 5] = [
         goal: 475.0,
         iterations: None,
         gamma: 0.98,
+        variational_extra: "",
     },
     Task {
         key: "mountaincar",
-        label: "MountainCarContinuous-v0 (1,000 episodes)",
+        label: "MountainCarContinuous-v0",
         config: include_str!("../experiments/mountaincar-continuous.toml"),
         goal: 90.0,
-        iterations: Some(20),
-        gamma: 0.99,
+        iterations: None,
+        gamma: 1.0,
+        variational_extra: "",
     },
     Task {
         key: "crane-setting2",
@@ -67,11 +74,12 @@ const TASKS: [Task; 5] = [
         goal: 1.44,
         iterations: None,
         gamma: 1.0,
+        variational_extra: "",
     },
 ];
 
 /// The config's first method alone, with `learner` as its learner.
-fn variant(task: &Task, learner: Option<Value>, seeds: usize) -> Result<ExperimentConfig> {
+fn variant(task: &Task, learner: Value, seeds: usize) -> Result<ExperimentConfig> {
     let mut value: Value = toml::from_str(task.config).context(task.key)?;
     let table = value.as_table_mut().context("a config is a table")?;
     table.remove("fixed_durations");
@@ -83,20 +91,26 @@ fn variant(task: &Task, learner: Option<Value>, seeds: usize) -> Result<Experime
         .and_then(Value::as_array_mut)
         .context("the config has methods")?;
     methods.truncate(1);
-    if let Some(learner) = learner {
-        methods[0]
-            .as_table_mut()
-            .context("a method is a table")?
-            .insert("learner".into(), learner);
-    }
+    methods[0]
+        .as_table_mut()
+        .context("a method is a table")?
+        .insert("learner".into(), learner);
     let mut cfg = ExperimentConfig::from_toml(&toml::to_string(&value)?)?;
     cfg.seeds = seeds;
     Ok(cfg)
 }
 
+fn variational(task: &Task) -> Value {
+    toml::from_str(&format!(
+        "type = \"variational\"\ntransform = {{ type = \"reps\", epsilon = 0.8 }}\nreplay_batches = 1\n{}",
+        task.variational_extra
+    ))
+    .expect("a valid learner table")
+}
+
 fn advantage(task: &Task) -> Value {
     toml::from_str(&format!(
-        "type = \"advantage\"\ngamma = {}\ntransform = {{ type = \"reps\", epsilon = 0.8 }}\nreplay_batches = 1\n",
+        "type = \"advantage\"\ngamma = {:?}\ntransform = {{ type = \"reps\", epsilon = 0.8 }}\nreplay_batches = 1\n",
         task.gamma
     ))
     .expect("a valid learner table")
@@ -121,7 +135,10 @@ fn main() -> Result<()> {
         .filter(|t| chosen.as_ref().is_none_or(|c| c.iter().any(|k| k == t.key)))
     {
         let mut greedy_by_learner = Vec::new();
-        for (name, learner) in [("variational", None), ("advantage", Some(advantage(task)))] {
+        for (name, learner) in [
+            ("variational", variational(task)),
+            ("advantage", advantage(task)),
+        ] {
             let cfg = variant(task, learner, seeds)?;
             let started = Instant::now();
             let results = run_experiment(&cfg, Arc::new(NoObserver))?;
