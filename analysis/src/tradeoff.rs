@@ -112,37 +112,42 @@ pub fn tradeoff_points(folders: &[CostFolder]) -> Result<Vec<TradeoffPoint>, Ana
     Ok(points)
 }
 
-/// The fixed durations' front at `decisions`: linear between neighbouring fixed points
-/// (sorted by decisions), the nearest end outside their range; `None` without fixed points.
-pub fn front_at(points: &[TradeoffPoint], decisions: f64) -> Option<f64> {
-    let mut front: Vec<(f64, f64)> = points
+/// The fixed durations' `(decisions, return)` means.
+fn fixed_front(points: &[TradeoffPoint]) -> Vec<(f64, f64)> {
+    points
         .iter()
         .filter(|p| p.fixed)
         .map(|p| (p.decisions().0, p.task_return().0))
-        .collect();
-    front.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let first = *front.first()?;
-    let last = *front.last()?;
-    if decisions <= first.0 {
-        return Some(first.1);
-    }
-    if decisions >= last.0 {
-        return Some(last.1);
-    }
-    front.windows(2).find_map(|w| {
-        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
-        (decisions >= x0 && decisions <= x1).then(|| {
-            if x1 > x0 {
-                y0 + (y1 - y0) * (decisions - x0) / (x1 - x0)
-            } else {
-                y0.max(y1)
-            }
-        })
-    })
+        .collect()
+}
+
+/// Return over the front at the same budget: `R` minus the best mean return of a fixed
+/// duration that makes at most `decisions` decisions per episode; `None` if every fixed
+/// duration makes more (or there is none).
+pub fn return_margin(points: &[TradeoffPoint], decisions: f64, task_return: f64) -> Option<f64> {
+    fixed_front(points)
+        .into_iter()
+        .filter(|&(d, _)| d <= decisions)
+        .map(|(_, r)| r)
+        .max_by(f64::total_cmp)
+        .map(|best| task_return - best)
+}
+
+/// Decisions saved against the front at the same return: the fewest mean decisions of a
+/// fixed duration whose mean return is at least `task_return`, minus `decisions` (positive:
+/// fewer decisions than any fixed duration that does as well); `None` if no fixed duration
+/// does as well (or there is none).
+pub fn decisions_saved(points: &[TradeoffPoint], decisions: f64, task_return: f64) -> Option<f64> {
+    fixed_front(points)
+        .into_iter()
+        .filter(|&(_, r)| r >= task_return)
+        .map(|(d, _)| d)
+        .min_by(f64::total_cmp)
+        .map(|fewest| fewest - decisions)
 }
 
 /// Writes `tradeoff.csv` (one row per method, cost and seed), `tradeoff.md` (the table, with
-/// each self-triggered point's margin over the fixed front) and the figure
+/// each self-triggered point against the fixed durations' front) and the figure
 /// `tradeoff.png`/`.svg` into `out`; returns the files written.
 pub fn write_tradeoff(
     out: &Path,
@@ -173,25 +178,34 @@ pub fn tradeoff_markdown(title: &str, points: &[TradeoffPoint]) -> String {
     let mut md = format!(
         "# {title}: greedy return against decisions per episode\n\n\
          Returns are the task's (a decision cost c is added back: R_task = R + c * decisions), \
-         mean ± std over seeds. The margin is the point's return minus the fixed durations' \
-         front (linear between fixed durations, by decisions) at its decisions.\n\n\
-         | method | cost | seeds | decisions per episode | return | margin over the fixed front |\n\
-         |---|---:|---:|---:|---:|---:|\n"
+         mean ± std over seeds. Against the fixed durations' front: *return margin* is the \
+         point's return minus the best fixed duration's that makes no more decisions; \
+         *decisions saved* is the fewest decisions of a fixed duration that does at least as \
+         well, minus the point's. A point is on or above the front when either is >= 0 and \
+         neither is < 0.\n\n\
+         | method | cost | seeds | decisions per episode | return | return margin | decisions saved |\n\
+         |---|---:|---:|---:|---:|---:|---:|\n"
     );
     for p in points {
         let (d, ds) = p.decisions();
         let (r, rs) = p.task_return();
-        let margin = if p.fixed {
-            "(front)".to_string()
+        let (margin, saved) = if p.fixed {
+            ("(front)".to_string(), "(front)".to_string())
         } else {
-            match front_at(points, d) {
-                Some(f) => format!("{:+.3}", r - f),
-                None => "no fixed durations".into(),
-            }
+            (
+                return_margin(points, d, r).map_or_else(
+                    || "fewer decisions than every fixed duration".into(),
+                    |m| format!("{m:+.3}"),
+                ),
+                decisions_saved(points, d, r).map_or_else(
+                    || "higher return than every fixed duration".into(),
+                    |s| format!("{s:+.2}"),
+                ),
+            )
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {d:.2} ± {ds:.2} | {r:.3} ± {rs:.3} | {margin} |",
+            "| {} | {} | {} | {d:.2} ± {ds:.2} | {r:.3} ± {rs:.3} | {margin} | {saved} |",
             p.method,
             format_tick(p.cost),
             p.per_seed.len()
@@ -213,7 +227,7 @@ fn tradeoff_figure(title: &str, points: &[TradeoffPoint]) -> Figure {
         let names: Vec<&str> = points
             .iter()
             .filter(|p| p.fixed)
-            .map(|p| p.method.as_str())
+            .map(|p| p.method.trim_start_matches("gpps-"))
             .collect();
         lines.push(Line {
             label: Some(format!("fixed durations ({})", names.join(", "))),
@@ -279,21 +293,26 @@ mod tests {
     }
 
     #[test]
-    fn front_interpolates_between_fixed_durations() {
+    fn points_are_placed_against_the_fixed_front() {
         let points = vec![
             point("gpps-d1", 0.0, 100.0, 500.0),
             point("gpps-d2", 0.0, 50.0, 300.0),
+            point("gpps-d3", 0.0, 34.0, 300.0),
             point("gpstps", 0.0, 75.0, 450.0),
         ];
-        assert_eq!(front_at(&points, 75.0), Some(400.0));
-        assert_eq!(front_at(&points, 10.0), Some(300.0));
-        assert_eq!(front_at(&points, 200.0), Some(500.0));
+        // At 75 decisions the best fixed duration within budget (d2, d3) returns 300; the
+        // fewest decisions of one that returns at least 450 is d1's 100.
+        assert_eq!(return_margin(&points, 75.0, 450.0), Some(150.0));
+        assert_eq!(decisions_saved(&points, 75.0, 450.0), Some(25.0));
+        // Dominated: d3 returns as much with fewer decisions.
+        assert_eq!(return_margin(&points, 40.0, 300.0), Some(0.0));
+        assert_eq!(decisions_saved(&points, 40.0, 300.0), Some(-6.0));
+        assert_eq!(return_margin(&points, 10.0, 100.0), None);
+        assert_eq!(decisions_saved(&points, 75.0, 600.0), None);
         let md = tradeoff_markdown("t", &points);
-        assert!(
-            md.contains("| gpstps | 0 | 1 | 75.00 ± 0.00 | 450.000 ± 0.000 | +50.000 |"),
-            "{md}"
-        );
-        assert_eq!(front_at(&points[2..], 75.0), None);
+        let row = "| gpstps | 0 | 1 | 75.00 ± 0.00 | 450.000 ± 0.000 | +150.000 | +25.00 |";
+        assert!(md.contains(row), "{md}");
+        assert_eq!(return_margin(&points[3..], 75.0, 450.0), None);
     }
 
     #[test]
