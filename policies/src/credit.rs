@@ -193,6 +193,16 @@ fn bad_config(field: &str, message: impl Into<String>) -> LearnError {
     }
 }
 
+/// A value-model error, its field named below `baseline`.
+fn baseline_error(e: PolicyError) -> LearnError {
+    match e {
+        PolicyError::BadConfig { field, message } => {
+            bad_config(&format!("baseline.{field}"), message)
+        }
+        other => LearnError::Policy(other),
+    }
+}
+
 impl AdvantageLearner {
     /// The advantages (or, without a baseline, the returns-to-go) of every kept decision,
     /// in buffer order; the value function's fit goes into `report` (a fit that fails keeps
@@ -229,12 +239,7 @@ impl AdvantageLearner {
             Some(v) => v.model,
             None => {
                 let mut m = self.baseline.clone();
-                m.prepare(dim, 0.0).map_err(|e| match e {
-                    PolicyError::BadConfig { field, message } => {
-                        bad_config(&format!("baseline.{field}"), message)
-                    }
-                    other => LearnError::Policy(other),
-                })?;
+                m.prepare(dim, 0.0).map_err(baseline_error)?;
                 m
             }
         };
@@ -268,13 +273,13 @@ impl Learner for AdvantageLearner {
                 "at most 1000 earlier batches can be kept",
             ));
         }
-        // The value model's settings, checked as they will be used (any input length).
-        self.baseline.clone().prepare(1, 0.0).map_err(|e| match e {
-            PolicyError::BadConfig { field, message } => {
-                bad_config(&format!("baseline.{field}"), message)
-            }
-            other => LearnError::Policy(other),
-        })?;
+        // The value model's settings, checked at its kernel's own input length (the task's
+        // observation length is checked when the model is first prepared for it).
+        let input_dim = self.baseline.kernel.input_dim();
+        self.baseline
+            .clone()
+            .prepare(input_dim, 0.0)
+            .map_err(baseline_error)?;
         Ok(())
     }
 
@@ -458,5 +463,10 @@ mod tests {
         learner.baseline.inducing_points = 0;
         let err = learner.validate().unwrap_err().to_string();
         assert!(err.contains("baseline.inducing_points"), "{err}");
+        // A kernel with one lengthscale per observation dimension is a valid setting.
+        let mut learner = AdvantageLearner::default();
+        learner.baseline.kernel =
+            Box::new(SquaredExponentialArd::new(1.0, vec![1.0, 0.5, 2.0]).unwrap());
+        learner.validate().unwrap();
     }
 }
