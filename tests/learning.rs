@@ -3,9 +3,9 @@
 //! This runs the acceptance measurement itself (10 seeds, 1,000 episodes per seed,
 //! greedy final policies on fresh episodes). The bars are set a little below the
 //! figures measured (setting 1: 10 of 10 seeds at 80% of the 2.1 reference; setting 2:
-//! 9 of 10 at 80% of 1.6 in session 1, 8 of 10 after the fused kernel VJP changed the
-//! gradients' rounding; see BENCHMARKS.md), so that a regression fails CI while a last-bit
-//! floating-point difference on another CPU does not.
+//! 8 or 9 of 10 at 80% of 1.6, depending on last-bit rounding of the gradients; see
+//! BENCHMARKS.md), so that a regression fails CI while a last-bit floating-point difference
+//! on another CPU does not.
 
 use gpstps::core::experiment::{run_experiment, ExperimentConfig, NoObserver, RunResult};
 use std::path::Path;
