@@ -7,6 +7,9 @@
 //! the daemons it started. If Slurm cannot be installed or started the test fails: it
 //! never passes by skipping.
 
+mod common;
+use common::stps;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -67,10 +70,6 @@ impl Drop for Cluster {
     }
 }
 
-fn stps() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_stps"))
-}
-
 const CONFIG: &str = r#"
 seeds = 3
 iterations = 12
@@ -125,7 +124,12 @@ fn slurm_array_of_shards_merges_into_the_unsharded_results() {
             .arg("slurm")
             .arg(&cfg)
             .args(["--shards", "3", "--submit", "--out"])
-            .arg(&out),
+            .arg(&out)
+            // A shard takes well under a second, too short to be caught running: every
+            // shard stops at the first iteration of its second run (after its first run's
+            // checkpoints), as if preempted there. Its requeued attempt resumes and has
+            // fewer than 13 iterations left, so it runs to the end.
+            .env("GPSTPS_PAUSE_AT", "iteration:13"),
         "stps slurm --submit",
     );
     let line = text
@@ -139,24 +143,33 @@ fn slurm_array_of_shards_merges_into_the_unsharded_results() {
     assert!(script.contains("#SBATCH --array=1-3"), "{script}");
     assert!(script.contains("#SBATCH --requeue"), "{script}");
 
-    // Preempt shard 2 once it has checkpointed: Slurm requeues it and it resumes.
-    let shard2 = out.join("slurm/shard-2");
+    // Preempt each shard while it is held (the node runs two at a time, so the third starts
+    // when one is requeued): Slurm requeues it (SIGTERM, then SIGKILL after KillWait, as the
+    // pause never reaches a checkpoint) and it resumes.
+    let paused = |i: usize| {
+        std::fs::read_to_string(out.join(format!("slurm/logs/shard-{i}.out")))
+            .is_ok_and(|log| log.contains("gpstps: paused at iteration 13"))
+    };
     let deadline = Instant::now() + Duration::from_secs(300);
-    let mut requeued = false;
-    while Instant::now() < deadline && in_queue(&[array]) {
-        let checkpointed = std::fs::read_dir(shard2.join("runs"))
-            .map(|d| {
-                d.flatten()
-                    .any(|e| e.path().join("checkpoint.json").exists())
-            })
-            .unwrap_or(false);
-        if checkpointed {
-            let o = Command::new("scontrol")
-                .args(["requeue", &format!("{array}_2")])
-                .output()
-                .unwrap();
-            requeued = o.status.success();
-            break;
+    let mut requeued = [false; 3];
+    while requeued.contains(&false) {
+        assert!(
+            Instant::now() < deadline && in_queue(&[array]),
+            "not every shard reached its pause point (requeued: {requeued:?})"
+        );
+        for i in 1..=3 {
+            if !requeued[i - 1] && paused(i) {
+                let o = Command::new("scontrol")
+                    .args(["requeue", &format!("{array}_{i}")])
+                    .output()
+                    .unwrap();
+                assert!(
+                    o.status.success(),
+                    "scontrol requeue {array}_{i}: {}",
+                    String::from_utf8_lossy(&o.stderr)
+                );
+                requeued[i - 1] = true;
+            }
         }
         std::thread::sleep(Duration::from_millis(100));
     }
@@ -187,14 +200,14 @@ fn slurm_array_of_shards_merges_into_the_unsharded_results() {
         let y = std::fs::read(out.join("policies").join(&a)).unwrap();
         assert!(x == y, "{a:?} differs");
     }
-    assert!(requeued, "shard 2 could not be requeued while it ran");
-    {
-        let manifest = std::fs::read_to_string(shard2.join("shards/2-of-3.json")).unwrap();
+    for i in 1..=3 {
+        let manifest = out.join(format!("slurm/shard-{i}/shards/{i}-of-3.json"));
+        let manifest = std::fs::read_to_string(manifest).unwrap();
         let invocations = manifest.matches("\"started\"").count();
-        assert!(invocations >= 2, "the requeued shard ran once: {manifest}");
+        assert!(invocations >= 2, "requeued shard {i} ran once: {manifest}");
     }
     eprintln!(
-        "slurm test: {:.1} s (requeued shard 2: {requeued})",
+        "slurm test: {:.1} s (3 shards requeued)",
         started.elapsed().as_secs_f64()
     );
 }
