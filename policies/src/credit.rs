@@ -17,9 +17,9 @@
 //! weights through the same transforms as returns (REPS by default), and the policies' fits are
 //! the same weighted sparse-GP fits as the paper's learner: only the weights change.
 
+use crate::learner::{fit_policies, state_from_json, state_to_json};
 use crate::model::GpModel;
-use gpstps_core::episode::Decision;
-use gpstps_core::policy::DecisionData;
+use gpstps_core::episode::{weighted_decisions, Decision};
 use gpstps_core::{Agent, Episode, LearnError, LearnReport, Learner, PolicyError, ReturnTransform};
 use gpstps_kernels::SquaredExponentialArd;
 use ndarray::Array2;
@@ -131,6 +131,9 @@ impl ValueFunction {
     }
 }
 
+/// What [`CreditState`] is called in checkpoint errors.
+const STATE: &str = "the per-decision learner's buffer and value function";
+
 /// What the learner carries between iterations (its checkpoint).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 struct CreditState {
@@ -205,9 +208,14 @@ fn baseline_error(e: PolicyError) -> LearnError {
 
 impl AdvantageLearner {
     /// The advantages (or, without a baseline, the returns-to-go) of every kept decision,
-    /// in buffer order; the value function's fit goes into `report` (a fit that fails keeps
-    /// the previous value function, and is counted as a fallback).
-    fn advantages(&mut self, report: &mut LearnReport) -> Result<Vec<f64>, LearnError> {
+    /// in buffer order (`observations` holds their rows in that order); the value function's
+    /// fit goes into `report` (a fit that fails keeps the previous value function, and is
+    /// counted as a fallback).
+    fn advantages(
+        &mut self,
+        observations: &Array2<f64>,
+        report: &mut LearnReport,
+    ) -> Result<Vec<f64>, LearnError> {
         let value =
             |v: &Option<ValueFunction>, obs: &Option<Vec<f64>>| -> Result<f64, LearnError> {
                 match (v, obs) {
@@ -223,15 +231,7 @@ impl AdvantageLearner {
         if !self.state_baseline {
             return Ok(returns);
         }
-        let observations: Vec<&[f64]> = self
-            .state
-            .buffer
-            .iter()
-            .flatten()
-            .flat_map(|e| e.segments.iter().map(|s| s.decision.observation.as_slice()))
-            .collect();
-        let dim = observations.first().map_or(0, |o| o.len());
-        let inputs = Array2::from_shape_fn((observations.len(), dim), |(i, k)| observations[i][k]);
+        let dim = observations.ncols();
         let (offset, spread) = gpstps_core::stats::mean_std(&returns);
         let scale = if spread > 0.0 { spread } else { 1.0 };
         let targets: Vec<f64> = returns.iter().map(|g| (g - offset) / scale).collect();
@@ -243,7 +243,7 @@ impl AdvantageLearner {
                 m
             }
         };
-        let fit = model.fit(&inputs, &targets, &vec![1.0; targets.len()], 0.0)?;
+        let fit = model.fit(observations, &targets, &vec![1.0; targets.len()], 0.0)?;
         report.value = Some(fit);
         let value = ValueFunction {
             model,
@@ -251,10 +251,15 @@ impl AdvantageLearner {
             scale,
         };
         let advantages = observations
-            .iter()
+            .outer_iter()
             .zip(&returns)
-            .map(|(obs, g)| Ok(g - value.value(obs)?))
-            .collect::<Result<Vec<f64>, PolicyError>>()?;
+            .map(|(row, g)| {
+                let obs = row.as_slice().ok_or_else(|| {
+                    LearnError::BadBatch("the decisions' observations are not contiguous".into())
+                })?;
+                Ok(g - value.value(obs)?)
+            })
+            .collect::<Result<Vec<f64>, LearnError>>()?;
         self.state.value = Some(value);
         Ok(advantages)
     }
@@ -300,8 +305,11 @@ impl Learner for AdvantageLearner {
         while self.state.buffer.len() > self.replay_batches + 1 {
             self.state.buffer.pop_front();
         }
+        let segments = self.state.buffer.iter().flatten().flat_map(|e| &e.segments);
+        let total = segments.clone().count();
+        let mut data = weighted_decisions(segments.map(|s| (&s.decision, 1.0)), total);
         let mut report = LearnReport::default();
-        let advantages = self.advantages(&mut report)?;
+        let advantages = self.advantages(&data.observations, &mut report)?;
         if advantages.is_empty() {
             return Err(LearnError::BadBatch("the batch has no decisions".into()));
         }
@@ -313,13 +321,14 @@ impl Learner for AdvantageLearner {
         if let Some(eta) = weights.temperature {
             report.extra.push(("temperature".into(), eta));
         }
-        let data = self.decision_data(weights.values);
-        if self.fit_action {
-            report.action = agent.action.fit(&data)?;
-        }
-        if self.fit_duration {
-            report.duration = agent.duration.fit(&data)?;
-        }
+        data.weights = weights.values;
+        fit_policies(
+            agent,
+            &data,
+            self.fit_action,
+            self.fit_duration,
+            &mut report,
+        )?;
         Ok(report)
     }
 
@@ -328,40 +337,12 @@ impl Learner for AdvantageLearner {
     }
 
     fn state(&self) -> Result<serde_json::Value, LearnError> {
-        serde_json::to_value(&self.state).map_err(|e| LearnError::State {
-            message: "the per-decision learner's buffer and value function".into(),
-            source: Some(e),
-        })
+        state_to_json(&self.state, STATE)
     }
 
     fn restore(&mut self, state: serde_json::Value) -> Result<(), LearnError> {
-        self.state = serde_json::from_value(state).map_err(|e| LearnError::State {
-            message: "the per-decision learner's buffer and value function".into(),
-            source: Some(e),
-        })?;
+        self.state = state_from_json(state, STATE)?;
         Ok(())
-    }
-}
-
-impl AdvantageLearner {
-    /// Every kept decision with its own weight (`weights` in buffer order).
-    fn decision_data(&self, weights: Vec<f64>) -> DecisionData {
-        let segments: Vec<&Segment> = self
-            .state
-            .buffer
-            .iter()
-            .flatten()
-            .flat_map(|e| e.segments.iter())
-            .collect();
-        let dim = segments.first().map_or(0, |s| s.decision.observation.len());
-        DecisionData {
-            observations: Array2::from_shape_fn((segments.len(), dim), |(i, k)| {
-                segments[i].decision.observation[k]
-            }),
-            actions: segments.iter().map(|s| s.decision.action.clone()).collect(),
-            durations: segments.iter().map(|s| s.decision.duration).collect(),
-            weights,
-        }
     }
 }
 

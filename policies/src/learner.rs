@@ -19,7 +19,9 @@
 //! weighting of GRPO applied to the paper's bound.
 
 use gpstps_core::episode::decision_data;
+use gpstps_core::policy::DecisionData;
 use gpstps_core::{Agent, Episode, LearnError, LearnReport, Learner, ReturnTransform, Weights};
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, VecDeque};
 
@@ -117,12 +119,13 @@ impl Learner for VariationalLearner {
         if let Some(eta) = weights.temperature {
             report.extra.push(("temperature".into(), eta));
         }
-        if self.fit_action {
-            report.action = agent.action.fit(&data)?;
-        }
-        if self.fit_duration {
-            report.duration = agent.duration.fit(&data)?;
-        }
+        fit_policies(
+            agent,
+            &data,
+            self.fit_action,
+            self.fit_duration,
+            &mut report,
+        )?;
         Ok(report)
     }
 
@@ -131,19 +134,53 @@ impl Learner for VariationalLearner {
     }
 
     fn state(&self) -> Result<serde_json::Value, LearnError> {
-        serde_json::to_value(&self.buffer).map_err(|e| LearnError::State {
-            message: "the replay buffer".into(),
-            source: Some(e),
-        })
+        state_to_json(&self.buffer, "the replay buffer")
     }
 
     fn restore(&mut self, state: serde_json::Value) -> Result<(), LearnError> {
-        self.buffer = serde_json::from_value(state).map_err(|e| LearnError::State {
-            message: "the replay buffer".into(),
-            source: Some(e),
-        })?;
+        self.buffer = state_from_json(state, "the replay buffer")?;
         Ok(())
     }
+}
+
+/// Fits the policies a learner is set to fit (`fit_action`, `fit_duration`) to the weighted
+/// decisions, their reports into `report`.
+pub(crate) fn fit_policies(
+    agent: &mut Agent,
+    data: &DecisionData,
+    fit_action: bool,
+    fit_duration: bool,
+    report: &mut LearnReport,
+) -> Result<(), LearnError> {
+    if fit_action {
+        report.action = agent.action.fit(data)?;
+    }
+    if fit_duration {
+        report.duration = agent.duration.fit(data)?;
+    }
+    Ok(())
+}
+
+/// A learner's checkpointed state as JSON; errors name `what` it is.
+pub(crate) fn state_to_json<T: Serialize>(
+    state: &T,
+    what: &str,
+) -> Result<serde_json::Value, LearnError> {
+    serde_json::to_value(state).map_err(|e| LearnError::State {
+        message: what.into(),
+        source: Some(e),
+    })
+}
+
+/// The state [`state_to_json`] wrote; errors name `what` it is.
+pub(crate) fn state_from_json<T: DeserializeOwned>(
+    state: serde_json::Value,
+    what: &str,
+) -> Result<T, LearnError> {
+    serde_json::from_value(state).map_err(|e| LearnError::State {
+        message: what.into(),
+        source: Some(e),
+    })
 }
 
 /// `transform` applied within each group of equal `starts`, every group

@@ -98,25 +98,40 @@ pub fn std_return(episodes: &[Episode]) -> f64 {
 /// `weights[i]` belongs to `episodes[i]`. Episodes without decisions add nothing.
 pub fn decision_data(episodes: &[&Episode], weights: &[f64]) -> DecisionData {
     debug_assert_eq!(episodes.len(), weights.len());
-    let dim = episodes
-        .iter()
-        .find_map(|e| e.decisions.first().map(|d| d.observation.len()))
-        .unwrap_or(0);
-    let total: usize = episodes.iter().map(|e| e.decisions.len()).sum();
-    let mut flat = Vec::with_capacity(total * dim);
+    let total = episodes.iter().map(|e| e.decisions.len()).sum();
+    weighted_decisions(
+        episodes
+            .iter()
+            .zip(weights)
+            .flat_map(|(episode, &w)| episode.decisions.iter().map(move |d| (d, w))),
+        total,
+    )
+}
+
+/// Decisions with a weight each (`total` of them, for the allocation), as the policies fit
+/// them: one row per decision, in order. The observation length is the first decision's.
+pub fn weighted_decisions<'a>(
+    decisions: impl IntoIterator<Item = (&'a Decision, f64)>,
+    total: usize,
+) -> DecisionData {
+    let mut flat = Vec::new();
     let mut actions = Vec::with_capacity(total);
     let mut durations = Vec::with_capacity(total);
     let mut w = Vec::with_capacity(total);
-    for (episode, &weight) in episodes.iter().zip(weights) {
-        for d in &episode.decisions {
-            flat.extend_from_slice(&d.observation);
-            actions.push(d.action.clone());
-            durations.push(d.duration);
-            w.push(weight);
+    let mut dim = None;
+    for (d, weight) in decisions {
+        if dim.is_none() {
+            dim = Some(d.observation.len());
+            flat.reserve(total * d.observation.len());
         }
+        flat.extend_from_slice(&d.observation);
+        actions.push(d.action.clone());
+        durations.push(d.duration);
+        w.push(weight);
     }
-    let observations =
-        Array2::from_shape_vec((total, dim), flat).unwrap_or_else(|_| Array2::zeros((0, dim)));
+    let dim = dim.unwrap_or(0);
+    let observations = Array2::from_shape_vec((actions.len(), dim), flat)
+        .unwrap_or_else(|_| Array2::zeros((0, dim)));
     DecisionData {
         observations,
         actions,
