@@ -10,7 +10,9 @@
 
 use crate::lifecycle::{run_in_folder, RunEnd, RunRequest};
 use anyhow::{bail, Context, Result};
-use gpstps_analysis::tradeoff::{tradeoff_points, write_tradeoff, CostFolder};
+use gpstps_analysis::tradeoff::{
+    is_fixed_duration_method, tradeoff_points, write_tradeoff, CostFolder,
+};
 use gpstps_core::experiment::ExperimentConfig;
 use std::path::{Path, PathBuf};
 
@@ -38,11 +40,6 @@ pub enum TradeoffEnd {
     Interrupted(PathBuf),
 }
 
-fn is_fixed(name: &str) -> bool {
-    name.strip_prefix("gpps-d")
-        .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
-}
-
 /// A cost's folder name: `cost-0.5`, `cost-2`.
 pub fn cost_folder(dir: &Path, cost: f64) -> PathBuf {
     dir.join(format!("cost-{cost}"))
@@ -67,7 +64,7 @@ pub fn priced_config(cfg: &ExperimentConfig, cost: f64) -> Result<ExperimentConf
         methods.retain(|m| {
             m.get("name")
                 .and_then(|n| n.as_str())
-                .is_some_and(|n| !is_fixed(n))
+                .is_some_and(|n| !is_fixed_duration_method(n))
         });
         if methods.is_empty() {
             bail!("the config has no self-triggered method (every method is a gpps-d<d>)");

@@ -57,7 +57,9 @@ impl TradeoffPoint {
     }
 }
 
-fn is_fixed(method: &str) -> bool {
+/// Whether `method` is a fixed-duration method of a config's `fixed_durations`
+/// (`gpps-d<d>`).
+pub fn is_fixed_duration_method(method: &str) -> bool {
     method
         .strip_prefix("gpps-d")
         .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
@@ -83,7 +85,7 @@ pub fn tradeoff_points(folders: &[CostFolder]) -> Result<Vec<TradeoffPoint>, Ana
             }
         }
         for method in order {
-            let fixed = is_fixed(method);
+            let fixed = is_fixed_duration_method(method);
             if fixed && folder.cost != 0.0 {
                 continue;
             }
@@ -216,11 +218,7 @@ pub fn tradeoff_markdown(title: &str, points: &[TradeoffPoint]) -> String {
 
 fn tradeoff_figure(title: &str, points: &[TradeoffPoint]) -> Figure {
     let mut lines = Vec::new();
-    let mut fixed: Vec<(f64, f64)> = points
-        .iter()
-        .filter(|p| p.fixed)
-        .map(|p| (p.decisions().0, p.task_return().0))
-        .collect();
+    let mut fixed = fixed_front(points);
     fixed.sort_by(|a, b| a.0.total_cmp(&b.0));
     let grey = plotters::style::RGBColor(90, 90, 90);
     if !fixed.is_empty() {
@@ -287,7 +285,7 @@ mod tests {
         TradeoffPoint {
             method: method.into(),
             cost,
-            fixed: is_fixed(method),
+            fixed: is_fixed_duration_method(method),
             per_seed: vec![(0, d, r)],
         }
     }
