@@ -1,17 +1,12 @@
 //! End-to-end tests of the `stps` command line: configs in, results folders out.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+use common::{read, stps};
 
-fn stps() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_stps"))
-}
+use std::path::{Path, PathBuf};
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gpstps-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::temp_dir_in("cli", name)
 }
 
 const SMALL: &str = r#"
@@ -42,10 +37,6 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
     p
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 #[test]

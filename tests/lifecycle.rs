@@ -3,20 +3,16 @@
 //! uninterrupted run; Ctrl-C stops at a checkpoint; a folder of another config is refused;
 //! shards merge into the unsharded results; saved agents evaluate to their run's rows.
 
+mod common;
+use common::stps;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn stps() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_stps"))
-}
-
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gpstps-life-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::temp_dir_in("life", name)
 }
 
 /// GPSTPS with a replay buffer (learner state to checkpoint), the per-decision learner (its

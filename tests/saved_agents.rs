@@ -2,11 +2,13 @@
 //! `prepare`) acts exactly as the learned agent, and `stps eval` reproduces each run's
 //! `eval.csv` rows; bad files and mismatched tasks get clear errors.
 
+mod common;
+use common::stps;
+
 use gpstps::core::experiment::{run_experiment, ExperimentConfig, NoObserver, RunResult};
 use gpstps::core::saved::SavedAgent;
 use gpstps::core::{stream_rng, Agent};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::Arc;
 
 /// Every policy type on the task it fits: crane (gp_binary, gp_duration, nn_action,
@@ -166,14 +168,7 @@ fn every_policy_type_round_trips_through_json() {
 }
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gpstps-saved-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn stps() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_stps"))
+    common::temp_dir_in("saved", name)
 }
 
 fn eval_json(policy: &Path, args: &[&str]) -> serde_json::Value {

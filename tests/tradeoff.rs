@@ -3,18 +3,13 @@
 //! (checked against an evaluation of the priced agent on the task without the cost), and a
 //! finished study re-run does nothing new.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+use common::{read, stps};
 
-fn stps() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_stps"))
-}
+use std::path::{Path, PathBuf};
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("gpstps-tradeoff-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::temp_dir_in("tradeoff", name)
 }
 
 const CONFIG: &str = r#"
@@ -41,10 +36,6 @@ action = { type = "gp_binary" }
 duration = { type = "gp_duration", input = "state_action" }
 learner = { type = "advantage", gamma = 0.95, baseline = { inducing_points = 5 } }
 "#;
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
 
 /// The greedy row of `method` seed `seed` in `eval.csv`: (mean return, mean decisions).
 fn greedy_row(dir: &Path, method: &str, seed: u64) -> (f64, f64) {

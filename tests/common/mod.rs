@@ -1,0 +1,24 @@
+//! Helpers shared by the integration tests that drive the `stps` binary.
+// Each test file uses the part it needs.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The `stps` binary built for these tests.
+pub fn stps() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_stps"))
+}
+
+/// An empty folder `gpstps-<suite>-<name>-<pid>` under the system's temporary folder.
+pub fn temp_dir_in(suite: &str, name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("gpstps-{suite}-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A text file's contents; a missing file fails the test naming it.
+pub fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
