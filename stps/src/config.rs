@@ -14,7 +14,6 @@ use crate::error::{EnvError, ExperimentError, LearnError, PolicyError};
 use crate::learner::{Agent, Learner};
 use crate::policy::{DurationPolicy, Policy, TaskInfo};
 use crate::registry::{self, PathSegment};
-use crate::rng::derive_seed;
 use crate::run::RunId;
 use serde::{Deserialize, Serialize};
 
@@ -358,9 +357,9 @@ impl ExperimentConfig {
         })
     }
 
-    /// The seed of run `seed_index` (shared by all methods).
+    /// The seed of run `seed_index` (shared by all methods); see [`crate::rng::run_seed`].
     pub fn run_seed(&self, seed_index: usize) -> u64 {
-        derive_seed(self.base_seed, &[seed_index as u64])
+        crate::rng::run_seed(self.base_seed, seed_index as u64)
     }
 
     /// Every (method, seed) run, by method (config order) then seed.

@@ -37,6 +37,23 @@ pub fn derive_seed(seed: u64, path: &[u64]) -> u64 {
     path.iter().fold(mix(seed), |acc, &p| mix(acc ^ mix(p)))
 }
 
+/// The seed of run `seed_index` of an experiment with base seed `base_seed`.
+///
+/// [`derive_seed`]'s first step combines the seed and the first path entry symmetrically, so
+/// `derive_seed(b, [i])` equals `derive_seed(i, [b])` and `derive_seed(k, [k])` is the same for
+/// every `k`: with small base seeds, two runs of base seed `b` would repeat two runs of base
+/// seed 0. The base seed is therefore mixed in after the seed index
+/// (`derive_seed(derive_seed(0, [i]), [b])`), and left out when it is 0, so that base seed 0
+/// keeps the seeds every published figure was made with.
+pub fn run_seed(base_seed: u64, seed_index: u64) -> u64 {
+    let unbased = derive_seed(0, &[seed_index]);
+    if base_seed == 0 {
+        unbased
+    } else {
+        derive_seed(unbased, &[base_seed])
+    }
+}
+
 /// A generator for the stream `(seed, path...)`.
 pub fn stream_rng(seed: u64, path: &[u64]) -> StpsRng {
     StpsRng::seed_from_u64(derive_seed(seed, path))
@@ -56,5 +73,22 @@ mod tests {
         assert_eq!(a, derive_seed(1, &[0, 0, purpose::TRAIN]));
         // Order of the path matters.
         assert_ne!(derive_seed(1, &[0, 1]), derive_seed(1, &[1, 0]));
+    }
+
+    #[test]
+    fn run_seeds_of_different_base_seeds_never_coincide() {
+        let mut seen = std::collections::HashMap::new();
+        for base in (0..64).chain([1000, u64::MAX]) {
+            for index in 0..64 {
+                let s = run_seed(base, index);
+                if let Some(prev) = seen.insert(s, (base, index)) {
+                    panic!("run ({base}, {index}) has the seed of run {prev:?}");
+                }
+            }
+        }
+        // Base seed 0 keeps the derivation the shipped results were made with.
+        for index in 0..64 {
+            assert_eq!(run_seed(0, index), derive_seed(0, &[index]));
+        }
     }
 }
