@@ -8,10 +8,9 @@
 //!   log-likelihood of the decisions.
 //!
 //! The NN policies keep their learned weights as plain `f32` vectors in their serde
-//! struct (so a saved policy loads and predicts identically) and predict with plain `f64`
-//! loops; `burn` (CPU backend `flex`, single-threaded) is used only inside `fit`, for
-//! autodiff and Adam. See [`mlp`] for the network, its initialisation, input scaling and
-//! training loop.
+//! struct (so a saved policy loads and predicts identically) and predict and train with the
+//! same burn network (`burn::nn::Linear` layers, CPU backend `flex`, single-threaded). See
+//! [`mlp`] for the network, its initialisation, input scaling and training loop.
 
 #![warn(missing_docs)]
 
@@ -25,7 +24,7 @@ pub mod nn_duration;
 
 pub use fixed::FixedDuration;
 #[cfg(feature = "nn")]
-pub use mlp::{Activation, Init, InputScaling, MlpParams, NetState, Scaler};
+pub use mlp::{Activation, Init, InputScaling, Mlp, MlpParams, NetState, Scaler};
 #[cfg(feature = "nn")]
 pub use nn_action::{ActionState, NnActionPolicy};
 #[cfg(feature = "nn")]

@@ -283,7 +283,7 @@ impl NnActionPolicy {
             .as_ref()
             .ok_or_else(|| gpstps_core::policy::not_prepared("nn_action"))?;
         gpstps_core::policy::check_input_len("the observation", st.observation_dim, obs.len())?;
-        Ok((st, st.net.output(obs, self.activation)))
+        Ok((st, st.net.output(obs, self.activation)?))
     }
 
     /// Mean and standard deviation per dimension of a continuous policy at `obs`
@@ -322,7 +322,7 @@ impl Policy for NnActionPolicy {
         let d = task.observation_dim;
         match &self.state {
             Some(st) => {
-                let p = &st.net.params;
+                let p = st.net.params();
                 if st.space != task.action_space || st.observation_dim != d {
                     return Err(PolicyError::Incompatible(format!(
                         "the saved network was built for observation length {} and {:?}, the task has {} and {:?}",
@@ -421,7 +421,7 @@ impl Policy for NnActionPolicy {
             .as_ref()
             .ok_or_else(|| PolicyError::Fit("nn_action: fit called before prepare".into()))?;
         let d = st.observation_dim;
-        let k = st.net.params.output_dim;
+        let k = st.net.params().output_dim;
         if data.observations.ncols() != d
             || data.observations.nrows() != data.len()
             || data.weights.len() != data.len()

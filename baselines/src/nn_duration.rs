@@ -213,7 +213,7 @@ impl NnDurationPolicy {
             .ok_or_else(|| gpstps_core::policy::not_prepared("nn_duration"))?;
         let x = self.input.input(obs, action);
         gpstps_core::policy::check_input_len("the duration input", st.input_dim, x.len())?;
-        let out = st.net.output(&x, self.activation);
+        let out = st.net.output(&x, self.activation)?;
         Ok((st, out.first().copied().unwrap_or(f64::NAN)))
     }
 
@@ -231,7 +231,7 @@ impl DurationPolicy for NnDurationPolicy {
         let (mean, rho) = self.check(task.tau_max, d)?;
         match &self.state {
             Some(st) => {
-                let p = &st.net.params;
+                let p = st.net.params();
                 if st.tau_max != task.tau_max || st.input_dim != d {
                     return Err(PolicyError::Incompatible(format!(
                         "the saved network was built for tau_max {} and input length {}, the task has {} and {d}",

@@ -113,7 +113,13 @@ fn weighted_action_fit_learns_the_threshold_and_raises_the_likelihood() {
     assert!(after > before + 0.1, "log-lik {before} -> {after}");
     let report = report.expect("ran");
     assert_eq!(report.points, 300);
-    assert!((report.objective.expect("has an objective") - after).abs() < 1e-9);
+    // The report's objective is burn's f32 likelihood; `after` is computed here in f64 from
+    // the policy's probabilities.
+    let objective = report.objective.expect("has an objective");
+    assert!(
+        (objective - after).abs() < 1e-5 * after.abs().max(1.0),
+        "{objective} vs {after}"
+    );
     for s in [0.3, 1.0, 1.5] {
         assert!(
             p.probabilities(&[s]).unwrap().expect("discrete")[1] < 0.2,
