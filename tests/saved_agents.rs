@@ -13,7 +13,8 @@ use std::sync::Arc;
 
 /// Every policy type on the task it fits: crane (gp_binary, gp_duration, nn_action,
 /// nn_duration, uniform_action, uniform_duration, fixed), grid (gp_categorical) and
-/// MountainCarContinuous (gp_continuous, continuous nn_action).
+/// MountainCarContinuous (gp_continuous, continuous nn_action); the grid run has a non-zero
+/// base seed, which `stps eval` must derive its run seed from as `stps run` did.
 const CRANE: &str = r#"
 seeds = 2
 iterations = 2
@@ -43,6 +44,7 @@ learner = { type = "none" }
 
 const GRID: &str = r#"
 seeds = 1
+base_seed = 3
 iterations = 2
 episodes_per_iteration = 6
 eval_episodes = 5
