@@ -149,6 +149,9 @@ pub struct WeightedData {
     x: Array2<f64>,
     y: Array1<f64>,
     w: Array1<f64>,
+    /// `sum_i ln w_i`, a constant of the bound, summed once here instead of at every
+    /// evaluation.
+    sum_log_w: f64,
 }
 
 impl WeightedData {
@@ -170,7 +173,14 @@ impl WeightedData {
                 value: w[i],
             });
         }
-        Ok(Self { x, y, w })
+        // Row-major once, so that every evaluation can view the rows without a copy.
+        let x = if x.is_standard_layout() {
+            x
+        } else {
+            x.as_standard_layout().into_owned()
+        };
+        let sum_log_w = w.iter().map(|w| w.ln()).sum();
+        Ok(Self { x, y, w, sum_log_w })
     }
 
     /// Data with all weights 1.
@@ -703,7 +713,7 @@ impl SparseGp {
     fn value(&self, data: &WeightedData, f: &Factors) -> Result<f64, GpError> {
         let n = data.len() as f64;
         let sum_log_p: f64 = f.p.iter().map(|p| p.ln()).sum();
-        let sum_log_w: f64 = data.w().iter().map(|w| w.ln()).sum();
+        let sum_log_w = data.sum_log_w;
         let sum_prr: f64 = f.p.iter().zip(&f.r).map(|(p, r)| p * r * r).sum();
         let sum_pk: f64 = f.p.iter().zip(&f.kdiag).map(|(p, k)| p * k).sum();
         let value = -0.5 * n * LN_2PI + 0.5 * sum_log_p - f.lb.half_log_det() - 0.5 * sum_prr
