@@ -189,7 +189,7 @@ impl WeightedData {
         Self::new(x, y, Array1::ones(n))
     }
 
-    /// Inputs `X` (`N x D`).
+    /// Inputs `X` (`N x D`, row-major).
     pub fn x(&self) -> ArrayView2<'_, f64> {
         self.x.view()
     }
@@ -670,12 +670,12 @@ impl SparseGp {
         let m = self.num_inducing();
         let n = data.len();
         let z = self.inducing.view();
-        let x = data.x.as_standard_layout();
+        let x = data.x();
         let kmm = self.kernel.matrix(z, z)?;
         let lk = Cholesky::with_jitter(kmm.view(), self.jitter)?;
         let layout = Layout::new(m, n);
         ws.bufs.ensure(&layout, n);
-        let kdiag = self.kernel.diag(x.view())?;
+        let kdiag = self.kernel.diag(x)?;
         let sigma2 = self.noise_variance();
         let p = data.w().mapv(|w| w / sigma2);
         let r = data.y().mapv(|y| y - self.mean);
@@ -684,7 +684,7 @@ impl SparseGp {
         let pass = blocked::pass1(
             self.kernel.as_ref(),
             z,
-            x.view(),
+            x,
             as_slice(&sp),
             as_slice(&spr),
             &lk,
@@ -749,11 +749,10 @@ impl SparseGp {
         // dF/dU = beta (P r)^T + G U P, G = K^-1 - Phi^-1 - beta beta^T; column i is
         // p_i (G u_i + r_i beta), formed and contracted block by block.
         let g = &kinv - &phiinv - &bbt;
-        let xs = data.x.as_standard_layout();
         let pass = blocked::pass2(
             self.kernel.as_ref(),
             z,
-            xs.view(),
+            x,
             g.view(),
             as_slice(&beta),
             as_slice(&f.p),
