@@ -4,7 +4,7 @@ use anyhow::{bail, Context, Result};
 use gpstps_core::config::ExperimentConfig;
 use gpstps_core::engine::EpisodeMode;
 use gpstps_core::experiment::{evaluate, EvalSpec, Evaluation};
-
+use gpstps_core::rng::run_seed;
 use gpstps_core::saved::SavedAgent;
 use gpstps_core::{EnvSpec, TaskInfo};
 use std::path::Path;
@@ -105,7 +105,7 @@ pub fn eval_saved(req: &EvalRequest) -> Result<EvalReport> {
     }
     let seed = req.seed.unwrap_or(saved.seed);
     let env = s.env.make().context("building the environment")?;
-    let run_seed = gpstps_core::rng::run_seed(s.base_seed, seed as u64);
+    let run_seed = run_seed(s.base_seed, seed as u64);
     let task = TaskInfo {
         observation_dim: env.observation_dim(),
         action_space: env.action_space(),
