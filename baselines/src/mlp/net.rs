@@ -233,9 +233,9 @@ impl NetState {
             .collect()
     }
 
-    /// The network's outputs at the rows of `x` (`n x d` raw inputs, row-major), `n x
-    /// output_dim` row-major.
-    pub fn outputs(&self, x: &[f64], act: Activation) -> Result<Vec<f64>, PolicyError> {
+    /// The network's outputs at the rows of `x` (`n x d` raw inputs, row-major; one row for
+    /// one input), `n x output_dim` row-major.
+    pub fn output(&self, x: &[f64], act: Activation) -> Result<Vec<f64>, PolicyError> {
         let d = self.params.input_dim;
         if d == 0 || !x.len().is_multiple_of(d) {
             return Err(PolicyError::Incompatible(format!(
@@ -250,10 +250,5 @@ impl NetState {
             .into_iter()
             .map(f64::from)
             .collect())
-    }
-
-    /// The network's output at one raw input `x`.
-    pub fn output(&self, x: &[f64], act: Activation) -> Result<Vec<f64>, PolicyError> {
-        self.outputs(x, act)
     }
 }

@@ -84,7 +84,7 @@ fn burn_forward_matches_a_plain_forward() {
     for act in [Activation::Tanh, Activation::Relu] {
         let state = state_with_biases(&settings(), 3, &[0.1, -0.2], Vec::new());
         let xs: Vec<f64> = (0..12).map(|i| (i as f64 * 0.37).sin() * 2.0).collect();
-        let batch = state.outputs(&xs, act).expect("a forward pass");
+        let batch = state.output(&xs, act).expect("a forward pass");
         for (row, bo) in xs.chunks_exact(3).zip(batch.chunks_exact(2)) {
             let x32: Vec<f64> = row.iter().map(|&v| f64::from(v as f32)).collect();
             let plain = plain_forward(state.params(), &x32, act);

@@ -124,9 +124,7 @@ impl TrainData {
             &dev,
         );
         let y = Tensor::<2>::from_data(TensorData::new(self.y.clone(), [n, self.k]), &dev);
-        let rho = (!state.rho.is_empty()).then(|| {
-            Tensor::<1>::from_data(TensorData::new(state.rho.clone(), [state.rho.len()]), &dev)
-        });
+        let rho = rho_tensor(state, &dev);
         let nll = read(head.nll(state.net()?.forward(z, cfg.activation), y, rho, &dev))?;
         let sw: f64 = self.w.iter().sum();
         Ok(-nll
@@ -136,6 +134,12 @@ impl TrainData {
             .sum::<f64>()
             / sw)
     }
+}
+
+/// The state's noise parameters as a tensor (`None` for a categorical policy, which has none).
+fn rho_tensor(state: &NetState, dev: &Device) -> Option<Tensor<1>> {
+    (!state.rho.is_empty())
+        .then(|| Tensor::from_data(TensorData::new(state.rho.clone(), [state.rho.len()]), dev))
 }
 
 /// The network and its noise parameters as one burn module, for training.
@@ -149,12 +153,7 @@ impl Trainable {
     fn new(state: &NetState, dev: &Device) -> Result<Self, PolicyError> {
         Ok(Self {
             mlp: Mlp::new(state.params(), dev)?,
-            rho: (!state.rho.is_empty()).then(|| {
-                Param::from_tensor(Tensor::from_data(
-                    TensorData::new(state.rho.clone(), [state.rho.len()]),
-                    dev,
-                ))
-            }),
+            rho: rho_tensor(state, dev).map(Param::from_tensor),
         })
     }
 
