@@ -1,7 +1,7 @@
 //! End-to-end tests of the `stps` command line: configs in, results folders out.
 
 mod common;
-use common::{read, stps};
+use common::{fails, read, stps, succeeds};
 
 use std::path::{Path, PathBuf};
 
@@ -44,19 +44,15 @@ fn run_writes_the_results_layout() {
     let dir = temp_dir("layout");
     let cfg = write(&dir, "small.toml", SMALL);
     let out = dir.join("out");
-    let status = stps()
-        .args([
-            "run",
-            cfg.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--threads",
-            "2",
-        ])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    succeeds(stps().args([
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--threads",
+        "2",
+    ]));
     let curves = read(&out.join("curves.csv"));
     let mut lines = curves.lines();
     assert_eq!(
@@ -117,19 +113,15 @@ fn results_do_not_depend_on_the_thread_count() {
     let cfg = write(&dir, "small.toml", SMALL);
     let run = |threads: &str| {
         let out = dir.join(format!("out{threads}"));
-        let status = stps()
-            .args([
-                "run",
-                cfg.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--quiet",
-                "--threads",
-                threads,
-            ])
-            .status()
-            .unwrap();
-        assert!(status.success());
+        succeeds(stps().args([
+            "run",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            threads,
+        ]));
         (
             read(&out.join("curves.csv")),
             read(&out.join("eval.csv")),
@@ -152,12 +144,14 @@ fn method_option_runs_only_the_named_methods_with_the_same_results() {
             out.to_str().unwrap(),
         ];
         args.extend_from_slice(extra);
-        stps().args(&args).output().unwrap()
+        let mut cmd = stps();
+        cmd.args(&args);
+        cmd
     };
     let all = dir.join("all");
-    assert!(run(&all, &[]).status.success());
+    succeeds(&mut run(&all, &[]));
     let only = dir.join("only");
-    assert!(run(&only, &["--method", "gpstps"]).status.success());
+    succeeds(&mut run(&only, &["--method", "gpstps"]));
     let rows = |p: &Path, method: &str| -> Vec<String> {
         read(&p.join("eval.csv"))
             .lines()
@@ -167,9 +161,7 @@ fn method_option_runs_only_the_named_methods_with_the_same_results() {
     };
     assert_eq!(rows(&only, "gpstps"), rows(&all, "gpstps"));
     assert!(rows(&only, "random").is_empty());
-    let output = run(&dir.join("bad"), &["--method", "gpstsp"]);
-    assert!(!output.status.success());
-    let err = String::from_utf8_lossy(&output.stderr);
+    let err = fails(&mut run(&dir.join("bad"), &["--method", "gpstsp"]));
     assert!(
         err.contains("gpstsp") && err.contains("gpstps, random"),
         "{err}"
@@ -189,30 +181,21 @@ fn bad_fields_are_named() {
     ];
     for (i, (text, field)) in cases.iter().enumerate() {
         let cfg = write(&dir, &format!("bad{i}.toml"), text);
-        let output = stps()
-            .args([
-                "run",
-                cfg.to_str().unwrap(),
-                "--quiet",
-                "--out",
-                dir.join("o").to_str().unwrap(),
-            ])
-            .output()
-            .unwrap();
-        assert!(!output.status.success(), "case {i} should fail");
-        let err = String::from_utf8_lossy(&output.stderr);
+        let err = fails(stps().args([
+            "run",
+            cfg.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            dir.join("o").to_str().unwrap(),
+        ]));
         assert!(
             err.contains(field),
             "case {i}: error does not name `{field}`: {err}"
         );
         assert!(!err.contains("panicked"), "case {i} panicked: {err}");
     }
-    let output = stps()
-        .args(["run", dir.join("missing.toml").to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(!output.status.success());
-    assert!(String::from_utf8_lossy(&output.stderr).contains("missing.toml"));
+    let err = fails(stps().args(["run", dir.join("missing.toml").to_str().unwrap()]));
+    assert!(err.contains("missing.toml"), "{err}");
 }
 
 #[test]
@@ -224,15 +207,7 @@ fn gp_command_prints_bound_gradients_and_predictions() {
         "mean": 0.3, "jitter": 1e-6, "Xtest": [[1.5], [4.0]]
     }"#;
     let file = write(&dir, "gp.json", json);
-    let output = stps()
-        .args(["gp", file.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    let output = succeeds(stps().args(["gp", file.to_str().unwrap()]));
     let v: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     let direct = gpstps::policies::evaluate_json(json).unwrap();
     assert_eq!(v["bound"], direct["bound"]);
@@ -249,9 +224,7 @@ fn gp_command_prints_bound_gradients_and_predictions() {
         "bad.json",
         &json.replace("\"w\": [1.0, 0.5, 2.0, 1.0]", "\"w\": [1.0, 0.5, 2.0]"),
     );
-    let output = stps().args(["gp", bad.to_str().unwrap()]).output().unwrap();
-    assert!(!output.status.success());
-    assert!(String::from_utf8_lossy(&output.stderr).contains('w'));
+    assert!(fails(stps().args(["gp", bad.to_str().unwrap()])).contains('w'));
 }
 
 #[test]
@@ -303,21 +276,13 @@ fn reproduce_quick_writes_study_figures_and_report() {
         killed.wait().unwrap();
     }
     assert!(!out.join("setting1").join("eval.csv").exists());
-    let output = stps()
-        .args([
-            "reproduce",
-            "--quick",
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    succeeds(stps().args([
+        "reproduce",
+        "--quick",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
     let methods = [
         "gpstps",
         "gpps-d1",
@@ -369,21 +334,13 @@ fn reproduce_quick_writes_study_figures_and_report() {
     // A finished study, run again, reuses every run.
     let eval = read(&out.join("setting2").join("eval.csv"));
     let started = std::time::Instant::now();
-    let again = stps()
-        .args([
-            "reproduce",
-            "--quick",
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        again.status.success(),
-        "{}",
-        String::from_utf8_lossy(&again.stderr)
-    );
+    succeeds(stps().args([
+        "reproduce",
+        "--quick",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
     assert_eq!(read(&out.join("setting2").join("eval.csv")), eval);
     assert!(started.elapsed().as_secs() < 30, "the runs were redone");
     // plot and report redo the figures and the report without re-running anything.
@@ -393,31 +350,16 @@ fn reproduce_quick_writes_study_figures_and_report() {
         .join("duration-policy.png");
     std::fs::remove_file(&figure).unwrap();
     std::fs::remove_file(out.join("report.md")).unwrap();
-    assert!(stps()
-        .args(["plot", out.to_str().unwrap()])
-        .output()
-        .unwrap()
-        .status
-        .success());
+    succeeds(stps().args(["plot", out.to_str().unwrap()]));
     assert!(figure.exists());
-    assert!(stps()
-        .args(["report", out.to_str().unwrap()])
-        .output()
-        .unwrap()
-        .status
-        .success());
+    succeeds(stps().args(["report", out.to_str().unwrap()]));
     assert!(read(&out.join("report.md")).contains("gpps-d3"));
-    let output = stps()
-        .args(["plot", dir.join("nothing").to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(!output.status.success());
+    fails(stps().args(["plot", dir.join("nothing").to_str().unwrap()]));
 }
 
 #[test]
 fn envs_lists_registered_tasks() {
-    let output = stps().arg("envs").output().unwrap();
-    assert!(output.status.success());
+    let output = succeeds(stps().arg("envs"));
     let text = String::from_utf8_lossy(&output.stdout);
     let crane = text
         .lines()
@@ -443,22 +385,14 @@ fn rollout_replays_actions_from_a_state() {
     // Scatter from a weight of 2.5 for three one-tick segments: the bucket empties on the
     // third, which ends the episode (terminated) and pays R = r_tau * sum r_a.
     let actions = write(&dir, "actions.json", "[1, 1, 1, 1, 1]");
-    let output = stps()
-        .args([
-            "rollout",
-            "crane",
-            "--init-state",
-            "2.5,0",
-            "--actions",
-            actions.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    let output = succeeds(stps().args([
+        "rollout",
+        "crane",
+        "--init-state",
+        "2.5,0",
+        "--actions",
+        actions.to_str().unwrap(),
+    ]));
     let ticks: Vec<serde_json::Value> = String::from_utf8_lossy(&output.stdout)
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
@@ -477,12 +411,8 @@ fn rollout_replays_actions_from_a_state() {
     assert!((ticks[2]["reward"].as_f64().unwrap() - r_tau * sum_ra).abs() < 1e-12);
     assert_eq!(ticks[0]["reward"], 0.0);
     let bad = write(&dir, "bad.json", "[0, 7]");
-    let output = stps()
-        .args(["rollout", "crane", "--actions", bad.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(!output.status.success());
-    assert!(String::from_utf8_lossy(&output.stderr).contains("action 1"));
+    let err = fails(stps().args(["rollout", "crane", "--actions", bad.to_str().unwrap()]));
+    assert!(err.contains("action 1"), "{err}");
 }
 
 #[test]

@@ -4,7 +4,7 @@
 //! shards merge into the unsharded results; saved agents evaluate to their run's rows.
 
 mod common;
-use common::stps;
+use common::{fails, stps, succeeds};
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -106,19 +106,14 @@ fn assert_same_results(a: &Path, b: &Path) {
 }
 
 fn run_to_end(cfg: &Path, out: &Path, extra: &[&str]) {
-    let o = stps()
-        .arg("run")
-        .arg(cfg)
-        .arg("--out")
-        .arg(out)
-        .arg("--quiet")
-        .args(extra)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "stps run failed: {}",
-        String::from_utf8_lossy(&o.stderr)
+    succeeds(
+        stps()
+            .arg("run")
+            .arg(cfg)
+            .arg("--out")
+            .arg(out)
+            .arg("--quiet")
+            .args(extra),
     );
 }
 
@@ -224,15 +219,11 @@ fn killed_runs_resume_to_identical_results() {
     if let Some(p) = &truncated {
         std::fs::write(p, "{\"format\": 1, \"meth").unwrap();
     }
-    let o = stps()
-        .arg("run")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .args(["--quiet", "--threads", "1"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = succeeds(stps().arg("run").arg(&cfg).arg("--out").arg(&out).args([
+        "--quiet",
+        "--threads",
+        "1",
+    ]));
     if truncated.is_some() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(
@@ -259,14 +250,7 @@ fn killed_runs_resume_to_identical_results() {
         .unwrap()
         .modified()
         .unwrap();
-    let o = stps()
-        .arg("run")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success());
+    let o = succeeds(stps().arg("run").arg(&cfg).arg("--out").arg(&out));
     assert!(
         String::from_utf8_lossy(&o.stdout).contains("complete, nothing to do"),
         "{}",
@@ -362,19 +346,15 @@ fn two_processes_never_run_one_folder() {
         assert!(Instant::now() < deadline, "the first run did not start");
         std::thread::sleep(Duration::from_millis(10));
     }
-    let o = stps()
-        .arg("run")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .arg("--quiet")
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success() && err.contains("another stps is running"),
-        "{err}"
+    let err = fails(
+        stps()
+            .arg("run")
+            .arg(&cfg)
+            .arg("--out")
+            .arg(&out)
+            .arg("--quiet"),
     );
+    assert!(err.contains("another stps is running"), "{err}");
     assert!(kill_when_paused(first));
     // Once it is gone (killed), the folder is free again.
     run_to_end(&cfg, &out, &[]);
@@ -392,31 +372,28 @@ fn a_folder_of_another_config_is_refused_and_restart_discards_it() {
     run_to_end(&cfg, &out, &[]);
     let other = dir.join("other.toml");
     std::fs::write(&other, small.replace("epsilon = 0.8", "epsilon = 0.9")).unwrap();
-    let o = stps()
-        .arg("run")
-        .arg(&other)
-        .arg("--out")
-        .arg(&out)
-        .arg("--quiet")
-        .output()
-        .unwrap();
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = fails(
+        stps()
+            .arg("run")
+            .arg(&other)
+            .arg("--out")
+            .arg(&out)
+            .arg("--quiet"),
+    );
     assert!(
         err.contains("`methods[0].learner.transform.epsilon` is 0.8 there and 0.9 here"),
         "{err}"
     );
     assert!(err.contains("--restart"), "{err}");
     // --seeds changes the config too.
-    let o = stps()
-        .arg("run")
-        .arg(&cfg)
-        .args(["--seeds", "2", "--quiet", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("`seeds` is 1 there and 2 here"));
+    let err = fails(
+        stps()
+            .arg("run")
+            .arg(&cfg)
+            .args(["--seeds", "2", "--quiet", "--out"])
+            .arg(&out),
+    );
+    assert!(err.contains("`seeds` is 1 there and 2 here"), "{err}");
     // --restart discards the old runs (and only what stps wrote).
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
     run_to_end(&other, &out, &["--restart"]);
@@ -428,20 +405,21 @@ fn a_folder_of_another_config_is_refused_and_restart_discards_it() {
     let old = dir.join("old");
     std::fs::create_dir_all(&old).unwrap();
     std::fs::write(old.join("curves.csv"), "method,seed\n").unwrap();
-    let o = stps()
-        .arg("run")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&old)
-        .arg("--quiet")
-        .output()
-        .unwrap();
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("without a config.toml"));
+    let err = fails(
+        stps()
+            .arg("run")
+            .arg(&cfg)
+            .arg("--out")
+            .arg(&old)
+            .arg("--quiet"),
+    );
+    assert!(err.contains("without a config.toml"), "{err}");
 }
 
-fn merge(out: &Path, dirs: &[&Path]) -> std::process::Output {
-    stps().arg("merge").arg(out).args(dirs).output().unwrap()
+fn merge(out: &Path, dirs: &[&Path]) -> std::process::Command {
+    let mut cmd = stps();
+    cmd.arg("merge").arg(out).args(dirs);
+    cmd
 }
 
 #[test]
@@ -463,8 +441,7 @@ fn shards_merge_into_the_unsharded_results() {
         assert!(shard(i).join(format!("shards/{i}-of-3.json")).exists());
     }
     let merged = dir.join("merged");
-    let o = merge(&merged, &[&shard(1), &shard(2), &shard(3)]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    succeeds(&mut merge(&merged, &[&shard(1), &shard(2), &shard(3)]));
     assert_same_results(&reference, &merged);
     // The shards are disjoint and every run is in exactly one (9 runs over 3 shards).
     let counts: Vec<usize> = (1..=3)
@@ -478,34 +455,26 @@ fn shards_merge_into_the_unsharded_results() {
     for i in [2, 3, 1] {
         run_to_end(&cfg, &shared, &["--shard", &format!("{i}/3")]);
     }
-    let o = merge(&shared, &[&shared]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    succeeds(&mut merge(&shared, &[&shared]));
     assert_same_results(&reference, &shared);
     // plot and report work on a merged folder.
-    let o = stps().arg("report").arg(&merged).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    succeeds(stps().arg("report").arg(&merged));
 
     // Errors: a missing shard, a duplicated one, shards of another config, a bad spec.
-    let o = merge(&dir.join("m2"), &[&shard(1), &shard(3)]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success() && err.contains("missing: shard 2/3"),
-        "{err}"
-    );
-    let o = merge(
+    let err = fails(&mut merge(&dir.join("m2"), &[&shard(1), &shard(3)]));
+    assert!(err.contains("missing: shard 2/3"), "{err}");
+    let err = fails(&mut merge(
         &dir.join("m3"),
         &[&shard(1), &shard(2), &shard(3), &shard(2)],
-    );
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("given twice"), "{err}");
+    ));
+    assert!(err.contains("given twice"), "{err}");
     let copy = dir.join("copy-of-2");
     copy_dir(&shard(2), &copy);
-    let o = merge(&dir.join("m4"), &[&shard(1), &shard(2), &copy, &shard(3)]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success() && err.contains("shard 2/3 appears twice"),
-        "{err}"
-    );
+    let err = fails(&mut merge(
+        &dir.join("m4"),
+        &[&shard(1), &shard(2), &copy, &shard(3)],
+    ));
+    assert!(err.contains("shard 2/3 appears twice"), "{err}");
     let other_cfg = dir.join("other.toml");
     std::fs::write(
         &other_cfg,
@@ -514,22 +483,20 @@ fn shards_merge_into_the_unsharded_results() {
     .unwrap();
     let other = dir.join("other-1");
     run_to_end(&other_cfg, &other, &["--shard", "1/3"]);
-    let o = merge(&dir.join("m5"), &[&other, &shard(2), &shard(3)]);
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = fails(&mut merge(&dir.join("m5"), &[&other, &shard(2), &shard(3)]));
     assert!(
-        !o.status.success() && err.contains("different configs") && err.contains("`iterations`"),
+        err.contains("different configs") && err.contains("`iterations`"),
         "{err}"
     );
     for bad in ["4/3", "0/3", "x", "2"] {
-        let o = stps()
-            .arg("run")
-            .arg(&cfg)
-            .args(["--shard", bad, "--out"])
-            .arg(dir.join("bad"))
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success() && err.contains("I/N"), "{bad}: {err}");
+        let err = fails(
+            stps()
+                .arg("run")
+                .arg(&cfg)
+                .args(["--shard", bad, "--out"])
+                .arg(dir.join("bad")),
+        );
+        assert!(err.contains("I/N"), "{bad}: {err}");
     }
 }
 

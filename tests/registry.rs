@@ -2,6 +2,9 @@
 //! name is registered under its typetag name with a description, and config errors point
 //! at the field (full path and line) below `type` tables too.
 
+mod common;
+use common::{fails, stps, succeeds};
+
 use gpstps::core::experiment::ExperimentConfig;
 use gpstps::core::registry::{registered, Kind};
 use serde::de::DeserializeOwned;
@@ -79,11 +82,7 @@ fn every_type_a_config_can_name_is_registered() {
 
 #[test]
 fn stps_list_prints_every_kind_from_the_registry() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_stps"))
-        .arg("list")
-        .output()
-        .unwrap();
-    assert!(out.status.success());
+    let out = succeeds(stps().arg("list"));
     let text = String::from_utf8_lossy(&out.stdout);
     for needle in [
         "envs (",
@@ -100,21 +99,14 @@ fn stps_list_prints_every_kind_from_the_registry() {
     ] {
         assert!(text.contains(needle), "`{needle}` missing from:\n{text}");
     }
-    let one = std::process::Command::new(env!("CARGO_BIN_EXE_stps"))
-        .args(["list", "kernels"])
-        .output()
-        .unwrap();
+    let one = succeeds(stps().args(["list", "kernels"]));
     let one = String::from_utf8_lossy(&one.stdout);
     assert!(
         one.starts_with("kernels (") && !one.contains("envs ("),
         "{one}"
     );
-    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_stps"))
-        .args(["list", "kernel"])
-        .output()
-        .unwrap();
-    assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("kernels"));
+    let err = fails(stps().args(["list", "kernel"]));
+    assert!(err.contains("kernels"), "{err}");
 }
 
 const CONFIG: &str = include_str!("../experiments/crane-setting1.toml");

@@ -3,7 +3,7 @@
 //! `eval.csv` rows; bad files and mismatched tasks get clear errors.
 
 mod common;
-use common::stps;
+use common::{fails, stps, succeeds};
 
 use gpstps::core::experiment::{run_experiment, ExperimentConfig, NoObserver, RunResult};
 use gpstps::core::saved::SavedAgent;
@@ -174,19 +174,7 @@ fn temp_dir(name: &str) -> PathBuf {
 }
 
 fn eval_json(policy: &Path, args: &[&str]) -> serde_json::Value {
-    let o = stps()
-        .arg("eval")
-        .arg(policy)
-        .arg("--json")
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "stps eval {}: {}",
-        policy.display(),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let o = succeeds(stps().arg("eval").arg(policy).arg("--json").args(args));
     serde_json::from_slice(&o.stdout).unwrap()
 }
 
@@ -198,15 +186,14 @@ fn stps_eval_reproduces_every_eval_row() {
         let cfg = dir.join(format!("{name}.toml"));
         std::fs::write(&cfg, config).unwrap();
         let out = dir.join(name);
-        let o = stps()
-            .arg("run")
-            .arg(&cfg)
-            .arg("--out")
-            .arg(&out)
-            .arg("--quiet")
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        succeeds(
+            stps()
+                .arg("run")
+                .arg(&cfg)
+                .arg("--out")
+                .arg(&out)
+                .arg("--quiet"),
+        );
         let text = std::fs::read_to_string(out.join("eval.csv")).unwrap();
         for line in text.lines().skip(1) {
             let f: Vec<&str> = line.split(',').collect();
@@ -249,7 +236,7 @@ fn stps_eval_reproduces_every_eval_row() {
     let got = eval_json(&crane_policy, &["--episodes", "3", "--seed", "5"]);
     assert_eq!(got["episodes"], 3);
     assert_eq!(got["seed"], 5);
-    let text = stps().arg("eval").arg(&crane_policy).output().unwrap();
+    let text = succeeds(stps().arg("eval").arg(&crane_policy));
     let text = String::from_utf8_lossy(&text.stdout);
     assert!(
         text.contains("mean_return") && text.contains("mean_decisions"),
@@ -263,41 +250,38 @@ fn bad_policy_files_and_mismatched_tasks_are_refused() {
     let cfg = dir.join("crane.toml");
     std::fs::write(&cfg, CRANE.replace("seeds = 2", "seeds = 1")).unwrap();
     let out = dir.join("out");
-    let o = stps()
-        .arg("run")
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .arg("--quiet")
-        .output()
-        .unwrap();
-    assert!(o.status.success());
+    succeeds(
+        stps()
+            .arg("run")
+            .arg(&cfg)
+            .arg("--out")
+            .arg(&out)
+            .arg("--quiet"),
+    );
     let good = out.join("policies/gpstps-seed0.json");
     let text = std::fs::read_to_string(&good).unwrap();
-    let fails = |file: &Path, args: &[&str], expect: &str| {
-        let o = stps().arg("eval").arg(file).args(args).output().unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(!o.status.success(), "{} accepted", file.display());
+    let refused = |file: &Path, args: &[&str], expect: &str| {
+        let err = fails(stps().arg("eval").arg(file).args(args));
         assert!(err.contains(expect), "expected `{expect}` in: {err}");
         assert!(!err.contains("panicked"), "{err}");
     };
     let corrupt = dir.join("corrupt.json");
     std::fs::write(&corrupt, &text[..text.len() / 2]).unwrap();
-    fails(&corrupt, &[], "not a JSON file");
+    refused(&corrupt, &[], "not a JSON file");
     let future = dir.join("future.json");
     std::fs::write(&future, text.replacen("\"format\": 1", "\"format\": 99", 1)).unwrap();
-    fails(&future, &[], "format 99; this stps reads format 1");
+    refused(&future, &[], "format 99; this stps reads format 1");
     let kernel = dir.join("kernel.json");
     std::fs::write(
         &kernel,
         r#"{"type": "se_ard", "variance": 1.0, "lengthscales": [1.0]}"#,
     )
     .unwrap();
-    fails(&kernel, &[], "not a saved agent");
+    refused(&kernel, &[], "not a saved agent");
     let broken = dir.join("broken.json");
     std::fs::write(&broken, text.replacen("\"gp_binary\"", "\"gp_binery\"", 1)).unwrap();
-    fails(&broken, &[], "gp_binery");
-    fails(
+    refused(&broken, &[], "gp_binery");
+    refused(
         &good,
         &["--env", "CartPole-v1"],
         "observations of length 1, the task has 4",
@@ -310,10 +294,10 @@ fn bad_policy_files_and_mismatched_tasks_are_refused() {
             .replace("fixed_durations = [3]", ""),
     )
     .unwrap();
-    fails(
+    refused(
         &good,
         &["--env", other.to_str().unwrap()],
         "tau_max 6, the task has tau_max 4",
     );
-    fails(&good, &["--episodes", "0"], "at least 1");
+    refused(&good, &["--episodes", "0"], "at least 1");
 }

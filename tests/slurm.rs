@@ -8,7 +8,7 @@
 //! never passes by skipping.
 
 mod common;
-use common::stps;
+use common::{stps, succeeds};
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -159,15 +159,7 @@ fn slurm_array_of_shards_merges_into_the_unsharded_results() {
         );
         for i in 1..=3 {
             if !requeued[i - 1] && paused(i) {
-                let o = Command::new("scontrol")
-                    .args(["requeue", &format!("{array}_{i}")])
-                    .output()
-                    .unwrap();
-                assert!(
-                    o.status.success(),
-                    "scontrol requeue {array}_{i}: {}",
-                    String::from_utf8_lossy(&o.stderr)
-                );
+                succeeds(Command::new("scontrol").args(["requeue", &format!("{array}_{i}")]));
                 requeued[i - 1] = true;
             }
         }

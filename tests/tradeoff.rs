@@ -4,7 +4,7 @@
 //! finished study re-run does nothing new.
 
 mod common;
-use common::{read, stps};
+use common::{fails, read, stps, succeeds};
 
 use std::path::{Path, PathBuf};
 
@@ -68,21 +68,20 @@ fn tradeoff_prices_decisions_and_adds_the_cost_back() {
     std::fs::write(&cfg, CONFIG).unwrap();
     let out = dir.join("study");
     let run = || {
-        stps()
-            .args([
-                "tradeoff",
-                cfg.to_str().unwrap(),
-                "--costs",
-                "0.05",
-                "--quiet",
-            ])
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap()
+        succeeds(
+            stps()
+                .args([
+                    "tradeoff",
+                    cfg.to_str().unwrap(),
+                    "--costs",
+                    "0.05",
+                    "--quiet",
+                ])
+                .arg("--out")
+                .arg(&out),
+        )
     };
-    let o = run();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    run();
 
     // The priced folder runs the self-triggered methods only, inside the wrapper.
     let priced = out.join("cost-0.05");
@@ -108,13 +107,12 @@ fn tradeoff_prices_decisions_and_adds_the_cost_back() {
     // cost (same seeds, so the same episodes) gives the corrected return.
     let (priced_return, decisions) = greedy_row(&priced, "gpstps", 1);
     assert!(decisions > 0.0);
-    let o = stps()
-        .arg("eval")
-        .arg(priced.join("policies/gpstps-seed1.json"))
-        .args(["--env", cfg.to_str().unwrap(), "--mode", "greedy", "--json"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = succeeds(
+        stps()
+            .arg("eval")
+            .arg(priced.join("policies/gpstps-seed1.json"))
+            .args(["--env", cfg.to_str().unwrap(), "--mode", "greedy", "--json"]),
+    );
     let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let task_return = report["mean_return"].as_f64().unwrap();
     assert_eq!(report["mean_decisions"].as_f64().unwrap(), decisions);
@@ -129,18 +127,15 @@ fn tradeoff_prices_decisions_and_adds_the_cost_back() {
 
     // Finished: a second invocation runs nothing and writes the same table.
     let before = read(&out.join("tradeoff.csv"));
-    let o = run();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    run();
     assert_eq!(read(&out.join("tradeoff.csv")), before);
 
-    let o = stps()
-        .args(["tradeoff", cfg.to_str().unwrap(), "--costs=-1", "--quiet"])
-        .arg("--out")
-        .arg(dir.join("bad"))
-        .output()
-        .unwrap();
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = fails(
+        stps()
+            .args(["tradeoff", cfg.to_str().unwrap(), "--costs=-1", "--quiet"])
+            .arg("--out")
+            .arg(dir.join("bad")),
+    );
     assert!(err.contains("--costs: -1"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }

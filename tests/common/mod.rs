@@ -3,11 +3,31 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Output};
 
 /// The `stps` binary built for these tests.
 pub fn stps() -> Command {
     Command::new(env!("CARGO_BIN_EXE_stps"))
+}
+
+/// Runs `cmd` and returns its output; the test fails, showing the command's standard error,
+/// unless it succeeds.
+pub fn succeeds(cmd: &mut Command) -> Output {
+    let o = cmd.output().unwrap_or_else(|e| panic!("{cmd:?}: {e}"));
+    assert!(
+        o.status.success(),
+        "{cmd:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+/// Runs `cmd`, requires it to fail, and returns its standard error.
+pub fn fails(cmd: &mut Command) -> String {
+    let o = cmd.output().unwrap_or_else(|e| panic!("{cmd:?}: {e}"));
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(!o.status.success(), "{cmd:?} succeeded: {err}");
+    err
 }
 
 /// An empty folder `gpstps-<suite>-<name>-<pid>` under the system's temporary folder.
