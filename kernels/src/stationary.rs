@@ -329,19 +329,25 @@ impl Stationary {
         let (n1, n2) = (x1.nrows(), x2.nrows());
         if let (Some(x1s), Some(x2s)) = (x1.as_slice(), x2.as_slice()) {
             if out.view_mut().reversed_axes().into_slice().is_some() {
-                // Column-major output (the sparse GP's K_mn): one column per point of x2.
+                // Column-major output: one column per point of x2.
                 let inner = transpose(x1s, n1, dim);
                 let outs = out
                     .reversed_axes()
                     .into_slice()
                     .expect("checked contiguous above");
-                self.fill_rows::<P>(x2s, &inner, n1, outs);
+                self.fill_rows::<P>(x2s, &coordinates(&inner, n1, dim), n1, outs);
                 return Ok(());
             }
-            if let Some(outs) = out.as_slice_mut() {
-                // Row-major output: one row per point of x1.
+        }
+        if let (Some(x1s), Some(outs)) = (x1.as_slice(), out.as_slice_mut()) {
+            // Row-major output (the sparse GP's blocks of K_mn): one row per point of x1.
+            if let Some(cols) = coordinate_columns(&x2) {
+                self.fill_rows::<P>(x1s, &cols, n2, outs);
+                return Ok(());
+            }
+            if let Some(x2s) = x2.as_slice() {
                 let inner = transpose(x2s, n2, dim);
-                self.fill_rows::<P>(x1s, &inner, n2, outs);
+                self.fill_rows::<P>(x1s, &coordinates(&inner, n2, dim), n2, outs);
                 return Ok(());
             }
         }
@@ -354,14 +360,14 @@ impl Stationary {
     }
 
     /// Writes `v g(s(a, b))` for every point `a` of `outer` (row-major, `D` columns) and every
-    /// point `b` of `inner_t` (`inner` transposed: `D x n_inner`), one contiguous row of
-    /// `out` per outer point. The distances are written first and the profile applied in one
+    /// point `b` of `inner` (given by coordinate: `inner[d]` holds coordinate `d` of all
+    /// `n_inner` points), one contiguous row of `out` per outer point. The distances are written first and the profile applied in one
     /// pass over all of `out`, so that the loop with the exponential vectorises even when
     /// the rows are short.
     fn fill_rows<P: Profile>(
         &self,
         outer: &[f64],
-        inner_t: &[f64],
+        inner: &[&[f64]],
         n_inner: usize,
         out: &mut [f64],
     ) {
@@ -371,7 +377,7 @@ impl Stationary {
         #[inline(always)]
         fn body<P: Profile>(
             outer: &[f64],
-            inner_t: &[f64],
+            inner: &[&[f64]],
             n_inner: usize,
             dim: usize,
             v: f64,
@@ -385,16 +391,12 @@ impl Stationary {
                 // s = sum_d (b_d - a_d)^2 / l_d^2 in the order d = 0, 1, ... (the first term
                 // written, not added to 0.0: the same value, one pass less).
                 let (&a0, &il0) = (&a[0], &il[0]);
-                for (o, &b0) in row.iter_mut().zip(&inner_t[..n_inner]) {
+                for (o, &b0) in row.iter_mut().zip(&inner[0][..n_inner]) {
                     let e = b0 - a0;
                     *o = e * e * il0;
                 }
-                for ((&ad, &ild), bt) in a[1..]
-                    .iter()
-                    .zip(&il[1..])
-                    .zip(inner_t[n_inner..].chunks_exact(n_inner))
-                {
-                    for (o, &bd) in row.iter_mut().zip(bt) {
+                for ((&ad, &ild), bt) in a[1..].iter().zip(&il[1..]).zip(&inner[1..]) {
+                    for (o, &bd) in row.iter_mut().zip(&bt[..n_inner]) {
                         let e = bd - ad;
                         *o += e * e * ild;
                     }
@@ -404,7 +406,7 @@ impl Stationary {
                 *o = v * P::value(*o);
             }
         }
-        crate::simd::dispatch!(body::<P>(outer, inner_t, n_inner, dim, v, il, out));
+        crate::simd::dispatch!(body::<P>(outer, inner, n_inner, dim, v, il, out));
     }
 
     /// The diagonal, `v` everywhere (profiles are normalised, `g(0) = 1`).
@@ -512,6 +514,21 @@ impl Stationary {
         let gxs = gx
             .as_slice_mut()
             .expect("a freshly allocated array is contiguous");
+        let column_major = values.t().as_slice().is_some() && dk.t().as_slice().is_some();
+        if let (false, Some(x1s), Some(cols), Some(vs), Some(dks)) = (
+            column_major,
+            x1.as_slice(),
+            coordinate_columns(&x2),
+            values.as_slice(),
+            dk.as_slice(),
+        ) {
+            // Row-major K(x1, x2) and cotangents with x2 stored by coordinate (the sparse
+            // GP's blocks): as below, without transposing x2.
+            self.fused_rows::<P>(x1s, &cols, x2.nrows(), vs, dks, &mut g, gxs);
+            return Ok((g, gx));
+        }
+        // The paths below read x2 by row.
+        let x2 = x2.as_standard_layout();
         if let (Some(x1s), Some(x2s), Some(vs), Some(dks)) = (
             x1.as_slice(),
             x2.as_slice(),
@@ -529,9 +546,11 @@ impl Stationary {
             values.as_slice(),
             dk.as_slice(),
         ) {
-            // Row-major K(x1, x2) and cotangents (the sparse GP's blocks): the loops run over
-            // x2 (long rows even when x1 has few points).
-            self.fused_rows::<P>(x1s, x2s, x2.nrows(), vs, dks, &mut g, gxs);
+            // Row-major K(x1, x2) and cotangents: the loops run over x2 (long rows even when
+            // x1 has few points).
+            let n2 = x2.nrows();
+            let xt = transpose(x2s, n2, dim);
+            self.fused_rows::<P>(x1s, &coordinates(&xt, n2, dim), n2, vs, dks, &mut g, gxs);
         } else {
             for ((a, row), (vrow, dkrow)) in x1
                 .rows()
@@ -658,25 +677,24 @@ impl Stationary {
 
 impl Stationary {
     /// The row-major fast path of [`Stationary::fused_vjp`]: `vs` and `dks` hold one
-    /// contiguous row of length `n2` per point of `x1s`. Sums over the row use eight fixed
+    /// contiguous row of length `n2` per point of `x1s`, and `xt[d]` coordinate `d` of the
+    /// `n2` points of `x2`. Sums over the row use eight fixed
     /// lanes (element `j` goes to lane `j % 8`), added in lane order at the end of the row, so
     /// they vectorise and their order does not depend on the vector unit.
     #[allow(clippy::too_many_arguments)]
     fn fused_rows<P: Profile>(
         &self,
         x1s: &[f64],
-        x2s: &[f64],
+        xt: &[&[f64]],
         n2: usize,
         vs: &[f64],
         dks: &[f64],
         g: &mut [f64],
         gxs: &mut [f64],
     ) {
-        let dim = self.input_dim();
         if n2 == 0 {
             return;
         }
-        let xt = transpose(x2s, n2, dim);
         let mut s = vec![0.0; n2];
         let mut c = vec![0.0; n2];
         let v = self.variance;
@@ -685,7 +703,7 @@ impl Stationary {
         #[allow(clippy::too_many_arguments)]
         fn body<P: Profile>(
             x1s: &[f64],
-            xt: &[f64],
+            xt: &[&[f64]],
             n2: usize,
             vs: &[f64],
             dks: &[f64],
@@ -704,14 +722,12 @@ impl Stationary {
                 .zip(gxs.chunks_exact_mut(dim))
             {
                 if P::USES_S {
-                    for (si, &b0) in s.iter_mut().zip(&xt[..n2]) {
+                    for (si, &b0) in s.iter_mut().zip(&xt[0][..n2]) {
                         let e = a[0] - b0;
                         *si = e * e * il[0];
                     }
-                    for ((&ad, &ild), bt) in
-                        a[1..].iter().zip(&il[1..]).zip(xt[n2..].chunks_exact(n2))
-                    {
-                        for (si, &bd) in s.iter_mut().zip(bt) {
+                    for ((&ad, &ild), bt) in a[1..].iter().zip(&il[1..]).zip(&xt[1..]) {
+                        for (si, &bd) in s.iter_mut().zip(&bt[..n2]) {
                             let e = ad - bd;
                             *si += e * e * ild;
                         }
@@ -736,12 +752,12 @@ impl Stationary {
                 for (((&ad, &ild), bt), (gd, gx)) in a
                     .iter()
                     .zip(il)
-                    .zip(xt.chunks_exact(n2))
+                    .zip(xt)
                     .zip(g[1..].iter_mut().zip(gxrow.iter_mut()))
                 {
                     let mut al = [0.0; 8];
                     let mut ax = [0.0; 8];
-                    let (bc, br) = bt.as_chunks::<8>();
+                    let (bc, br) = bt[..n2].as_chunks::<8>();
                     for (b8, c8) in bc.iter().zip(cc) {
                         for l in 0..8 {
                             let e = ad - b8[l];
@@ -762,9 +778,23 @@ impl Stationary {
             }
         }
         crate::simd::dispatch!(body::<P>(
-            x1s, &xt, n2, vs, dks, v, il, &mut s, &mut c, g, gxs
+            x1s, xt, n2, vs, dks, v, il, &mut s, &mut c, g, gxs
         ));
     }
+}
+
+/// The rows of a `dim x n` row-major buffer, one slice per coordinate.
+fn coordinates(t: &[f64], n: usize, dim: usize) -> Vec<&[f64]> {
+    (0..dim).map(|d| &t[d * n..(d + 1) * n]).collect()
+}
+
+/// The columns of `x` (`n x dim`) as contiguous slices, one per coordinate, when `x` is
+/// stored by column (e.g. a column block of a `dim x N` row-major array, transposed), so
+/// that the kernels read it without transposing; `None` otherwise.
+fn coordinate_columns<'a>(x: &ArrayView2<'a, f64>) -> Option<Vec<&'a [f64]>> {
+    (0..x.ncols())
+        .map(|d| x.clone().index_axis_move(ndarray::Axis(1), d).to_slice())
+        .collect()
 }
 
 /// `n x dim` row-major points as `dim x n` (one contiguous row per coordinate).

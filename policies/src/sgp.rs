@@ -147,6 +147,10 @@ fn check_rows_finite(field: &str, x: ArrayView2<f64>) -> Result<(), GpError> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct WeightedData {
     x: Array2<f64>,
+    /// `X` transposed (`D x N`, row-major: one contiguous row per coordinate), which the
+    /// kernel passes read block by block instead of transposing each block at every
+    /// evaluation.
+    xt: Array2<f64>,
     y: Array1<f64>,
     w: Array1<f64>,
     /// `sum_i ln w_i`, a constant of the bound, summed once here instead of at every
@@ -179,8 +183,15 @@ impl WeightedData {
         } else {
             x.as_standard_layout().into_owned()
         };
+        let xt = x.t().as_standard_layout().into_owned();
         let sum_log_w = w.iter().map(|w| w.ln()).sum();
-        Ok(Self { x, y, w, sum_log_w })
+        Ok(Self {
+            x,
+            xt,
+            y,
+            w,
+            sum_log_w,
+        })
     }
 
     /// Data with all weights 1.
@@ -684,7 +695,7 @@ impl SparseGp {
         let pass = blocked::pass1(
             self.kernel.as_ref(),
             z,
-            x,
+            data.xt.view(),
             as_slice(&sp),
             as_slice(&spr),
             &lk,
@@ -752,7 +763,7 @@ impl SparseGp {
         let pass = blocked::pass2(
             self.kernel.as_ref(),
             z,
-            x,
+            data.xt.view(),
             g.view(),
             as_slice(&beta),
             as_slice(&f.p),

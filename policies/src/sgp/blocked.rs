@@ -203,12 +203,12 @@ pub(super) struct Pass1 {
 }
 
 /// Fills `K_mn` and returns `A A^T` and `A (sqrt(p) . r)` with `A = L^-1 K_mn diag(sqrt(p))`,
-/// without storing `A`.
+/// without storing `A`. `xt` is `X` transposed (`D x N`, row-major).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn pass1(
     kernel: &dyn Kernel,
     z: ArrayView2<f64>,
-    x: ArrayView2<f64>,
+    xt: ArrayView2<f64>,
     sp: &[f64],
     spr: &[f64],
     lk: &Cholesky,
@@ -225,7 +225,7 @@ pub(super) fn pass1(
             let w = j1 - j0;
             let off = (j0 - cb.cols.start) * m;
             let kb = &mut cb.kmn[off..off + m * w];
-            kernel.matrix_into(z, x.slice(s![j0..j1, ..]), nd_mut(kb, m, w))?;
+            kernel.matrix_into(z, xt.slice(s![.., j0..j1]).t(), nd_mut(kb, m, w))?;
             let a = &mut cb.scratch[..m * w];
             wide!(scale_rows(a, kb, &sp[j0..j1]));
             lk.solve_lower_in_place(nd_mut(a, m, w))?;
@@ -282,12 +282,13 @@ pub(super) struct Pass2 {
 }
 
 /// With `K_mn` from [`pass1`]: `dF/dK_mn = (G K_mn + beta r^T) P` block by block, carried to
-/// the kernel parameters and `Z` by the kernel's fused VJP, and the residual sums.
+/// the kernel parameters and `Z` by the kernel's fused VJP, and the residual sums. `xt` is `X`
+/// transposed (`D x N`, row-major).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn pass2(
     kernel: &dyn Kernel,
     z: ArrayView2<f64>,
-    x: ArrayView2<f64>,
+    xt: ArrayView2<f64>,
     g: ArrayView2<f64>,
     beta: &[f64],
     p: &[f64],
@@ -330,7 +331,7 @@ pub(super) fn pass2(
             }
             wide!(cotangent_rows(du, pb, rb, beta));
             let (bk, bz) =
-                kernel.fused_vjp(z, x.slice(s![j0..j1, ..]), nd(kb, m, w), nd(du, m, w))?;
+                kernel.fused_vjp(z, xt.slice(s![.., j0..j1]).t(), nd(kb, m, w), nd(du, m, w))?;
             for (a, b) in gk.iter_mut().zip(&bk) {
                 *a += b;
             }
