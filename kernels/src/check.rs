@@ -109,12 +109,13 @@ impl Default for KernelCheckOptions {
 /// The checks (by name): `dimensions` (counts, names and indices agree), `set_params` (its own
 /// parameters round-trip; a wrong count is refused and leaves the kernel unchanged),
 /// `finite values`, `eval` (equals the matrix entry), `matrix_into layout` (a column-major
-/// output equals a row-major one), `symmetry` (`K(x, x)` symmetric, `K(x1, x2) = K(x2, x1)^T`),
+/// output, and `x2` stored by column as the sparse GP passes its data, give the same matrix
+/// as row-major arrays), `symmetry` (`K(x, x)` symmetric, `K(x1, x2) = K(x2, x1)^T`),
 /// `diag` (equals the diagonal of `K(x, x)`), `positive semi-definite` (Cholesky of
 /// `K + 1e-10 v I` on spread and on clustered points), `param_vjp`, `diag_param_vjp`,
 /// `input_vjp` (both arguments) against central finite differences (one coincident pair
 /// included, to exercise `r = 0`), `fused_vjp` (equals the two separate products, row- and
-/// column-major, and refuses mismatched values), `shape errors` (wrong shapes give errors),
+/// column-major and with `x2` stored by column, and refuses mismatched values), `shape errors` (wrong shapes give errors),
 /// `resize` (to its own dimension is a no-op) and `serde round trip` (through
 /// `Box<dyn Kernel>` as JSON: tagged, and the same parameters and values, also after a
 /// parameter step). A panic inside the kernel fails the check it happened in.
@@ -212,6 +213,13 @@ fn done(problems: Vec<String>, summary: impl Into<String>) -> Outcome {
 /// Turns a kernel error into a problem message.
 fn ok<T>(what: &str, r: Result<T, KernelError>) -> Result<T, Vec<String>> {
     r.map_err(|e| vec![format!("{what} failed: {e}")])
+}
+
+/// The same points in a column-major array (each coordinate contiguous).
+fn by_column(x: &Array2<f64>) -> Array2<f64> {
+    let mut c = Array2::zeros(x.raw_dim().f());
+    c.assign(x);
+    c
 }
 
 /// `n` deterministic pseudo-random points in `[-scale, scale]^d`, one a row (a 64-bit LCG,
@@ -402,6 +410,18 @@ impl<'a> Ctx<'a> {
         if f != m {
             return Err(vec![format!(
                 "column-major output {f:?} differs from {m:?}"
+            )]);
+        }
+        let x2_by_column = by_column(&self.x2);
+        let mut r = Array2::zeros(m.raw_dim());
+        ok(
+            "matrix_into (x2 stored by column)",
+            self.k
+                .matrix_into(self.x1.view(), x2_by_column.view(), r.view_mut()),
+        )?;
+        if r != m {
+            return Err(vec![format!(
+                "with x2 stored by column {r:?} differs from {m:?}"
             )]);
         }
         Ok(String::new())
@@ -646,6 +666,12 @@ impl<'a> Ctx<'a> {
             k.fused_vjp(x1, x2, values_f.view(), dk_f.view()),
         )?;
         compare("column-major", &cg, &cgx);
+        let x2_by_column = by_column(&self.x2);
+        let (sg, sgx) = ok(
+            "fused_vjp (x2 stored by column)",
+            k.fused_vjp(x1, x2_by_column.view(), values.view(), dk),
+        )?;
+        compare("x2 stored by column", &sg, &sgx);
         if values.nrows() != values.ncols() && k.fused_vjp(x1, x2, values.t(), dk).is_ok() {
             p.push("values of the wrong shape accepted".into());
         }

@@ -341,7 +341,7 @@ impl Stationary {
         }
         if let (Some(x1s), Some(outs)) = (x1.as_slice(), out.as_slice_mut()) {
             // Row-major output (the sparse GP's blocks of K_mn): one row per point of x1.
-            if let Some(cols) = coordinate_columns(&x2) {
+            if let Some(cols) = coordinate_columns(x2) {
                 self.fill_rows::<P>(x1s, &cols, n2, outs);
                 return Ok(());
             }
@@ -518,7 +518,7 @@ impl Stationary {
         if let (false, Some(x1s), Some(cols), Some(vs), Some(dks)) = (
             column_major,
             x1.as_slice(),
-            coordinate_columns(&x2),
+            coordinate_columns(x2),
             values.as_slice(),
             dk.as_slice(),
         ) {
@@ -791,9 +791,9 @@ fn coordinates(t: &[f64], n: usize, dim: usize) -> Vec<&[f64]> {
 /// The columns of `x` (`n x dim`) as contiguous slices, one per coordinate, when `x` is
 /// stored by column (e.g. a column block of a `dim x N` row-major array, transposed), so
 /// that the kernels read it without transposing; `None` otherwise.
-fn coordinate_columns<'a>(x: &ArrayView2<'a, f64>) -> Option<Vec<&'a [f64]>> {
+fn coordinate_columns(x: ArrayView2<'_, f64>) -> Option<Vec<&[f64]>> {
     (0..x.ncols())
-        .map(|d| x.clone().index_axis_move(ndarray::Axis(1), d).to_slice())
+        .map(|d| x.index_axis_move(ndarray::Axis(1), d).to_slice())
         .collect()
 }
 
