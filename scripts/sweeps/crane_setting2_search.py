@@ -10,6 +10,11 @@ base seeds), since the best of many candidates on the same 10 seeds is partly ch
 
     cargo build --release
     python3 scripts/sweeps/crane_setting2_search.py [--candidates 90] [--top 3] [--out DIR]
+    python3 scripts/sweeps/crane_setting2_search.py --grid schedules|epsilon
+
+`--grid` runs a fixed grid around the shipped config instead, each point on base seeds 0, 1
+and 2 (30 seeds): `schedules` splits the 1,000 episodes into more, smaller iterations with
+more replay; `epsilon` tries REPS bounds above the search's range.
 
 Prints one line per run: the greedy mean, the seeds at 1.44 and at 1.28 (80%), and each
 seed's greedy return. Uses the Python standard library only.
@@ -95,6 +100,26 @@ SPACE = dict(
 
 BAR, BAR80 = 1.44, 1.28
 
+LEARNERS = ['type = "variational"', 'type = "advantage"\ngamma = 1.0']
+
+
+def grid(name):
+    """The points of a fixed grid around the shipped config (see the module docs)."""
+    points = []
+    if name == "schedules":
+        for schedule, replays in (((100, 10), (2, 4)), ((200, 5), (4, 9)), ((40, 25), (1,))):
+            for replay in replays:
+                for learner in LEARNERS:
+                    points.append(dict(SHIPPED, schedule=schedule, replay=replay, learner=learner))
+    elif name == "epsilon":
+        for epsilon in (1.5, 2.0, 3.0):
+            for learner in LEARNERS:
+                for replay in (1, 3):
+                    points.append(dict(SHIPPED, epsilon=epsilon, learner=learner, replay=replay))
+    else:
+        raise SystemExit(f"unknown grid {name!r}: schedules or epsilon")
+    return points
+
 
 def describe(p):
     learner = "advantage" if "advantage" in p["learner"] else "variational"
@@ -139,7 +164,16 @@ def main():
     ap.add_argument("--seed", type=int, default=42, help="of the random search itself")
     ap.add_argument("--stps", default="target/release/stps")
     ap.add_argument("--out", default="results/crane-setting2-search")
+    ap.add_argument("--grid", help="run a fixed grid (schedules or epsilon) instead")
     args = ap.parse_args()
+    if args.grid:
+        for i, params in enumerate(grid(args.grid)):
+            total = sum(
+                run(args.stps, args.out, f"{args.grid[0]}{i:02d}-b{b}", params, b)[0]
+                for b in (0, 1, 2)
+            )
+            print(f"== {args.grid[0]}{i:02d}: {total}/30 seeds at {BAR}", flush=True)
+        return
     rng = random.Random(args.seed)
     scored = []
     run(args.stps, args.out, "shipped", SHIPPED, 0)
