@@ -1,7 +1,7 @@
 //! End-to-end tests of the `stps` command line: configs in, results folders out.
 
 mod common;
-use common::{fails, read, stps, succeeds};
+use common::{fails, read, stps, stps_run, succeeds};
 
 use std::path::{Path, PathBuf};
 
@@ -44,15 +44,7 @@ fn run_writes_the_results_layout() {
     let dir = temp_dir("layout");
     let cfg = write(&dir, "small.toml", SMALL);
     let out = dir.join("out");
-    succeeds(stps().args([
-        "run",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--threads",
-        "2",
-    ]));
+    succeeds(stps_run(&cfg, &out).args(["--threads", "2"]));
     let curves = read(&out.join("curves.csv"));
     let mut lines = curves.lines();
     assert_eq!(
@@ -113,15 +105,7 @@ fn results_do_not_depend_on_the_thread_count() {
     let cfg = write(&dir, "small.toml", SMALL);
     let run = |threads: &str| {
         let out = dir.join(format!("out{threads}"));
-        succeeds(stps().args([
-            "run",
-            cfg.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--threads",
-            threads,
-        ]));
+        succeeds(stps_run(&cfg, &out).args(["--threads", threads]));
         (
             read(&out.join("curves.csv")),
             read(&out.join("eval.csv")),
@@ -246,20 +230,21 @@ fn shipped_configs_parse() {
     }
 }
 
+/// `stps reproduce --quick --quiet --out OUT`.
+fn reproduce_quick(out: &Path) -> std::process::Command {
+    let mut cmd = stps();
+    cmd.args(["reproduce", "--quick", "--quiet", "--out"])
+        .arg(out);
+    cmd
+}
+
 #[test]
 fn reproduce_quick_writes_study_figures_and_report() {
     let dir = temp_dir("reproduce");
     let out = dir.join("paper-sim");
     // Killed during the GP pass of setting 1, the study resumes (its folders are
     // `stps run` folders: resumption itself is checked in tests/lifecycle.rs).
-    let mut killed = stps()
-        .args([
-            "reproduce",
-            "--quick",
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ])
+    let mut killed = reproduce_quick(&out)
         .env("GPSTPS_PAUSE_AT", "iteration:100")
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -276,13 +261,7 @@ fn reproduce_quick_writes_study_figures_and_report() {
         killed.wait().unwrap();
     }
     assert!(!out.join("setting1").join("eval.csv").exists());
-    succeeds(stps().args([
-        "reproduce",
-        "--quick",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]));
+    succeeds(&mut reproduce_quick(&out));
     let methods = [
         "gpstps",
         "gpps-d1",
@@ -334,13 +313,7 @@ fn reproduce_quick_writes_study_figures_and_report() {
     // A finished study, run again, reuses every run.
     let eval = read(&out.join("setting2").join("eval.csv"));
     let started = std::time::Instant::now();
-    succeeds(stps().args([
-        "reproduce",
-        "--quick",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]));
+    succeeds(&mut reproduce_quick(&out));
     assert_eq!(read(&out.join("setting2").join("eval.csv")), eval);
     assert!(started.elapsed().as_secs() < 30, "the runs were redone");
     // plot and report redo the figures and the report without re-running anything.

@@ -4,7 +4,7 @@
 //! shards merge into the unsharded results; saved agents evaluate to their run's rows.
 
 mod common;
-use common::{fails, stps, succeeds};
+use common::{fails, stps, stps_run, succeeds};
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -106,15 +106,7 @@ fn assert_same_results(a: &Path, b: &Path) {
 }
 
 fn run_to_end(cfg: &Path, out: &Path, extra: &[&str]) {
-    succeeds(
-        stps()
-            .arg("run")
-            .arg(cfg)
-            .arg("--out")
-            .arg(out)
-            .arg("--quiet")
-            .args(extra),
-    );
+    succeeds(stps_run(cfg, out).args(extra));
 }
 
 /// Start `stps run`; with `pause = Some("point:n")` it stops at that point (see the core's
@@ -219,11 +211,7 @@ fn killed_runs_resume_to_identical_results() {
     if let Some(p) = &truncated {
         std::fs::write(p, "{\"format\": 1, \"meth").unwrap();
     }
-    let o = succeeds(stps().arg("run").arg(&cfg).arg("--out").arg(&out).args([
-        "--quiet",
-        "--threads",
-        "1",
-    ]));
+    let o = succeeds(stps_run(&cfg, &out).args(["--threads", "1"]));
     if truncated.is_some() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(
@@ -346,14 +334,7 @@ fn two_processes_never_run_one_folder() {
         assert!(Instant::now() < deadline, "the first run did not start");
         std::thread::sleep(Duration::from_millis(10));
     }
-    let err = fails(
-        stps()
-            .arg("run")
-            .arg(&cfg)
-            .arg("--out")
-            .arg(&out)
-            .arg("--quiet"),
-    );
+    let err = fails(&mut stps_run(&cfg, &out));
     assert!(err.contains("another stps is running"), "{err}");
     assert!(kill_when_paused(first));
     // Once it is gone (killed), the folder is free again.
@@ -372,27 +353,14 @@ fn a_folder_of_another_config_is_refused_and_restart_discards_it() {
     run_to_end(&cfg, &out, &[]);
     let other = dir.join("other.toml");
     std::fs::write(&other, small.replace("epsilon = 0.8", "epsilon = 0.9")).unwrap();
-    let err = fails(
-        stps()
-            .arg("run")
-            .arg(&other)
-            .arg("--out")
-            .arg(&out)
-            .arg("--quiet"),
-    );
+    let err = fails(&mut stps_run(&other, &out));
     assert!(
         err.contains("`methods[0].learner.transform.epsilon` is 0.8 there and 0.9 here"),
         "{err}"
     );
     assert!(err.contains("--restart"), "{err}");
     // --seeds changes the config too.
-    let err = fails(
-        stps()
-            .arg("run")
-            .arg(&cfg)
-            .args(["--seeds", "2", "--quiet", "--out"])
-            .arg(&out),
-    );
+    let err = fails(stps_run(&cfg, &out).args(["--seeds", "2"]));
     assert!(err.contains("`seeds` is 1 there and 2 here"), "{err}");
     // --restart discards the old runs (and only what stps wrote).
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
@@ -405,14 +373,7 @@ fn a_folder_of_another_config_is_refused_and_restart_discards_it() {
     let old = dir.join("old");
     std::fs::create_dir_all(&old).unwrap();
     std::fs::write(old.join("curves.csv"), "method,seed\n").unwrap();
-    let err = fails(
-        stps()
-            .arg("run")
-            .arg(&cfg)
-            .arg("--out")
-            .arg(&old)
-            .arg("--quiet"),
-    );
+    let err = fails(&mut stps_run(&cfg, &old));
     assert!(err.contains("without a config.toml"), "{err}");
 }
 
@@ -489,13 +450,7 @@ fn shards_merge_into_the_unsharded_results() {
         "{err}"
     );
     for bad in ["4/3", "0/3", "x", "2"] {
-        let err = fails(
-            stps()
-                .arg("run")
-                .arg(&cfg)
-                .args(["--shard", bad, "--out"])
-                .arg(dir.join("bad")),
-        );
+        let err = fails(stps_run(&cfg, &dir.join("bad")).args(["--shard", bad]));
         assert!(err.contains("I/N"), "{bad}: {err}");
     }
 }

@@ -3,7 +3,7 @@
 //! `eval.csv` rows; bad files and mismatched tasks get clear errors.
 
 mod common;
-use common::{fails, stps, succeeds};
+use common::{fails, stps, stps_run, succeeds};
 
 use gpstps::core::experiment::{run_experiment, ExperimentConfig, NoObserver, RunResult};
 use gpstps::core::saved::SavedAgent;
@@ -186,14 +186,7 @@ fn stps_eval_reproduces_every_eval_row() {
         let cfg = dir.join(format!("{name}.toml"));
         std::fs::write(&cfg, config).unwrap();
         let out = dir.join(name);
-        succeeds(
-            stps()
-                .arg("run")
-                .arg(&cfg)
-                .arg("--out")
-                .arg(&out)
-                .arg("--quiet"),
-        );
+        succeeds(&mut stps_run(&cfg, &out));
         let text = std::fs::read_to_string(out.join("eval.csv")).unwrap();
         for line in text.lines().skip(1) {
             let f: Vec<&str> = line.split(',').collect();
@@ -250,14 +243,7 @@ fn bad_policy_files_and_mismatched_tasks_are_refused() {
     let cfg = dir.join("crane.toml");
     std::fs::write(&cfg, CRANE.replace("seeds = 2", "seeds = 1")).unwrap();
     let out = dir.join("out");
-    succeeds(
-        stps()
-            .arg("run")
-            .arg(&cfg)
-            .arg("--out")
-            .arg(&out)
-            .arg("--quiet"),
-    );
+    succeeds(&mut stps_run(&cfg, &out));
     let good = out.join("policies/gpstps-seed0.json");
     let text = std::fs::read_to_string(&good).unwrap();
     let refused = |file: &Path, args: &[&str], expect: &str| {

@@ -8,7 +8,7 @@
 //! never passes by skipping.
 
 mod common;
-use common::{stps, succeeds};
+use common::{stps, stps_run, succeeds};
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -108,15 +108,7 @@ fn slurm_array_of_shards_merges_into_the_unsharded_results() {
     std::fs::write(&cfg, CONFIG).unwrap();
 
     let reference = dir.join("reference");
-    sh(
-        stps()
-            .arg("run")
-            .arg(&cfg)
-            .arg("--out")
-            .arg(&reference)
-            .arg("--quiet"),
-        "the unsharded run",
-    );
+    succeeds(&mut stps_run(&cfg, &reference));
 
     let out = dir.join("sweep");
     let text = sh(

@@ -10,6 +10,17 @@ pub fn stps() -> Command {
     Command::new(env!("CARGO_BIN_EXE_stps"))
 }
 
+/// `stps run CONFIG --out OUT --quiet`, to which a test may add arguments.
+pub fn stps_run(config: &Path, out: &Path) -> Command {
+    let mut cmd = stps();
+    cmd.arg("run")
+        .arg(config)
+        .arg("--out")
+        .arg(out)
+        .arg("--quiet");
+    cmd
+}
+
 /// Runs `cmd` and returns its output; the test fails, showing the command's standard error,
 /// unless it succeeds.
 pub fn succeeds(cmd: &mut Command) -> Output {
