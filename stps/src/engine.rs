@@ -221,7 +221,8 @@ pub struct BatchSpec {
 ///
 /// Episode `i` uses its own stream derived from `(seed, iteration, i, purpose)`
 /// and its own environment built from `spec`, so the batch is identical
-/// whatever the thread count. Episodes are returned in index order. With
+/// whatever the thread count. Episodes are returned in index order, and so is an error:
+/// when several episodes fail, the error is the lowest-numbered one's. With
 /// `episodes_per_start = G > 1`, the reset seed of episode `i` is derived from
 /// `(seed, iteration, i / G, purpose)` instead, so each group of `G` shares a start.
 pub fn run_batch(
@@ -260,5 +261,9 @@ pub fn run_batch(
                 i,
             )
         })
+        // Every outcome first, then the first error in index order: a parallel collect
+        // into a Result would return whichever failing episode finished first.
+        .collect::<Vec<_>>()
+        .into_iter()
         .collect()
 }

@@ -115,7 +115,7 @@ fn split<'a>(layout: &Layout, bufs: &'a mut Buffers) -> Vec<ChunkBufs<'a>> {
 }
 
 /// Runs `f` on every chunk, in parallel when there is more than one, and returns the results
-/// in chunk order.
+/// in chunk order (an error: the first failing chunk's, whatever finished first).
 fn each_chunk<T: Send>(
     chunks: Vec<ChunkBufs<'_>>,
     f: impl Fn(ChunkBufs<'_>) -> Result<T, GpError> + Sync + Send,
@@ -123,7 +123,8 @@ fn each_chunk<T: Send>(
     if chunks.len() <= 1 {
         chunks.into_iter().map(f).collect()
     } else {
-        chunks.into_par_iter().map(f).collect()
+        let results: Vec<_> = chunks.into_par_iter().map(f).collect();
+        results.into_iter().collect()
     }
 }
 
