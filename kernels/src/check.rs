@@ -115,8 +115,8 @@ impl Default for KernelCheckOptions {
 /// `K + 1e-10 v I` on spread and on clustered points), `param_vjp`, `diag_param_vjp`,
 /// `input_vjp` (both arguments) against central finite differences (one coincident pair
 /// included, to exercise `r = 0`), `fused_vjp` (equals the two separate products, row- and
-/// column-major and with `x2` stored by column, and refuses mismatched values), `shape errors` (wrong shapes give errors),
-/// `resize` (to its own dimension is a no-op) and `serde round trip` (through
+/// column-major and with `x2` stored by column, and refuses mismatched values), `shape
+/// errors` (wrong shapes give errors), `resize` (to its own dimension is a no-op) and `serde round trip` (through
 /// `Box<dyn Kernel>` as JSON: tagged, and the same parameters and values, also after a
 /// parameter step). A panic inside the kernel fails the check it happened in.
 ///

@@ -361,9 +361,9 @@ impl Stationary {
 
     /// Writes `v g(s(a, b))` for every point `a` of `outer` (row-major, `D` columns) and every
     /// point `b` of `inner` (given by coordinate: `inner[d]` holds coordinate `d` of all
-    /// `n_inner` points), one contiguous row of `out` per outer point. The distances are written first and the profile applied in one
-    /// pass over all of `out`, so that the loop with the exponential vectorises even when
-    /// the rows are short.
+    /// `n_inner` points), one contiguous row of `out` per outer point. The distances are
+    /// written first and the profile applied in one pass over all of `out`, so that the loop
+    /// with the exponential vectorises even when the rows are short.
     fn fill_rows<P: Profile>(
         &self,
         outer: &[f64],
@@ -535,8 +535,8 @@ impl Stationary {
             values.t().as_slice(),
             dk.t().as_slice(),
         ) {
-            // The sparse GP's case: row-major inputs, column-major K_mn and dF/dK_mn, so
-            // each data point's column is contiguous. The loops run over x1 (the
+            // Column-major K(x1, x2) and cotangents (the sparse GP's K_mm term), so each
+            // point of x2 has a contiguous column. The loops run over x1 (the
             // pseudo-inputs) with per-point partial sums, so they vectorise; the partial
             // sums are added in a fixed order at the end.
             self.fused_cols::<P>(x1s, n1, x2s, vs, dks, &mut g, gxs);
@@ -678,9 +678,9 @@ impl Stationary {
 impl Stationary {
     /// The row-major fast path of [`Stationary::fused_vjp`]: `vs` and `dks` hold one
     /// contiguous row of length `n2` per point of `x1s`, and `xt[d]` coordinate `d` of the
-    /// `n2` points of `x2`. Sums over the row use eight fixed
-    /// lanes (element `j` goes to lane `j % 8`), added in lane order at the end of the row, so
-    /// they vectorise and their order does not depend on the vector unit.
+    /// `n2` points of `x2`. Sums over the row use eight fixed lanes (element `j` goes to lane
+    /// `j % 8`), added in lane order at the end of the row, so they vectorise and their order
+    /// does not depend on the vector unit.
     #[allow(clippy::too_many_arguments)]
     fn fused_rows<P: Profile>(
         &self,
