@@ -10,11 +10,12 @@ base seeds), since the best of many candidates on the same 10 seeds is partly ch
 
     cargo build --release
     python3 scripts/sweeps/crane_setting2_search.py [--candidates 90] [--top 3] [--out DIR]
-    python3 scripts/sweeps/crane_setting2_search.py --grid schedules|epsilon
+    python3 scripts/sweeps/crane_setting2_search.py --grid schedules|replay|epsilon
 
 `--grid` runs a fixed grid around the shipped config instead, each point on base seeds 0, 1
 and 2 (30 seeds): `schedules` splits the 1,000 episodes into more, smaller iterations with
-more replay; `epsilon` tries REPS bounds above the search's range.
+more replay; `replay` goes further that way (100 or 200 episodes in each fit); `epsilon`
+tries REPS bounds above the search's range.
 
 Prints one line per run: the greedy mean, the seeds at 1.44 and at 1.28 (80%), and each
 seed's greedy return. Uses the Python standard library only.
@@ -100,6 +101,8 @@ SPACE = dict(
 
 BAR, BAR80 = 1.44, 1.28
 
+THREADS = None
+
 LEARNERS = ['type = "variational"', 'type = "advantage"\ngamma = 1.0']
 
 
@@ -111,13 +114,18 @@ def grid(name):
             for replay in replays:
                 for learner in LEARNERS:
                     points.append(dict(SHIPPED, schedule=schedule, replay=replay, learner=learner))
+    elif name == "replay":
+        for schedule, replays in (((100, 10), (9, 19)), ((200, 5), (19, 39))):
+            for replay in replays:
+                for learner in LEARNERS:
+                    points.append(dict(SHIPPED, schedule=schedule, replay=replay, learner=learner))
     elif name == "epsilon":
         for epsilon in (1.5, 2.0, 3.0):
             for learner in LEARNERS:
                 for replay in (1, 3):
                     points.append(dict(SHIPPED, epsilon=epsilon, learner=learner, replay=replay))
     else:
-        raise SystemExit(f"unknown grid {name!r}: schedules or epsilon")
+        raise SystemExit(f"unknown grid {name!r}: schedules, replay or epsilon")
     return points
 
 
@@ -138,7 +146,8 @@ def run(stps, out, name, params, base_seed):
         f.write(text)
     folder = os.path.join(out, name)
     subprocess.run(
-        [stps, "run", config, "--out", folder, "--quiet", "--restart"],
+        [stps, "run", config, "--out", folder, "--quiet", "--restart"]
+        + (["--threads", THREADS] if THREADS else []),
         check=True,
         capture_output=True,
     )
@@ -164,8 +173,11 @@ def main():
     ap.add_argument("--seed", type=int, default=42, help="of the random search itself")
     ap.add_argument("--stps", default="target/release/stps")
     ap.add_argument("--out", default="results/crane-setting2-search")
-    ap.add_argument("--grid", help="run a fixed grid (schedules or epsilon) instead")
+    ap.add_argument("--grid", help="run a fixed grid (schedules, replay or epsilon) instead")
+    ap.add_argument("--threads", help="passed to stps run (default: all cores)")
     args = ap.parse_args()
+    global THREADS
+    THREADS = args.threads
     if args.grid:
         for i, params in enumerate(grid(args.grid)):
             total = sum(
