@@ -101,7 +101,11 @@ SPACE = dict(
 
 BAR, BAR80 = 1.44, 1.28
 
-THREADS = None
+# (iterations, episodes per iteration) and the replays tried with each, per grid.
+SCHEDULE_GRIDS = {
+    "schedules": (((100, 10), (2, 4)), ((200, 5), (4, 9)), ((40, 25), (1,))),
+    "replay": (((100, 10), (9, 19)), ((200, 5), (19, 39))),
+}
 
 LEARNERS = ['type = "variational"', 'type = "advantage"\ngamma = 1.0']
 
@@ -109,13 +113,8 @@ LEARNERS = ['type = "variational"', 'type = "advantage"\ngamma = 1.0']
 def grid(name):
     """The points of a fixed grid around the shipped config (see the module docs)."""
     points = []
-    if name == "schedules":
-        for schedule, replays in (((100, 10), (2, 4)), ((200, 5), (4, 9)), ((40, 25), (1,))):
-            for replay in replays:
-                for learner in LEARNERS:
-                    points.append(dict(SHIPPED, schedule=schedule, replay=replay, learner=learner))
-    elif name == "replay":
-        for schedule, replays in (((100, 10), (9, 19)), ((200, 5), (19, 39))):
+    if name in SCHEDULE_GRIDS:
+        for schedule, replays in SCHEDULE_GRIDS[name]:
             for replay in replays:
                 for learner in LEARNERS:
                     points.append(dict(SHIPPED, schedule=schedule, replay=replay, learner=learner))
@@ -136,7 +135,7 @@ def describe(p):
     return f"{learner} " + " ".join(f"{k}={p[k]}" for k in keys) + f" schedule={it}x{ep}"
 
 
-def run(stps, out, name, params, base_seed):
+def run(stps, out, name, params, base_seed, threads=None):
     it, ep = params["schedule"]
     fields = {k: v for k, v in params.items() if k != "schedule"}
     text = TEMPLATE.format(base_seed=base_seed, iterations=it, episodes=ep, **fields)
@@ -147,7 +146,7 @@ def run(stps, out, name, params, base_seed):
     folder = os.path.join(out, name)
     subprocess.run(
         [stps, "run", config, "--out", folder, "--quiet", "--restart"]
-        + (["--threads", THREADS] if THREADS else []),
+        + (["--threads", threads] if threads else []),
         check=True,
         capture_output=True,
     )
@@ -176,31 +175,29 @@ def main():
     ap.add_argument("--grid", help="run a fixed grid (schedules, replay or epsilon) instead")
     ap.add_argument("--threads", help="passed to stps run (default: all cores)")
     args = ap.parse_args()
-    global THREADS
-    THREADS = args.threads
     if args.grid:
         for i, params in enumerate(grid(args.grid)):
             total = sum(
-                run(args.stps, args.out, f"{args.grid[0]}{i:02d}-b{b}", params, b)[0]
+                run(args.stps, args.out, f"{args.grid[0]}{i:02d}-b{b}", params, b, args.threads)[0]
                 for b in (0, 1, 2)
             )
             print(f"== {args.grid[0]}{i:02d}: {total}/30 seeds at {BAR}", flush=True)
         return
     rng = random.Random(args.seed)
     scored = []
-    run(args.stps, args.out, "shipped", SHIPPED, 0)
+    run(args.stps, args.out, "shipped", SHIPPED, 0, args.threads)
     for i in range(args.candidates):
         params = {k: rng.choice(v) for k, v in SPACE.items()}
-        at_bar, mean = run(args.stps, args.out, f"c{i:03d}", params, 0)
+        at_bar, mean = run(args.stps, args.out, f"c{i:03d}", params, 0, args.threads)
         scored.append((at_bar, mean, i, params))
     scored.sort(key=lambda s: (s[0], s[1]), reverse=True)
     print(f"\nthe best {args.top} on fresh seeds, and the shipped config:")
     fresh = [int(b) for b in args.fresh_base_seeds.split(",") if b]
     for _, _, i, params in scored[: args.top]:
         for b in fresh:
-            run(args.stps, args.out, f"c{i:03d}-b{b}", params, b)
+            run(args.stps, args.out, f"c{i:03d}-b{b}", params, b, args.threads)
     for b in fresh:
-        run(args.stps, args.out, f"shipped-b{b}", SHIPPED, b)
+        run(args.stps, args.out, f"shipped-b{b}", SHIPPED, b, args.threads)
 
 
 if __name__ == "__main__":
