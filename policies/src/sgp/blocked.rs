@@ -115,8 +115,8 @@ fn split<'a>(layout: &Layout, bufs: &'a mut Buffers) -> Vec<ChunkBufs<'a>> {
 }
 
 /// Runs `f` on every chunk, in parallel when there is more than one, and returns the results
-/// in chunk order; on failure, the error of the lowest-numbered failing chunk, whichever
-/// finished first.
+/// in chunk order; on failure, the error of the lowest-numbered failing chunk, whatever the
+/// order in which the chunks finished.
 fn each_chunk<T: Send>(
     chunks: Vec<ChunkBufs<'_>>,
     f: impl Fn(ChunkBufs<'_>) -> Result<T, GpError> + Sync + Send,
