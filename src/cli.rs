@@ -103,7 +103,8 @@ enum Command {
     /// Run the paper's whole simulation study (both crane settings: GPSTPS, GPPS with fixed
     /// durations 1..6, NN-STPS with H = 10, 100, 300; 10 seeds) and write figures and a report.
     Reproduce {
-        /// A reduced smoke-check version (3 seeds, 8 iterations, 50 evaluation episodes).
+        /// A reduced smoke-check version (3 seeds, 8 iterations, 50 evaluation episodes, 2
+        /// training epochs per iteration for the NN baselines).
         #[arg(long)]
         quick: bool,
         /// Discard the study's earlier runs and start again (otherwise they resume).

@@ -7,6 +7,8 @@
 //! run as two passes so that their times are measured apart (`timings.json`);
 //! both passes use the same seeds, so results are as if run together. Each setting's
 //! folder resumes like `stps run`'s: a killed study, run again, continues its runs.
+//! `--quick` is a smoke run of the whole study: 3 seeds, 8 iterations, 50 evaluation episodes
+//! and 2 training epochs per iteration for the NN baselines.
 
 use crate::lifecycle::{finalize, run_in_folder, RunEnd, RunRequest};
 use anyhow::{Context, Result};
@@ -43,10 +45,20 @@ struct Timing {
     nn_seconds: f64,
 }
 
-/// Parse a built-in config and apply `--quick`.
+/// Training epochs per iteration of the NN baselines under `--quick` (20 in the study):
+/// NN training is nearly all of a quick study's time otherwise.
+const QUICK_NN_EPOCHS: i64 = 2;
+
+/// Parse a built-in config and apply `--quick`: 3 seeds, 8 iterations, 50 evaluation
+/// episodes, and [`QUICK_NN_EPOCHS`] for the NN baselines.
 fn config(text: &str, name: &str, quick: bool) -> Result<ExperimentConfig> {
+    let text = if quick {
+        quick_nn_epochs(text).with_context(|| format!("built-in config of {name}"))?
+    } else {
+        text.to_string()
+    };
     let mut cfg =
-        ExperimentConfig::from_toml(text).with_context(|| format!("built-in config of {name}"))?;
+        ExperimentConfig::from_toml(&text).with_context(|| format!("built-in config of {name}"))?;
     cfg.name = Some(format!("paper-sim {name}"));
     if quick {
         cfg.seeds = 3;
@@ -54,6 +66,33 @@ fn config(text: &str, name: &str, quick: bool) -> Result<ExperimentConfig> {
         cfg.eval_episodes = 50;
     }
     Ok(cfg)
+}
+
+/// `text` with the `epochs` of every NN method's action and duration policy set to
+/// [`QUICK_NN_EPOCHS`].
+fn quick_nn_epochs(text: &str) -> Result<String> {
+    let mut doc: toml::Table = toml::from_str(text)?;
+    let methods = doc
+        .get_mut("methods")
+        .and_then(toml::Value::as_array_mut)
+        .context("no [[methods]]")?;
+    for method in methods.iter_mut().filter_map(toml::Value::as_table_mut) {
+        let nn = method
+            .get("name")
+            .and_then(toml::Value::as_str)
+            .is_some_and(is_nn);
+        if !nn {
+            continue;
+        }
+        for part in ["action", "duration"] {
+            let table = method
+                .get_mut(part)
+                .and_then(toml::Value::as_table_mut)
+                .with_context(|| format!("an NN method without [methods.{part}]"))?;
+            table.insert("epochs".into(), toml::Value::Integer(QUICK_NN_EPOCHS));
+        }
+    }
+    Ok(toml::to_string(&doc)?)
 }
 
 /// Run the study into `out`; see the module docs. `restart` discards earlier runs.
@@ -159,4 +198,46 @@ pub fn reproduce(
     } else {
         ExitCode::SUCCESS
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quick_sets_only_the_nn_methods_epochs() {
+        for (name, _, text) in SETTINGS {
+            let before: toml::Table = toml::from_str(text).unwrap();
+            let after: toml::Table = toml::from_str(&quick_nn_epochs(text).unwrap()).unwrap();
+            let methods = |t: &toml::Table| t["methods"].as_array().unwrap().clone();
+            let (b, a) = (methods(&before), methods(&after));
+            assert_eq!(b.len(), a.len());
+            let mut nn = 0;
+            for (mb, ma) in b.iter().zip(&a) {
+                if is_nn(mb["name"].as_str().unwrap()) {
+                    nn += 1;
+                    for part in ["action", "duration"] {
+                        assert_eq!(ma[part]["epochs"].as_integer(), Some(QUICK_NN_EPOCHS));
+                        assert_ne!(mb[part]["epochs"].as_integer(), Some(QUICK_NN_EPOCHS));
+                        let strip = |m: &toml::Value| {
+                            let mut t = m[part].as_table().unwrap().clone();
+                            t.remove("epochs");
+                            t
+                        };
+                        assert_eq!(strip(mb), strip(ma), "{name}");
+                    }
+                } else {
+                    assert_eq!(mb, ma, "{name}");
+                }
+            }
+            assert_eq!(nn, 3, "{name}");
+            let mut rest_b = before.clone();
+            let mut rest_a = after.clone();
+            rest_b.remove("methods");
+            rest_a.remove("methods");
+            assert_eq!(rest_b, rest_a, "{name}");
+            let cfg = config(text, name, true).unwrap();
+            assert_eq!((cfg.seeds, cfg.iterations), (3, 8));
+        }
+    }
 }
