@@ -656,7 +656,7 @@ impl SparseGp {
     ) -> Result<Posterior, GpError> {
         let f = self.factorise(data, ws)?;
         let beta = beta(&f)?;
-        let (kinv, phiinv) = inverses(&f)?;
+        let (kinv, phiinv) = inverses(&f, f.lk.inverse_factor())?;
         let mut k_mm = f.kmm.clone();
         k_mm.diag_mut().mapv_inplace(|v| v + f.lk.jitter());
         Ok(Posterior {
@@ -751,15 +751,17 @@ impl SparseGp {
         let x = data.x();
         let beta = beta(f)?;
         let linv = f.lk.inverse_factor();
-        let (kinv, phiinv) = inverses(f)?;
-        let bbt = outer(&beta);
-
-        // dF/dK (symmetric).
         let t = linv.t().dot(&f.aat).dot(&linv);
-        let dk = symmetrise(0.5 * (&kinv - &phiinv - &bbt - &t));
+        let (kinv, phiinv) = inverses(f, linv)?;
+
         // dF/dU = beta (P r)^T + G U P, G = K^-1 - Phi^-1 - beta beta^T; column i is
         // p_i (G u_i + r_i beta), formed and contracted block by block.
-        let g = &kinv - &phiinv - &bbt;
+        let mut g = kinv - phiinv;
+        for ((i, j), v) in g.indexed_iter_mut() {
+            *v -= beta[i] * beta[j];
+        }
+        // dF/dK (symmetric) = (G - L^-T A A^T L^-1) / 2.
+        let dk = symmetrise(0.5 * (&g - &t));
         let pass = blocked::pass2(
             self.kernel.as_ref(),
             z,
@@ -825,11 +827,6 @@ fn as_slice(v: &Array1<f64>) -> &[f64] {
     v.as_slice().expect("a freshly built vector is contiguous")
 }
 
-fn outer(v: &Array1<f64>) -> Array2<f64> {
-    let n = v.len();
-    Array2::from_shape_fn((n, n), |(i, j)| v[i] * v[j])
-}
-
 /// `beta = Phi^-1 U P r = L^-T L_B^-T c`.
 fn beta(f: &Factors) -> Result<Array1<f64>, GpError> {
     let mut beta = f.c.clone();
@@ -838,9 +835,8 @@ fn beta(f: &Factors) -> Result<Array1<f64>, GpError> {
     Ok(beta)
 }
 
-/// `(K^-1, Phi^-1)` with `Phi^-1 = L^-T B^-1 L^-1`.
-fn inverses(f: &Factors) -> Result<(Array2<f64>, Array2<f64>), GpError> {
-    let linv = f.lk.inverse_factor();
+/// `(K^-1, Phi^-1)` with `Phi^-1 = L^-T B^-1 L^-1`, given `linv = L^-1`.
+fn inverses(f: &Factors, linv: Array2<f64>) -> Result<(Array2<f64>, Array2<f64>), GpError> {
     let kinv = symmetrise(linv.t().dot(&linv));
     let mut x = linv;
     f.lb.solve_lower_in_place(x.view_mut())?;
