@@ -649,7 +649,7 @@ fn unblocked_bound_and_grad(gp: &SparseGp, data: &WeightedData) -> (f64, BoundGr
     let mut xl = linv.clone();
     lb.solve_lower_in_place(xl.view_mut()).unwrap();
     let phiinv = symmetrise(xl.t().dot(&xl));
-    let bbt = outer(&beta);
+    let bbt = Array2::from_shape_fn((m, m), |(i, j)| beta[i] * beta[j]);
     let t = linv.t().dot(&aat).dot(&linv);
     let dk = symmetrise(0.5 * (&kinv - &phiinv - &bbt - &t));
     let g = &kinv - &phiinv - &bbt;
