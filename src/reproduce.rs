@@ -207,8 +207,8 @@ mod tests {
     #[test]
     fn quick_sets_only_the_nn_methods_epochs() {
         for (name, _, text) in SETTINGS {
-            let before: toml::Table = toml::from_str(text).unwrap();
-            let after: toml::Table = toml::from_str(&quick_nn_epochs(text).unwrap()).unwrap();
+            let mut before: toml::Table = toml::from_str(text).unwrap();
+            let mut after: toml::Table = toml::from_str(&quick_nn_epochs(text).unwrap()).unwrap();
             let methods = |t: &toml::Table| t["methods"].as_array().unwrap().clone();
             let (b, a) = (methods(&before), methods(&after));
             assert_eq!(b.len(), a.len());
@@ -231,11 +231,9 @@ mod tests {
                 }
             }
             assert_eq!(nn, 3, "{name}");
-            let mut rest_b = before.clone();
-            let mut rest_a = after.clone();
-            rest_b.remove("methods");
-            rest_a.remove("methods");
-            assert_eq!(rest_b, rest_a, "{name}");
+            before.remove("methods");
+            after.remove("methods");
+            assert_eq!(before, after, "{name}");
             let cfg = config(text, name, true).unwrap();
             assert_eq!((cfg.seeds, cfg.iterations), (3, 8));
         }
