@@ -77,7 +77,7 @@
 //!   weight is penalised by the RMS, `u` counts the ticks run).
 //! * **Terminated vs truncated, tick contexts, bad actions:** exactly as in the
 //!   [crane](crate::crane): contexts are checked, `terminated` wins on the last allowed tick.
-//! * **Noise stream.** A `StdRng` seeded by [`Environment::reset`]: one standard normal per
+//! * **Noise stream.** A `StpsRng` (ChaCha12) seeded by [`Environment::reset`]: one standard normal per
 //!   completed grasp, one standard normal per paper scatter tick, two uniforms per magnet
 //!   scatter tick (clump or not, then its size), drawn even when a noise parameter is 0, so
 //!   the same seed and actions give the same episode.
@@ -103,8 +103,8 @@
 
 use crate::crane::{GRASP, SCATTER};
 use gpstps_core::env::{check_segment, OpenSegment};
+use gpstps_core::StpsRng;
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
-use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -375,7 +375,7 @@ impl BucketSpec {
             grasp_seconds: self.grasp_seconds,
             scatter_seconds: self.scatter_seconds,
             max_ticks: self.max_ticks,
-            rng: StdRng::seed_from_u64(0),
+            rng: StpsRng::seed_from_u64(0),
             weight: 0.0,
             seconds: 0.0,
             ticks: 0,
@@ -440,7 +440,7 @@ pub struct Bucket {
     grasp_seconds: f64,
     scatter_seconds: f64,
     max_ticks: usize,
-    rng: StdRng,
+    rng: StpsRng,
     weight: f64,
     seconds: f64,
     ticks: usize,
@@ -584,7 +584,7 @@ impl Environment for Bucket {
     }
 
     fn reset(&mut self, seed: u64) -> Vec<f64> {
-        self.rng = StdRng::seed_from_u64(seed);
+        self.rng = StpsRng::seed_from_u64(seed);
         self.weight = 0.0;
         self.seconds = 0.0;
         self.ticks = 0;

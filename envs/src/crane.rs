@@ -44,7 +44,7 @@
 //!   else is an [`EnvError::Other`]; an action other than `Discrete(0 | 1)` is an
 //!   [`EnvError::BadAction`]. The environment counts ticks itself (`ctx.tick` is not used).
 //! * **Noise stream.** One standard-normal draw per completed grasp, scaled by
-//!   `sqrt(noise_variance)` (drawn even when the variance is 0), from a `StdRng` seeded by
+//!   `sqrt(noise_variance)` (drawn even when the variance is 0), from a `StpsRng` (ChaCha12) seeded by
 //!   [`Environment::reset`]'s seed: the same seed and actions give the same episode.
 //! * **Grasp gains.** `setting = 1 | 2` picks the paper's table; an explicit
 //!   `grasp_gain = [G(1), G(2), ...]` overrides it, its last entry holding for longer grasps.
@@ -61,8 +61,8 @@
 //! ```
 
 use gpstps_core::env::{check_segment, OpenSegment};
+use gpstps_core::StpsRng;
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
-use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -217,7 +217,7 @@ impl CraneSpec {
             grasp_seconds: self.grasp_seconds,
             scatter_seconds: self.scatter_seconds,
             max_ticks: self.max_ticks,
-            rng: StdRng::seed_from_u64(0),
+            rng: StpsRng::seed_from_u64(0),
             weight: 0.0,
             seconds: 0.0,
             action_reward_sum: 0.0,
@@ -296,7 +296,7 @@ pub struct Crane {
     grasp_seconds: f64,
     scatter_seconds: f64,
     max_ticks: usize,
-    rng: StdRng,
+    rng: StpsRng,
     weight: f64,
     seconds: f64,
     action_reward_sum: f64,
@@ -382,7 +382,7 @@ impl Environment for Crane {
     }
 
     fn reset(&mut self, seed: u64) -> Vec<f64> {
-        self.rng = StdRng::seed_from_u64(seed);
+        self.rng = StpsRng::seed_from_u64(seed);
         self.weight = 0.0;
         self.seconds = 0.0;
         self.action_reward_sum = 0.0;

@@ -72,7 +72,7 @@
 //! # Choices
 //!
 //! * **Noise stream.** One standard-normal draw per observation (at reset and after every
-//!   tick), drawn even when `noise_std = 0`, from a `StdRng` seeded by the reset seed: the
+//!   tick), drawn even when `noise_std = 0`, from a `StpsRng` (ChaCha12) seeded by the reset seed: the
 //!   same seed and actions give the same episode.
 //! * **State.** [`Environment::state`] is `[row, column]` of the agent (row 0 at the top);
 //!   [`Environment::set_state`] moves the agent to such a cell (a free cell, connected to the
@@ -95,8 +95,8 @@
 //! ```
 
 use gpstps_core::env::{check_segment, OpenSegment};
+use gpstps_core::StpsRng;
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
-use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -316,7 +316,7 @@ impl GridBeaconSpec {
             distance,
             start,
             goal,
-            rng: StdRng::seed_from_u64(0),
+            rng: StpsRng::seed_from_u64(0),
             position: start,
             ticks: 0,
             segment: None,
@@ -419,7 +419,7 @@ pub struct GridBeacon {
     distance: Vec<Option<u32>>,
     start: (usize, usize),
     goal: (usize, usize),
-    rng: StdRng,
+    rng: StpsRng,
     position: (usize, usize),
     ticks: usize,
     segment: Option<Segment>,
@@ -507,7 +507,7 @@ impl Environment for GridBeacon {
     }
 
     fn reset(&mut self, seed: u64) -> Vec<f64> {
-        self.rng = StdRng::seed_from_u64(seed);
+        self.rng = StpsRng::seed_from_u64(seed);
         self.position = self.start;
         self.ticks = 0;
         self.segment = None;

@@ -37,7 +37,7 @@
 //! # Choices
 //!
 //! * **Noise stream.** `observation_noise` draws one standard normal per dimension per
-//!   observation (at reset and after every tick, also where `std_i = 0`) from a `StdRng`
+//!   observation (at reset and after every tick, also where `std_i = 0`) from a `StpsRng` (ChaCha12)
 //!   seeded by `derive_seed(seed, [NOISE_STREAM, fnv1a(inner.describe())])`. Keying on the
 //!   inner description keeps stacked noise wrappers independent of each other while a sweep
 //!   over `std` around the same inner environment reuses the same draws (common random
@@ -53,8 +53,8 @@
 //!   one entry per inner dimension and `keep` must name distinct dimensions that exist.
 
 use gpstps_core::rng::derive_seed;
+use gpstps_core::StpsRng;
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
-use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -195,7 +195,7 @@ impl EnvSpec for ObservationNoiseSpec {
             Transform::Noise {
                 std,
                 key,
-                rng: Box::new(StdRng::seed_from_u64(0)),
+                rng: Box::new(StpsRng::seed_from_u64(0)),
             },
         )))
     }
@@ -300,7 +300,7 @@ enum Transform {
     Noise {
         std: Vec<f64>,
         key: u64,
-        rng: Box<StdRng>,
+        rng: Box<StpsRng>,
     },
     Quantise {
         step: Vec<f64>,
@@ -320,7 +320,7 @@ impl Transform {
     fn reset(&mut self, seed: u64, obs: Vec<f64>) -> Vec<f64> {
         match self {
             Transform::Noise { key, rng, .. } => {
-                **rng = StdRng::seed_from_u64(derive_seed(seed, &[NOISE_STREAM, *key]));
+                **rng = StpsRng::seed_from_u64(derive_seed(seed, &[NOISE_STREAM, *key]));
             }
             Transform::Hold { ticks, held, .. } => {
                 *ticks = 0;

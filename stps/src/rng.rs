@@ -7,8 +7,10 @@
 
 use rand::SeedableRng;
 
-/// The generator used everywhere in gpstps (ChaCha12 behind `StdRng`).
-pub type StpsRng = rand::rngs::StdRng;
+/// The generator used everywhere in gpstps: ChaCha12, from a crate pinned to one version
+/// (rand's `StdRng` is the same algorithm today, but rand documents that it may change it in
+/// any release, and a seed must keep giving the same results).
+pub type StpsRng = chacha20::ChaCha12Rng;
 
 /// Purpose tags keep streams that share `(seed, iteration, index)` apart.
 pub mod purpose {
@@ -73,6 +75,22 @@ mod tests {
         assert_eq!(a, derive_seed(1, &[0, 0, purpose::TRAIN]));
         // Order of the path matters.
         assert_ne!(derive_seed(1, &[0, 1]), derive_seed(1, &[1, 0]));
+    }
+
+    #[test]
+    fn streams_equal_rands_std_rng_of_this_version() {
+        use rand::{Rng, RngExt};
+        // The figures published before the generator was pinned were made with rand's
+        // `StdRng` (ChaCha12 in rand 0.10): the pinned generator gives the same streams.
+        for seed in [0, 1, 42, u64::MAX] {
+            let mut pinned = StpsRng::seed_from_u64(seed);
+            let mut std = rand::rngs::StdRng::seed_from_u64(seed);
+            for _ in 0..100 {
+                assert_eq!(pinned.next_u64(), std.next_u64());
+            }
+            assert_eq!(pinned.random::<f64>(), std.random::<f64>());
+            assert_eq!(pinned.random_range(0..7u32), std.random_range(0..7u32));
+        }
     }
 
     #[test]

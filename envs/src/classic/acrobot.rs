@@ -35,8 +35,8 @@ use super::common::{
     check_max_episode_steps, discrete_action, py_min_max, py_square, round_f32, state_array,
     uniform, EpisodeClock,
 };
+use gpstps_core::StpsRng;
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
-use rand::rngs::StdRng;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -220,7 +220,7 @@ impl Environment for Acrobot {
     }
 
     fn reset(&mut self, seed: u64) -> Vec<f64> {
-        let mut rng = StdRng::seed_from_u64(seed);
+        let mut rng = StpsRng::seed_from_u64(seed);
         for v in &mut self.state {
             let x = uniform(&mut rng, -RESET_HALF_WIDTH, RESET_HALF_WIDTH);
             *v = round_f32(x);

@@ -23,7 +23,7 @@
 //!   error: call [`Environment::reset`]. Gymnasium keeps integrating past termination, warns
 //!   once and pays 0.0 (-1.0 with `sutton_barto_reward`) per extra step; the engine never
 //!   steps an ended episode.
-//! * The initial-state draws come from a `StdRng` seeded by `reset`'s seed, not numpy's
+//! * The initial-state draws come from a `StpsRng` (ChaCha12) seeded by `reset`'s seed, not numpy's
 //!   generator: same distribution, different numbers.
 //!
 //! # Config
@@ -36,8 +36,8 @@
 //! ```
 
 use super::common::{check_max_episode_steps, discrete_action, state_array, uniform, EpisodeClock};
+use gpstps_core::StpsRng;
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
-use rand::rngs::StdRng;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
@@ -188,7 +188,7 @@ impl Environment for CartPole {
     }
 
     fn reset(&mut self, seed: u64) -> Vec<f64> {
-        let mut rng = StdRng::seed_from_u64(seed);
+        let mut rng = StpsRng::seed_from_u64(seed);
         for v in &mut self.state {
             *v = uniform(&mut rng, -RESET_HALF_WIDTH, RESET_HALF_WIDTH);
         }

@@ -3,8 +3,8 @@
 //! follow Python's and numpy's to reproduce Gymnasium's trajectories bit for bit.
 
 pub(crate) use crate::checks::discrete_action;
+use gpstps_core::StpsRng;
 use gpstps_core::{Action, EnvError};
-use rand::rngs::StdRng;
 use rand::RngExt;
 
 /// A [`EnvError::BadConfig`] for `field`.
@@ -65,7 +65,7 @@ pub(crate) fn state_array<const N: usize>(
 }
 
 /// A uniform draw from `[low, high)`, as numpy's `uniform(low, high)` (not the same stream).
-pub(crate) fn uniform(rng: &mut StdRng, low: f64, high: f64) -> f64 {
+pub(crate) fn uniform(rng: &mut StpsRng, low: f64, high: f64) -> f64 {
     rng.random_range(low..high)
 }
 

@@ -20,7 +20,7 @@
 //! * **Nothing after the end.** A step after a terminated or truncated one is an error
 //!   ([`EnvError::Other`](gpstps_core::EnvError::Other)); call `reset`. (Gymnasium keeps
 //!   stepping: CartPole warns and pays 0.0.)
-//! * **Seeds.** `reset(seed)` draws the initial state from a `StdRng` seeded with `seed`,
+//! * **Seeds.** `reset(seed)` draws the initial state from a `StpsRng` (ChaCha12) seeded with `seed`,
 //!   with Gymnasium's distribution but not numpy's numbers; to replay a Gymnasium episode,
 //!   `reset` then `set_state` with Gymnasium's `env.unwrapped.state`.
 //! * **Observations in f64.** Gymnasium returns float32 observations computed from its

@@ -32,8 +32,8 @@
 use super::common::{
     check_finite, check_max_episode_steps, discrete_action, state_array, uniform, EpisodeClock,
 };
+use gpstps_core::StpsRng;
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
-use rand::rngs::StdRng;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
@@ -150,7 +150,7 @@ impl Environment for MountainCar {
     }
 
     fn reset(&mut self, seed: u64) -> Vec<f64> {
-        let mut rng = StdRng::seed_from_u64(seed);
+        let mut rng = StpsRng::seed_from_u64(seed);
         self.state = [uniform(&mut rng, RESET_POSITION.0, RESET_POSITION.1), 0.0];
         self.clock.reset();
         self.observation()

@@ -47,8 +47,8 @@ use super::common::{
     check_finite, check_max_episode_steps, py_min_max, py_square, round_f32, scalar_action,
     state_array, uniform, EpisodeClock,
 };
+use gpstps_core::StpsRng;
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
-use rand::rngs::StdRng;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
@@ -291,7 +291,7 @@ impl Environment for MountainCarContinuous {
     }
 
     fn reset(&mut self, seed: u64) -> Vec<f64> {
-        let mut rng = StdRng::seed_from_u64(seed);
+        let mut rng = StpsRng::seed_from_u64(seed);
         self.state = [uniform(&mut rng, RESET_POSITION.0, RESET_POSITION.1), 0.0];
         self.state_is_f32 = false;
         self.clock.reset();

@@ -37,8 +37,8 @@ use super::common::{
     check_finite, check_max_episode_steps, py_mod, py_square, scalar_action, state_array, uniform,
     EpisodeClock,
 };
+use gpstps_core::StpsRng;
 use gpstps_core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
-use rand::rngs::StdRng;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -165,7 +165,7 @@ impl Environment for Pendulum {
     }
 
     fn reset(&mut self, seed: u64) -> Vec<f64> {
-        let mut rng = StdRng::seed_from_u64(seed);
+        let mut rng = StpsRng::seed_from_u64(seed);
         let theta = uniform(&mut rng, -PI, PI);
         let theta_dot = uniform(&mut rng, -RESET_THETA_DOT, RESET_THETA_DOT);
         self.state = [theta, theta_dot];
