@@ -10,36 +10,27 @@
 
 use crate::diagnose;
 use crate::env::EnvSpec;
-use crate::error::{EnvError, ExperimentError, LearnError, PolicyError};
-use crate::learner::{Agent, Learner};
-use crate::policy::{DurationPolicy, Policy, TaskInfo};
-use crate::registry::{self, PathSegment};
+use crate::error::{ConfigError, EnvError, ExperimentError, LearnError, PolicyError};
+use crate::learner::{Agent, Learner, LearnerSpec};
+use crate::path::FieldPath;
+use crate::policy::{DurationSpec, PolicySpec, TaskInfo};
+use crate::registry;
 use crate::run::RunId;
 use serde::{Deserialize, Serialize};
 
-/// One method of an experiment: a pair of policies and the learner that updates them.
-#[derive(Debug, Serialize, Deserialize)]
+/// One method of an experiment: the settings of a pair of policies and of the learner that
+/// updates them.
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MethodConfig {
     /// Name used in results (letters, digits, `-`, `_`, `.`).
     pub name: String,
     /// The action policy, by `type`.
-    pub action: Box<dyn Policy>,
+    pub action: Box<dyn PolicySpec>,
     /// The duration policy, by `type`.
-    pub duration: Box<dyn DurationPolicy>,
+    pub duration: Box<dyn DurationSpec>,
     /// The learner, by `type`.
-    pub learner: Box<dyn Learner>,
-}
-
-impl Clone for MethodConfig {
-    fn clone(&self) -> Self {
-        MethodConfig {
-            name: self.name.clone(),
-            action: self.action.clone(),
-            duration: self.duration.clone(),
-            learner: self.learner.clone(),
-        }
-    }
+    pub learner: Box<dyn LearnerSpec>,
 }
 
 /// A grid of 1-D states on which learned policies are tabulated (`policy.csv`).
@@ -121,14 +112,16 @@ impl ExperimentConfig {
     /// Parse a TOML config; an error names the offending field by its full path and the
     /// line of its key (see [`crate::diagnose`]).
     pub fn from_toml(text: &str) -> Result<Self, ExperimentError> {
-        let de =
-            toml::Deserializer::parse(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
-        let cfg: ExperimentConfig = serde_path_to_error::deserialize(de).map_err(|e| {
+        let de = toml::Deserializer::parse(text)
+            .map_err(|e| ConfigError::whole(e.to_string().trim().to_string()))?;
+        let mut cfg: ExperimentConfig = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = registry::segments(e.path());
             let message = e.into_inner().message().trim().to_string();
-            ExperimentError::Config(diagnose::locate(text, path, message).render())
+            diagnose::locate(text, path, message)
         })?;
-        let mut cfg = cfg;
+        if let Some(e) = diagnose::unregistered(text) {
+            return Err(e.into());
+        }
         cfg.expand_fixed_durations()
             .and_then(|()| cfg.validate())
             .map_err(|e| cfg.locate_invalid(text, e))?;
@@ -137,55 +130,42 @@ impl ExperimentConfig {
 
     /// A validation error of the config parsed from `text`, pointed at its field and line.
     fn locate_invalid(&self, text: &str, e: ExperimentError) -> ExperimentError {
-        let method_path = |name: &str| -> Vec<PathSegment> {
-            match self.method_index(name) {
-                Some(i) => vec![PathSegment::Key("methods".into()), PathSegment::Index(i)],
-                None => Vec::new(),
-            }
+        let method_path = |name: &str| match self.method_index(name) {
+            Some(i) => FieldPath::key("methods").index(i),
+            None => FieldPath::default(),
         };
-        let render = |path: Vec<PathSegment>, message: String, method: Option<&str>| {
-            let mut located = diagnose::Located {
-                line: diagnose::line_of(text, &path),
+        let in_method = |base: FieldPath, field: &str, message: String, method: &str| {
+            let path = FieldPath(diagnose::find_field(text, base.segments(), field));
+            ConfigError {
+                line: diagnose::line_of(text, path.segments()),
                 path,
-                message,
-            };
-            if let Some(m) = method {
-                located.message.push_str(&format!(" (method `{m}`)"));
+                message: format!("{message} (method `{method}`)"),
             }
-            ExperimentError::Config(located.render())
         };
         match e {
-            ExperimentError::Config(s) => {
-                match s.strip_prefix("field `").and_then(|r| r.split_once("`: ")) {
-                    Some((field, rest)) => render(parse_path(field), rest.to_string(), None),
-                    None => ExperimentError::Config(s),
-                }
+            ExperimentError::Config(mut c) => {
+                c.line = c
+                    .line
+                    .or_else(|| diagnose::line_of(text, c.path.segments()));
+                ExperimentError::Config(c)
             }
             ExperimentError::Policy {
                 method,
                 part,
                 source: PolicyError::BadConfig { field, message },
             } if part == "action" || part == "duration" => {
-                let mut base = method_path(&method);
-                base.push(PathSegment::Key(part.into()));
-                render(
-                    diagnose::find_field(text, &base, &field),
-                    message,
-                    Some(&method),
-                )
+                in_method(method_path(&method).join(part), &field, message, &method).into()
             }
             ExperimentError::LearnerConfig {
                 method,
                 source: LearnError::BadConfig { field, message },
-            } => {
-                let mut base = method_path(&method);
-                base.push(PathSegment::Key("learner".into()));
-                render(
-                    diagnose::find_field(text, &base, &field),
-                    message,
-                    Some(&method),
-                )
-            }
+            } => in_method(
+                method_path(&method).join("learner"),
+                &field,
+                message,
+                &method,
+            )
+            .into(),
             other => other,
         }
     }
@@ -194,14 +174,14 @@ impl ExperimentConfig {
     /// results folder keeps as `config.toml`. Parsing it gives the same config back.
     pub fn to_toml(&self) -> Result<String, ExperimentError> {
         toml::to_string(self).map_err(|e| {
-            ExperimentError::Config(format!("the config cannot be written as TOML: {e}"))
+            ConfigError::whole(format!("the config cannot be written as TOML: {e}")).into()
         })
     }
 
     /// The canonical form as a TOML value (see [`ExperimentConfig::to_toml`]).
     pub fn to_toml_value(&self) -> Result<toml::Value, ExperimentError> {
         toml::Value::try_from(self).map_err(|e| {
-            ExperimentError::Config(format!("the config cannot be written as TOML: {e}"))
+            ConfigError::whole(format!("the config cannot be written as TOML: {e}")).into()
         })
     }
 
@@ -212,29 +192,31 @@ impl ExperimentConfig {
             return Ok(());
         }
         if self.tau_max == 0 {
-            return Err(ExperimentError::Config(
-                "field `tau_max`: must be at least 1".into(),
-            ));
+            return Err(ConfigError::field("tau_max", "must be at least 1").into());
         }
         let Some(first) = self.methods.first() else {
-            return Err(ExperimentError::Config(
-                "field `fixed_durations`: needs a method to copy (the first of `methods`)".into(),
-            ));
+            return Err(ConfigError::field(
+                "fixed_durations",
+                "needs a method to copy (the first of `methods`)",
+            )
+            .into());
         };
         let mut added = Vec::new();
         for (i, &d) in self.fixed_durations.iter().enumerate() {
             if d == 0 || d > self.tau_max {
-                return Err(ExperimentError::Config(format!(
-                    "field `fixed_durations[{i}]`: must be in 1..={} (tau_max), got {d}",
-                    self.tau_max
-                )));
+                return Err(ConfigError::at(
+                    FieldPath::key("fixed_durations").index(i),
+                    format!("must be in 1..={} (tau_max), got {d}", self.tau_max),
+                )
+                .into());
             }
             // Built by name through the registry: the core knows no concrete policy.
             let table = format!("type = \"fixed\"\nduration = {d}\n");
-            let duration: Box<dyn DurationPolicy> = toml::from_str(&table).map_err(|e| {
-                ExperimentError::Config(format!(
-                    "field `fixed_durations`: the `fixed` duration policy is not available ({e})"
-                ))
+            let duration: Box<dyn DurationSpec> = toml::from_str(&table).map_err(|e| {
+                ConfigError::field(
+                    "fixed_durations",
+                    format!("the `fixed` duration policy is not available ({e})"),
+                )
             })?;
             added.push(MethodConfig {
                 name: format!("gpps-d{d}"),
@@ -251,11 +233,7 @@ impl ExperimentConfig {
     /// Check everything that can be checked before a run: schedule, names,
     /// the environment's settings, and each method's policies and learner.
     pub fn validate(&self) -> Result<(), ExperimentError> {
-        let bad = |field: &str, message: &str| {
-            Err(ExperimentError::Config(format!(
-                "field `{field}`: {message}"
-            )))
-        };
+        let bad = |field: &str, message: &str| Err(ConfigError::field(field, message).into());
         if self.tau_max == 0 {
             return bad("tau_max", "must be at least 1");
         }
@@ -293,42 +271,32 @@ impl ExperimentConfig {
                 && m.name
                     .chars()
                     .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+            let name_field = FieldPath::key("methods").index(i).join("name");
             if !valid_name {
-                return bad(
-                    &format!("methods[{i}].name"),
-                    "use letters, digits, '-', '_' or '.'",
+                return Err(
+                    ConfigError::at(name_field, "use letters, digits, '-', '_' or '.'").into(),
                 );
             }
             if self.methods[..i].iter().any(|o| o.name == m.name) {
-                return bad(
-                    &format!("methods[{i}].name"),
-                    &format!("`{}` is used twice", m.name),
+                return Err(
+                    ConfigError::at(name_field, format!("`{}` is used twice", m.name)).into(),
                 );
             }
         }
         let task = self.task()?;
         for m in &self.methods {
-            self.prepared_agent(m, &task)?;
-            m.learner
-                .validate()
-                .map_err(|source| ExperimentError::LearnerConfig {
-                    method: m.name.clone(),
-                    source,
-                })?;
+            self.build_agent(m, &task)?;
+            self.build_learner(m, &task)?;
         }
         Ok(())
     }
 
-    /// The method's policies, prepared for `task`.
-    pub fn prepared_agent(
+    /// The method's untrained policies, built for `task` (whose `seed` is the run's).
+    pub fn build_agent(
         &self,
         method: &MethodConfig,
         task: &TaskInfo,
     ) -> Result<Agent, ExperimentError> {
-        let mut agent = Agent {
-            action: method.action.clone(),
-            duration: method.duration.clone(),
-        };
         let failed = |part| {
             move |source| ExperimentError::Policy {
                 method: method.name.clone(),
@@ -336,19 +304,30 @@ impl ExperimentConfig {
                 source,
             }
         };
-        agent.action.prepare(task).map_err(failed("action"))?;
-        agent.duration.prepare(task).map_err(failed("duration"))?;
-        Ok(agent)
+        Ok(Agent {
+            action: method.action.build(task).map_err(failed("action"))?,
+            duration: method.duration.build(task).map_err(failed("duration"))?,
+        })
+    }
+
+    /// The method's learner, built for one run on `task`.
+    pub fn build_learner(
+        &self,
+        method: &MethodConfig,
+        task: &TaskInfo,
+    ) -> Result<Box<dyn Learner>, ExperimentError> {
+        method
+            .learner
+            .build(task)
+            .map_err(|source| ExperimentError::LearnerConfig {
+                method: method.name.clone(),
+                source,
+            })
     }
 
     /// The task as the policies see it (builds one environment to ask).
     pub fn task(&self) -> Result<TaskInfo, ExperimentError> {
-        let env = self.env.make().map_err(|e| match e {
-            EnvError::BadConfig { field, message } => {
-                ExperimentError::Config(format!("field `env.{field}`: {message}"))
-            }
-            other => ExperimentError::Config(format!("field `env`: {other}")),
-        })?;
+        let env = self.env.make().map_err(env_config_error)?;
         Ok(TaskInfo {
             observation_dim: env.observation_dim(),
             action_space: env.action_space(),
@@ -397,31 +376,17 @@ impl ExperimentConfig {
     }
 }
 
-/// The segments of a path as written in messages (`methods[0].learner.transform`).
-fn parse_path(s: &str) -> Vec<PathSegment> {
-    let mut out = Vec::new();
-    for part in s.split('.') {
-        let mut rest = part;
-        if let Some(i) = rest.find('[') {
-            if i > 0 {
-                out.push(PathSegment::Key(rest[..i].to_string()));
-            }
-            rest = &rest[i..];
-            while let Some(r) = rest.strip_prefix('[') {
-                let Some((n, tail)) = r.split_once(']') else {
-                    break;
-                };
-                match n.parse() {
-                    Ok(i) => out.push(PathSegment::Index(i)),
-                    Err(_) => out.push(PathSegment::Key(n.to_string())),
-                }
-                rest = tail;
-            }
-        } else if !rest.is_empty() {
-            out.push(PathSegment::Key(rest.to_string()));
-        }
+/// An environment's error while it is built from the config's `env` table, pointed at
+/// that table's field when it names one.
+pub fn env_config_error(e: EnvError) -> ExperimentError {
+    match e {
+        EnvError::BadConfig { field, message } => ConfigError::at(
+            FieldPath::key("env").then(&FieldPath::dotted(&field)),
+            message,
+        )
+        .into(),
+        other => ConfigError::field("env", other.to_string()).into(),
     }
-    out
 }
 
 /// The first field in which two configs' canonical forms differ.

@@ -7,33 +7,9 @@
 //! path (and so on into nested `type` tables), and the path is then looked up in the
 //! document's spans for its line.
 
-use crate::registry::{self, Kind, PathSegment};
-
-/// What a located error says: `line N: field `path`: message`.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Located {
-    /// The full path of the field, e.g. `methods[0].learner.transform.epsilonn`.
-    pub path: Vec<PathSegment>,
-    /// The line (from 1) of the field's key, or of the nearest enclosing one found.
-    pub line: Option<usize>,
-    /// The error, with learned-state fields left out of the fields it offers.
-    pub message: String,
-}
-
-impl Located {
-    /// `line N: field `path`: message` (parts left out when unknown).
-    pub fn render(&self) -> String {
-        let mut s = String::new();
-        if let Some(l) = self.line {
-            s.push_str(&format!("line {l}: "));
-        }
-        if !self.path.is_empty() {
-            s.push_str(&format!("field `{}`: ", registry::path_string(&self.path)));
-        }
-        s.push_str(&self.message);
-        s
-    }
-}
+use crate::error::ConfigError;
+use crate::path::{FieldPath, PathSegment};
+use crate::registry::{self, Kind};
 
 fn child<'a>(value: &'a toml::Value, seg: &PathSegment) -> Option<&'a toml::Value> {
     match (value, seg) {
@@ -56,9 +32,9 @@ fn kind_at(path: &[PathSegment]) -> Option<Kind> {
 }
 
 /// Locate a deserialisation error of `text` (already valid TOML) reported at `path`.
-pub fn locate(text: &str, mut path: Vec<PathSegment>, mut message: String) -> Located {
+pub fn locate(text: &str, path: FieldPath, mut message: String) -> ConfigError {
+    let mut path = path.0;
     let root: Option<toml::Value> = text.parse::<toml::Table>().ok().map(toml::Value::Table);
-    let mut learned: &[&str] = &[];
     if path.last() == Some(&PathSegment::Key("type".into())) && message.contains("unknown variant")
     {
         let kind = kind_at(&path[..path.len() - 1]);
@@ -83,7 +59,6 @@ pub fn locate(text: &str, mut path: Vec<PathSegment>, mut message: String) -> Lo
             let Some(reg) = registry::find(kind, name) else {
                 break;
             };
-            learned = reg.learned_state;
             let mut inner = table.clone();
             inner.remove("type");
             match (reg.check)(toml::Value::Table(inner)) {
@@ -93,16 +68,72 @@ pub fn locate(text: &str, mut path: Vec<PathSegment>, mut message: String) -> Lo
                     if e.path.is_empty() {
                         break;
                     }
-                    path.extend(e.path);
+                    path.extend(e.path.0);
                 }
             }
         }
     }
-    Located {
+    ConfigError {
         line: line_of(text, &path),
-        message: without_learned(&message, learned),
-        path,
+        path: FieldPath(path),
+        message,
     }
+}
+
+/// The first `type` table of `text` that names a type deserialisation found (it is
+/// implemented and linked) but no [`register!`](crate::register) line describes, as an
+/// error at its `type` key: forgetting the line would otherwise leave the type out of
+/// `stps list` and its errors without a line.
+pub fn unregistered(text: &str) -> Option<ConfigError> {
+    type Found = (Vec<PathSegment>, Kind, String);
+    fn walk(value: &toml::Value, path: &mut Vec<PathSegment>) -> Option<Found> {
+        match value {
+            toml::Value::Table(t) => {
+                if let (Some(kind), Some(name)) =
+                    (kind_at(path), t.get("type").and_then(|v| v.as_str()))
+                {
+                    if !registry::is_registered(kind, name) {
+                        path.push(PathSegment::Key("type".into()));
+                        return Some((path.clone(), kind, name.to_string()));
+                    }
+                }
+                for (k, v) in t {
+                    path.push(PathSegment::Key(k.clone()));
+                    let found = walk(v, path);
+                    path.pop();
+                    if found.is_some() {
+                        return found;
+                    }
+                }
+                None
+            }
+            toml::Value::Array(items) => {
+                for (i, v) in items.iter().enumerate() {
+                    path.push(PathSegment::Index(i));
+                    let found = walk(v, path);
+                    path.pop();
+                    if found.is_some() {
+                        return found;
+                    }
+                }
+                None
+            }
+            _ => None,
+        }
+    }
+    let root = toml::Value::Table(text.parse::<toml::Table>().ok()?);
+    let (path, kind, name) = walk(&root, &mut Vec::new())?;
+    Some(ConfigError {
+        line: line_of(text, &path),
+        path: FieldPath(path),
+        message: format!(
+            "the {kind} `{name}` is implemented but not registered: add \
+             `gpstps::register!({macro_kind} <its type> as \"{name}\": \"<what it is, in one line>\");` \
+             beside its `#[typetag::serde(name = \"{name}\")]` line, so that `stps list` shows it \
+             and its errors name their line",
+            macro_kind = kind.macro_name(),
+        ),
+    })
 }
 
 /// The line of the key at `path` (or of the deepest part of it that exists).
@@ -203,37 +234,6 @@ pub fn find_field(text: &str, path: &[PathSegment], field: &str) -> Vec<PathSegm
     }
 }
 
-/// `message` with the fields in `learned` left out of its "expected one of `a`, `b`"
-/// list (they hold saved state and are never set in a config).
-pub fn without_learned(message: &str, learned: &[&str]) -> String {
-    if learned.is_empty() {
-        return message.to_string();
-    }
-    let Some(at) = message.find("expected ") else {
-        return message.to_string();
-    };
-    let (head, list) = message.split_at(at);
-    let names: Vec<&str> = list
-        .split('`')
-        .enumerate()
-        .filter(|(i, _)| i % 2 == 1)
-        .map(|(_, n)| n)
-        .filter(|n| !learned.contains(n))
-        .collect();
-    let offered = match names.as_slice() {
-        [] => return head.trim_end_matches([',', ' ']).to_string(),
-        [one] => format!("expected `{one}`"),
-        many => format!(
-            "expected one of {}",
-            many.iter()
-                .map(|n| format!("`{n}`"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-    };
-    format!("{head}{offered}")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -264,19 +264,6 @@ mod tests {
         assert_eq!(
             find_field(text, &p(&["methods", "0"]), "epsilon"),
             p(&["methods", "0", "learner", "transform", "epsilon"])
-        );
-    }
-
-    #[test]
-    fn learned_fields_are_not_offered() {
-        let m = "unknown field `x`, expected one of `kernel`, `fitted`, `noise`, `posterior`";
-        assert_eq!(
-            without_learned(m, &["fitted", "posterior"]),
-            "unknown field `x`, expected one of `kernel`, `noise`"
-        );
-        assert_eq!(
-            without_learned("unknown field `x`, expected `a` or `fitted`", &["fitted"]),
-            "unknown field `x`, expected `a`"
         );
     }
 }

@@ -1,6 +1,55 @@
 //! Error types of the core. Each names what went wrong and where.
 
+use crate::path::FieldPath;
+use std::fmt;
 use thiserror::Error;
+
+/// A config that cannot be used, pointed at the field at fault: its full path and, once the
+/// config's text is known, the line of its key.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ConfigError {
+    /// The field (empty: the config as a whole).
+    pub path: FieldPath,
+    /// The line (from 1) of the field's key, or of the nearest enclosing key found.
+    pub line: Option<usize>,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+impl ConfigError {
+    /// An error about the field at `path`.
+    pub fn at(path: FieldPath, message: impl Into<String>) -> Self {
+        ConfigError {
+            path,
+            line: None,
+            message: message.into(),
+        }
+    }
+
+    /// An error about the top-level field `key`.
+    pub fn field(key: &str, message: impl Into<String>) -> Self {
+        Self::at(FieldPath::key(key), message)
+    }
+
+    /// An error about the config as a whole (or about something that is not one field).
+    pub fn whole(message: impl Into<String>) -> Self {
+        Self::at(FieldPath::default(), message)
+    }
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(line) = self.line {
+            write!(f, "line {line}: ")?;
+        }
+        if !self.path.is_empty() {
+            write!(f, "field `{}`: ", self.path)?;
+        }
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for ConfigError {}
 
 /// Errors raised by an environment.
 #[derive(Debug, Error)]
@@ -34,7 +83,7 @@ pub enum PolicyError {
     /// A configuration field is out of range or inconsistent.
     #[error("policy config field `{field}`: {message}")]
     BadConfig {
-        /// The field at fault.
+        /// The field at fault, as a path below the policy's table (`gp.noise_variance`).
         field: String,
         /// What is wrong with it.
         message: String,
@@ -43,10 +92,16 @@ pub enum PolicyError {
     #[error("policy does not fit the task: {0}")]
     Incompatible(String),
     /// Fitting to data failed (numerical failure that could not be recovered).
-    #[error("policy fit failed: {0}")]
-    Fit(String),
-    /// The policy could not act (an input of the wrong length, a failed prediction,
-    /// a policy used before `prepare`).
+    #[error("policy fit failed: {message}")]
+    Fit {
+        /// What failed.
+        message: String,
+        /// The underlying error (a GP's, a network's), if any.
+        #[source]
+        source: Option<Box<dyn std::error::Error + Send + Sync>>,
+    },
+    /// The policy could not act (an input of the wrong length, a failed prediction, a saved
+    /// policy whose learned state does not fit its inputs).
     #[error("policy cannot act: {message}")]
     Act {
         /// What failed.
@@ -64,7 +119,7 @@ pub enum LearnError {
     /// A configuration field is out of range or inconsistent.
     #[error("learner config field `{field}`: {message}")]
     BadConfig {
-        /// The field at fault.
+        /// The field at fault, as a path below the learner's table (`transform.epsilon`).
         field: String,
         /// What is wrong with it.
         message: String,
@@ -174,7 +229,7 @@ pub enum EngineError {
 pub enum ExperimentError {
     /// The config could not be read or is invalid.
     #[error("config: {0}")]
-    Config(String),
+    Config(#[from] ConfigError),
     /// A policy refused the task or its configuration.
     #[error("method `{method}`, {part} policy: {source}")]
     Policy {
@@ -262,7 +317,22 @@ pub enum ExperimentError {
     Interrupted,
 }
 
+impl PolicyError {
+    /// A fit that failed with `message` and no underlying error.
+    pub fn fit(message: impl Into<String>) -> Self {
+        PolicyError::Fit {
+            message: message.into(),
+            source: None,
+        }
+    }
+}
+
 impl ExperimentError {
+    /// An invalid config field at `path` (see [`ConfigError`]).
+    pub fn config(path: FieldPath, message: impl Into<String>) -> Self {
+        ExperimentError::Config(ConfigError::at(path, message))
+    }
+
     /// An I/O error on `path`.
     pub fn io(path: impl Into<std::path::PathBuf>, source: std::io::Error) -> Self {
         ExperimentError::Io {

@@ -127,9 +127,10 @@ impl<'a> Executor<'a> {
         cfg.validate()?;
         for id in runs {
             if cfg.method_index(&id.method).is_none() || id.seed >= cfg.seeds {
-                return Err(ExperimentError::Config(format!(
+                return Err(crate::error::ConfigError::whole(format!(
                     "the run {id} is not a run of this config"
-                )));
+                ))
+                .into());
             }
         }
         let task = cfg.task()?;
@@ -284,7 +285,7 @@ impl<'a> Executor<'a> {
                 other => other?,
             };
             if let Some(cp) = checkpoint {
-                let mut learner = method.learner.clone();
+                let mut learner = cfg.build_learner(method, task)?;
                 learner
                     .restore(cp.learner_state)
                     .map_err(|source| ExperimentError::Learn {
@@ -293,18 +294,9 @@ impl<'a> Executor<'a> {
                         iteration: cp.iterations_done,
                         source,
                     })?;
-                let mut agent = cp.agent;
-                // A saved agent checks that it was prepared for this very task.
-                agent
-                    .prepare(task)
-                    .map_err(|source| ExperimentError::Policy {
-                        method: id.method.clone(),
-                        part: "action and duration",
-                        source,
-                    })?;
                 return Ok(Start::From(Box::new(RunState {
                     id: id.clone(),
-                    agent,
+                    agent: cp.agent,
                     learner,
                     iterations_done: cp.iterations_done,
                     curve: cp.curve,
@@ -316,8 +308,8 @@ impl<'a> Executor<'a> {
         }
         Ok(Start::From(Box::new(RunState {
             id: id.clone(),
-            agent: cfg.prepared_agent(method, task)?,
-            learner: method.learner.clone(),
+            agent: cfg.build_agent(method, task)?,
+            learner: cfg.build_learner(method, task)?,
             iterations_done: 0,
             curve: Vec::with_capacity(cfg.iterations),
             last_report: None,

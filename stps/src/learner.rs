@@ -1,8 +1,10 @@
-//! The [`Learner`] trait and the [`Agent`] it updates.
+//! The [`LearnerSpec`] a config names, the [`Learner`] it builds for each run, and the
+//! [`Agent`] a learner updates.
 
 use crate::episode::Episode;
-use crate::error::{LearnError, PolicyError};
+use crate::error::LearnError;
 use crate::policy::{DurationPolicy, FitReport, Policy, TaskInfo};
+use dyn_clone::DynClone;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -16,14 +18,6 @@ pub struct Agent {
     pub action: Box<dyn Policy>,
     /// pi_tau(tau | s) or pi_tau(tau | s, a).
     pub duration: Box<dyn DurationPolicy>,
-}
-
-impl Agent {
-    /// Check both policies against the task.
-    pub fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
-        self.action.prepare(task)?;
-        self.duration.prepare(task)
-    }
 }
 
 /// What one learner update reports.
@@ -42,14 +36,24 @@ pub struct LearnReport {
     pub extra: Vec<(String, f64)>,
 }
 
-/// Updates an agent's policies from each iteration's batch of episodes.
+/// The settings of a learner: what a config's `learner` table deserialises into.
 ///
-/// A learner may keep state between iterations (a replay buffer, a step size);
-/// it is created from the config once per seed and used for one run.
+/// Implement it for a struct of settings and mark the impl `#[typetag::serde(name = "...")]`.
+/// [`LearnerSpec::build`] checks the settings once, before the run starts, and gives the
+/// [`Learner`] that carries the run's state from one iteration to the next.
 #[typetag::serde(tag = "type")]
-pub trait Learner: Send + Sync + fmt::Debug {
-    /// Check the configuration once, before the run starts.
-    fn validate(&self) -> Result<(), LearnError>;
+pub trait LearnerSpec: Send + Sync + fmt::Debug + DynClone {
+    /// Check the settings against `task` and build a learner for one run (with no state).
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn Learner>, LearnError>;
+}
+
+dyn_clone::clone_trait_object!(LearnerSpec);
+
+/// Updates an agent's policies from each iteration's batch of episodes, for one run.
+///
+/// A learner may keep state between iterations (a replay buffer, a step size, a value
+/// function); [`Learner::state`] and [`Learner::restore`] carry it through checkpoints.
+pub trait Learner: Send {
     /// Update `agent` from the episodes of `iteration`.
     fn update(
         &mut self,
@@ -57,13 +61,10 @@ pub trait Learner: Send + Sync + fmt::Debug {
         batch: &[Episode],
         iteration: usize,
     ) -> Result<LearnReport, LearnError>;
-    /// A boxed copy (fresh state is not required: copies are taken before a run).
-    fn clone_box(&self) -> Box<dyn Learner>;
-    /// Everything this learner carries from one update to the next (a replay buffer, an
-    /// adaptive step or temperature), for run checkpoints: a run resumed from it with
-    /// [`Learner::restore`] must continue bit for bit as if never stopped. `Null` (the
-    /// default) for a learner that carries nothing. The settings are not part of it: a
-    /// checkpoint is restored into a learner built from the same config.
+    /// Everything this learner carries from one update to the next, for run checkpoints: a
+    /// run resumed from it with [`Learner::restore`] must continue bit for bit as if never
+    /// stopped. `Null` (the default) for a learner that carries nothing. The settings are not
+    /// part of it: a checkpoint is restored into a learner built from the same config.
     fn state(&self) -> Result<serde_json::Value, LearnError> {
         Ok(serde_json::Value::Null)
     }
@@ -77,11 +78,5 @@ pub trait Learner: Send + Sync + fmt::Debug {
                 source: None,
             })
         }
-    }
-}
-
-impl Clone for Box<dyn Learner> {
-    fn clone(&self) -> Self {
-        self.clone_box()
     }
 }

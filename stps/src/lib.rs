@@ -23,6 +23,7 @@ pub mod experiment;
 pub mod failpoint;
 pub mod learner;
 pub mod manifest;
+pub mod path;
 pub mod policy;
 pub mod registry;
 pub mod results;
@@ -38,8 +39,12 @@ pub mod weights;
 pub use engine::{run_batch, run_episode, run_episode_from, EpisodeMode};
 pub use env::{default_action_names, Action, ActionSpace, EnvSpec, Environment, Step, TickContext};
 pub use episode::{Decision, Episode, Tick};
-pub use error::{EngineError, EnvError, ExperimentError, LearnError, PolicyError};
-pub use learner::{Agent, LearnReport, Learner};
-pub use policy::{DecisionData, DurationInput, DurationPolicy, FitReport, Policy, TaskInfo};
+pub use error::{ConfigError, EngineError, EnvError, ExperimentError, LearnError, PolicyError};
+pub use learner::{Agent, LearnReport, Learner, LearnerSpec};
+pub use path::{FieldPath, PathSegment};
+pub use policy::{
+    DecisionData, DurationInput, DurationPolicy, DurationSpec, FitReport, Policy, PolicySpec,
+    TaskInfo,
+};
 pub use rng::{derive_seed, stream_rng, StpsRng};
 pub use weights::{ReturnTransform, Weights};

@@ -34,10 +34,7 @@ pub struct TaskFacts {
 impl TaskFacts {
     /// The facts of `cfg`'s task.
     pub fn of(cfg: &ExperimentConfig) -> Result<Self, ExperimentError> {
-        let env = cfg
-            .env
-            .make()
-            .map_err(|e| ExperimentError::Config(format!("field `env`: {e}")))?;
+        let env = cfg.env.make().map_err(crate::config::env_config_error)?;
         Ok(TaskFacts {
             env: cfg.env.describe(),
             observation_dim: env.observation_dim(),

@@ -1,14 +1,16 @@
 //! The action [`Policy`] and the [`DurationPolicy`] traits, and the weighted
 //! decision data both are fitted to.
 //!
-//! A policy is both its configuration and its learned state: the same type
-//! deserialises from a config table (unfitted) and from a saved policy file
-//! (fitted). [`Policy::prepare`] checks the configuration against the task once,
-//! before any episode runs.
+//! Settings and learned state are different types, as for environments
+//! ([`EnvSpec`](crate::EnvSpec) builds an [`Environment`](crate::Environment)): a config's
+//! `action` table is a [`PolicySpec`], checked against the task once by
+//! [`PolicySpec::build`], which gives the [`Policy`] that acts, learns and is saved with
+//! its learned state. Likewise [`DurationSpec`] builds a [`DurationPolicy`].
 
 use crate::env::{Action, ActionSpace};
 use crate::error::PolicyError;
 use crate::rng::StpsRng;
+use dyn_clone::DynClone;
 use ndarray::{Array2, ArrayView1};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -113,21 +115,29 @@ pub struct FitReport {
     pub note: String,
 }
 
-/// An action policy pi_a(a | s).
+/// The settings of an action policy: what a config's `action` table deserialises into.
 ///
-/// Implement it in one file and mark the impl `#[typetag::serde(name = "...")]`;
-/// a config then names it by that type.
-///
-/// After [`Policy::prepare`], a policy's serialised form holds everything it acts on
-/// (settings, the task facts it was prepared for, its learned state): deserialised
-/// with serde alone it acts exactly as before. The acting methods fail (rather than
-/// guess) on an observation of the wrong length or before `prepare`.
+/// Implement it for a struct of settings (deriving `Serialize`/`Deserialize`, unknown fields
+/// refused) and mark the impl `#[typetag::serde(name = "...")]`; a config then names it by
+/// that type. [`PolicySpec::build`] checks the settings against the task once, before any
+/// episode runs, and gives the [`Policy`] that acts and learns.
 #[typetag::serde(tag = "type")]
-pub trait Policy: Send + Sync + fmt::Debug {
-    /// Check the configuration against the task; size internal state. A policy that
-    /// was already prepared (a saved one) checks that the task is the one it was
-    /// prepared for.
-    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError>;
+pub trait PolicySpec: Send + Sync + fmt::Debug + DynClone {
+    /// Check the settings against `task` and build the untrained policy. An error names the
+    /// field at fault ([`PolicyError::BadConfig`]) or says why the task does not suit the
+    /// policy ([`PolicyError::Incompatible`]).
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn Policy>, PolicyError>;
+}
+
+/// An action policy pi_a(a | s), built by a [`PolicySpec`] for one task.
+///
+/// Its serialised form (by `#[typetag::serde(name = "...")]`, usually the name of its spec)
+/// holds everything it acts on: its checked settings, the task facts it was built for and its
+/// learned state, so that a saved agent, deserialised with serde alone, acts exactly as the
+/// learned one did. The acting methods fail (rather than guess) on an observation of the
+/// wrong length.
+#[typetag::serde(tag = "type")]
+pub trait Policy: Send + Sync + fmt::Debug + DynClone {
     /// Sample an action at observation `obs`.
     fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError>;
     /// The most probable action (discrete) or the mean action (continuous).
@@ -136,18 +146,26 @@ pub trait Policy: Send + Sync + fmt::Debug {
     fn probabilities(&self, obs: &[f64]) -> Result<Option<Vec<f64>>, PolicyError>;
     /// Maximise the return-weighted likelihood of the decisions' actions.
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError>;
-    /// A boxed copy.
-    fn clone_box(&self) -> Box<dyn Policy>;
 }
 
-/// A duration policy pi_tau(tau | s) or pi_tau(tau | s, a).
-///
-/// As for [`Policy`], a prepared duration policy serialises everything it acts on
-/// (tau_max included).
+/// The settings of a duration policy: what a config's `duration` table deserialises into
+/// (see [`PolicySpec`]).
 #[typetag::serde(tag = "type")]
-pub trait DurationPolicy: Send + Sync + fmt::Debug {
-    /// Check the configuration against the task; size internal state.
-    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError>;
+pub trait DurationSpec: Send + Sync + fmt::Debug + DynClone {
+    /// Check the settings against `task` and build the untrained duration policy.
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn DurationPolicy>, PolicyError>;
+    /// The one duration this policy always chooses, if it is a fixed-duration policy (the
+    /// paper's GPPS baseline): results name such a method's role from it.
+    fn fixed_duration(&self) -> Option<u32> {
+        None
+    }
+}
+
+/// A duration policy pi_tau(tau | s) or pi_tau(tau | s, a), built by a [`DurationSpec`].
+///
+/// As for [`Policy`], its serialised form holds everything it acts on (tau_max included).
+#[typetag::serde(tag = "type")]
+pub trait DurationPolicy: Send + Sync + fmt::Debug + DynClone {
     /// Which inputs the policy conditions on.
     fn input(&self) -> DurationInput;
     /// Sample a duration in `1..=tau_max`.
@@ -160,24 +178,15 @@ pub trait DurationPolicy: Send + Sync + fmt::Debug {
     fn mode(&self, obs: &[f64], action: &Action) -> Result<u32, PolicyError>;
     /// Maximise the return-weighted likelihood of the decisions' durations.
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError>;
-    /// A boxed copy.
-    fn clone_box(&self) -> Box<dyn DurationPolicy>;
 }
 
-impl Clone for Box<dyn Policy> {
-    fn clone(&self) -> Self {
-        self.clone_box()
-    }
-}
-
-impl Clone for Box<dyn DurationPolicy> {
-    fn clone(&self) -> Self {
-        self.clone_box()
-    }
-}
+dyn_clone::clone_trait_object!(PolicySpec);
+dyn_clone::clone_trait_object!(Policy);
+dyn_clone::clone_trait_object!(DurationSpec);
+dyn_clone::clone_trait_object!(DurationPolicy);
 
 /// The check every policy makes before acting: the observation (or duration input) has
-/// the length the policy was prepared for.
+/// the length the policy was built for.
 pub fn check_input_len(what: &str, expected: usize, found: usize) -> Result<(), PolicyError> {
     if expected == found {
         Ok(())
@@ -189,48 +198,12 @@ pub fn check_input_len(what: &str, expected: usize, found: usize) -> Result<(), 
     }
 }
 
-/// Set a duration policy's `tau_max` from the task at `prepare`: a fresh policy (0)
-/// takes the task's, a saved one must have been prepared for the same.
-pub fn prepare_tau_max(
-    tau_max: &mut u32,
-    task: &TaskInfo,
-    policy: &str,
-) -> Result<(), PolicyError> {
+/// The task's `tau_max`, refused when it is 0 (a duration policy needs at least one duration).
+pub fn task_tau_max(task: &TaskInfo) -> Result<u32, PolicyError> {
     if task.tau_max == 0 {
-        return Err(PolicyError::Incompatible("the task's tau_max is 0".into()));
-    }
-    if *tau_max != 0 && *tau_max != task.tau_max {
-        return Err(PolicyError::Incompatible(format!(
-            "{policy} was prepared for tau_max {}, the task has tau_max {}",
-            tau_max, task.tau_max
-        )));
-    }
-    *tau_max = task.tau_max;
-    Ok(())
-}
-
-/// Set a policy's `observation_dim` from the task at `prepare`: a fresh policy (0) takes
-/// the task's, a saved one must have been prepared for the same.
-pub fn prepare_observation_dim(
-    observation_dim: &mut usize,
-    task: &TaskInfo,
-    policy: &str,
-) -> Result<(), PolicyError> {
-    if *observation_dim != 0 && *observation_dim != task.observation_dim {
-        return Err(PolicyError::Incompatible(format!(
-            "{policy} was prepared for observations of length {}, the task has {}",
-            observation_dim, task.observation_dim
-        )));
-    }
-    *observation_dim = task.observation_dim;
-    Ok(())
-}
-
-/// The error of a policy used before [`Policy::prepare`] (or [`DurationPolicy::prepare`]).
-pub fn not_prepared(policy: &str) -> PolicyError {
-    PolicyError::Act {
-        message: format!("{policy} was used before `prepare` (it has no task facts)"),
-        source: None,
+        Err(PolicyError::Incompatible("the task's tau_max is 0".into()))
+    } else {
+        Ok(task.tau_max)
     }
 }
 

@@ -13,6 +13,7 @@
 //!     example = WaterTankSpec::default());
 //! ```
 
+use crate::path::{FieldPath, PathSegment};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use std::fmt;
@@ -25,11 +26,11 @@ pub use inventory;
 pub enum Kind {
     /// An environment (`[env]`, an [`EnvSpec`](crate::EnvSpec)).
     Env,
-    /// An action policy (`action`, a [`Policy`](crate::Policy)).
+    /// An action policy (`action`, a [`PolicySpec`](crate::PolicySpec)).
     Policy,
-    /// A duration policy (`duration`, a [`DurationPolicy`](crate::DurationPolicy)).
+    /// A duration policy (`duration`, a [`DurationSpec`](crate::DurationSpec)).
     Duration,
-    /// A learner (`learner`, a [`Learner`](crate::Learner)).
+    /// A learner (`learner`, a [`LearnerSpec`](crate::LearnerSpec)).
     Learner,
     /// A kernel of a GP (`kernel`).
     Kernel,
@@ -58,6 +59,18 @@ impl Kind {
             Kind::Learner => "learners",
             Kind::Kernel => "kernels",
             Kind::Transform => "transforms",
+        }
+    }
+
+    /// The kind's name in a [`register!`](crate::register) line (`Env`, `Policy`, ...).
+    pub fn macro_name(self) -> &'static str {
+        match self {
+            Kind::Env => "Env",
+            Kind::Policy => "Policy",
+            Kind::Duration => "Duration",
+            Kind::Learner => "Learner",
+            Kind::Kernel => "Kernel",
+            Kind::Transform => "Transform",
         }
     }
 
@@ -99,40 +112,15 @@ impl fmt::Display for Kind {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct FieldError {
     /// The path below the table, e.g. `transform.epsilon` (empty: the table itself).
-    pub path: Vec<PathSegment>,
+    pub path: FieldPath,
     /// The error.
     pub message: String,
 }
 
-/// One step of a path into a config.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum PathSegment {
-    /// A table key.
-    Key(String),
-    /// An array index.
-    Index(usize),
-}
-
-/// The path as a config user writes it: `methods[0].learner.transform`.
-pub fn path_string(path: &[PathSegment]) -> String {
-    let mut s = String::new();
-    for seg in path {
-        match seg {
-            PathSegment::Key(k) => {
-                if !s.is_empty() {
-                    s.push('.');
-                }
-                s.push_str(k);
-            }
-            PathSegment::Index(i) => s.push_str(&format!("[{i}]")),
-        }
-    }
-    s
-}
-
-/// The segments of a `serde_path_to_error` path.
-pub fn segments(path: &serde_path_to_error::Path) -> Vec<PathSegment> {
-    path.iter()
+/// A `serde_path_to_error` path as a [`FieldPath`].
+pub fn segments(path: &serde_path_to_error::Path) -> FieldPath {
+    let segments = path
+        .iter()
         .filter_map(|seg| match seg {
             serde_path_to_error::Segment::Map { key } => Some(PathSegment::Key(key.clone())),
             serde_path_to_error::Segment::Seq { index } => Some(PathSegment::Index(*index)),
@@ -141,7 +129,8 @@ pub fn segments(path: &serde_path_to_error::Path) -> Vec<PathSegment> {
             }
             serde_path_to_error::Segment::Unknown => None,
         })
-        .collect()
+        .collect();
+    FieldPath(segments)
 }
 
 /// A registered type.
@@ -152,9 +141,6 @@ pub struct Registration {
     pub name: &'static str,
     /// One line for listings.
     pub description: &'static str,
-    /// Fields of its serialised form that hold learned or prepared state (a saved
-    /// agent's), never set in a config: left out of the fields an error offers.
-    pub learned_state: &'static [&'static str],
     /// Deserialise a table (without its `type` key) as this type, for the exact path of
     /// an error below it.
     pub check: fn(toml::Value) -> Result<(), FieldError>,
@@ -177,6 +163,13 @@ pub fn check_as<T: DeserializeOwned>(value: toml::Value) -> Result<(), FieldErro
 /// [`Registration::example`] for a value.
 pub fn example_of<T: Serialize>(value: &T) -> Option<toml::Value> {
     toml::Value::try_from(value).ok()
+}
+
+/// Whether a type named `name` is registered as a `kind`.
+pub fn is_registered(kind: Kind, name: &str) -> bool {
+    inventory::iter::<Registration>
+        .into_iter()
+        .any(|r| r.kind == kind && r.name == name)
 }
 
 /// Every registered type (of `kind`, or all), by kind then name.
@@ -204,25 +197,25 @@ pub fn find(kind: Option<Kind>, name: &str) -> Option<&'static Registration> {
 ///
 /// ```ignore
 /// gpstps_core::register!(Env MyTaskSpec as "my-task": "walk to the goal");
-/// gpstps_core::register!(Policy MyPolicy as "my_policy": "...";
-///     learned = ["fitted"]; example = MyPolicy::default());
+/// gpstps_core::register!(Policy MyPolicySpec as "my_policy": "...";
+///     example = MyPolicySpec::default());
 /// ```
 ///
-/// The kind is one of `Env`, `Policy`, `Duration`, `Learner`, `Kernel`, `Transform`; the
-/// name must be the one of the type's `#[typetag::serde(name = ...)]` line. `learned`
-/// lists fields of saved state that a config never sets; `example` gives settings with
-/// every default filled in, for listings.
+/// The kind is one of `Env`, `Policy`, `Duration`, `Learner`, `Kernel`, `Transform`, and the
+/// type is the one a config deserialises into (an [`EnvSpec`](crate::EnvSpec), a
+/// [`PolicySpec`](crate::PolicySpec), ...). The name must be the one of the type's
+/// `#[typetag::serde(name = ...)]` line; a config that names a type which is not registered
+/// is refused with the line to add. `example` gives settings with every default filled in,
+/// for listings.
 #[macro_export]
 macro_rules! register {
     ($kind:ident $ty:ty as $name:literal : $description:literal
-        $(; learned = [$($learned:literal),* $(,)?])?
         $(; example = $example:expr)? $(;)?) => {
         $crate::registry::inventory::submit! {
             $crate::registry::Registration {
                 kind: $crate::registry::Kind::$kind,
                 name: $name,
                 description: $description,
-                learned_state: &[$($($learned),*)?],
                 check: $crate::registry::check_as::<$ty>,
                 example: $crate::__register_example!($ty $(, $example)?),
             }

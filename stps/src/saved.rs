@@ -1,6 +1,6 @@
 //! Saved agents (`policies/<method>-seed<k>.json`): self-contained and versioned.
 //!
-//! A file holds its format version, the task facts the policies were prepared for, where
+//! A file holds its format version, the task facts the policies were built for, where
 //! they were learned (the environment's settings, the base seed and seed index, the
 //! evaluation schedule) and the agent itself with its learned state. Deserialised with
 //! serde alone it acts exactly as it did at the end of its run; `stps eval` with the run's
@@ -14,10 +14,11 @@ use crate::policy::{DurationInput, TaskInfo};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Format version of a saved agent file.
-pub const AGENT_FORMAT: u32 = 1;
+/// Format version of a saved agent file. Format 2 keeps each policy's settings apart from
+/// its learned state; format 1 files (which mixed them) cannot be loaded.
+pub const AGENT_FORMAT: u32 = 2;
 
-/// The task facts a saved agent was prepared for.
+/// The task facts a saved agent was built for.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AgentTask {
     /// Length of the observation vector.
@@ -53,7 +54,7 @@ pub struct SavedAgent {
     pub method: String,
     /// The seed index of its run.
     pub seed: usize,
-    /// The task facts it was prepared for.
+    /// The task facts it was built for.
     pub task: AgentTask,
     /// Where it was learned.
     pub origin: AgentOrigin,
@@ -71,7 +72,10 @@ impl SavedAgent {
     ) -> Result<Self, ExperimentError> {
         let task = cfg.task()?;
         let env = serde_json::to_value(&cfg.env).map_err(|e| {
-            ExperimentError::Config(format!("field `env` cannot be written as JSON: {e}"))
+            ExperimentError::from(crate::error::ConfigError::field(
+                "env",
+                format!("cannot be written as JSON: {e}"),
+            ))
         })?;
         Ok(SavedAgent {
             format: AGENT_FORMAT,
@@ -100,6 +104,18 @@ impl SavedAgent {
             .map_err(|e| ExperimentError::format(path, "not a JSON file", Some(Box::new(e))))?;
         match value.get("format").and_then(|f| f.as_u64()) {
             Some(f) if f == u64::from(AGENT_FORMAT) => {}
+            Some(1) => {
+                return Err(ExperimentError::format(
+                    path,
+                    format!(
+                        "a saved agent of format 1, whose policies mix their settings with their \
+                         learned state; this stps reads format {AGENT_FORMAT} and cannot convert \
+                         it: learn the agent again (`stps run CONFIG --restart`) or load it with \
+                         the gpstps that wrote it"
+                    ),
+                    None,
+                ))
+            }
             Some(f) => {
                 return Err(ExperimentError::format(
                     path,
@@ -108,24 +124,28 @@ impl SavedAgent {
                 ))
             }
             None => {
-                return Err(ExperimentError::format(
-                    path,
-                    "not a saved agent (it has no `format` field; files written before \
-                     format 1 cannot be loaded)",
-                    None,
-                ))
+                let message = match value.get("format") {
+                    Some(f) => format!(
+                        "its `format` is {f}, not a format number (this stps reads format \
+                         {AGENT_FORMAT})"
+                    ),
+                    None => "not a saved agent (it has no `format` field; files written before \
+                             format 1 cannot be loaded)"
+                        .into(),
+                };
+                return Err(ExperimentError::format(path, message, None));
             }
         }
         serde_json::from_str(text)
             .map_err(|e| ExperimentError::format(path, "malformed saved agent", Some(Box::new(e))))
     }
 
-    /// Check that `task` is the task the agent was prepared for.
+    /// Check that `task` is the task the agent was built for.
     pub fn check_task(&self, task: &TaskInfo) -> Result<(), PolicyError> {
         let t = &self.task;
         let mismatch = |message: String| {
             Err(PolicyError::Incompatible(format!(
-                "the saved agent was prepared for {message}"
+                "the saved agent was built for {message}"
             )))
         };
         if t.observation_dim != task.observation_dim {

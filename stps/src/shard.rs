@@ -69,15 +69,12 @@ impl ShardSpec {
 /// The expected cost of one run of each method of `cfg` (see the module docs).
 pub fn method_costs(cfg: &ExperimentConfig) -> Result<Vec<f64>, ExperimentError> {
     let task = cfg.task()?;
-    let mut env = cfg
-        .env
-        .make()
-        .map_err(|e| ExperimentError::Config(format!("field `env`: {e}")))?;
+    let mut env = cfg.env.make().map_err(crate::config::env_config_error)?;
     let obs = env.reset(derive_seed(cfg.base_seed, &[u64::MAX]));
     cfg.methods
         .iter()
         .map(|m| {
-            let agent = cfg.prepared_agent(m, &task)?;
+            let agent = cfg.build_agent(m, &task)?;
             let policy_err = |source| ExperimentError::Policy {
                 method: m.name.clone(),
                 part: "action and duration",

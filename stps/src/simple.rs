@@ -6,65 +6,57 @@
 use crate::env::{Action, ActionSpace, EnvSpec, Environment, Step, TickContext};
 use crate::episode::Episode;
 use crate::error::{EnvError, LearnError, PolicyError};
-use crate::learner::{Agent, LearnReport, Learner};
-use crate::policy::{DecisionData, DurationInput, DurationPolicy, FitReport, Policy, TaskInfo};
+use crate::learner::{Agent, LearnReport, Learner, LearnerSpec};
+use crate::policy::{
+    DecisionData, DurationInput, DurationPolicy, DurationSpec, FitReport, Policy, PolicySpec,
+    TaskInfo,
+};
 use crate::rng::StpsRng;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-fn is_zero<T: Default + PartialEq>(v: &T) -> bool {
-    *v == T::default()
-}
-
-/// Chooses one of `n` discrete actions uniformly at random. `n` is set from the task.
+/// The settings of [`UniformAction`]: none (`type = "uniform_action"`).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+pub struct UniformActionSpec {}
+
+crate::register!(Policy UniformActionSpec as "uniform_action": "a uniformly random discrete action (a random baseline)"; example = UniformActionSpec::default());
+
+#[typetag::serde(name = "uniform_action")]
+impl PolicySpec for UniformActionSpec {
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn Policy>, PolicyError> {
+        match task.action_space {
+            ActionSpace::Discrete { n } if n > 0 => Ok(Box::new(UniformAction {
+                actions: n,
+                observation_dim: task.observation_dim,
+            })),
+            _ => Err(PolicyError::Incompatible(
+                "uniform_action needs a discrete action space".into(),
+            )),
+        }
+    }
+}
+
+/// Chooses one of the task's `n` discrete actions uniformly at random.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct UniformAction {
-    /// Number of actions of the task it was prepared for (0 before `prepare`).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    /// Number of actions of the task it was built for.
     actions: usize,
-    /// Observation length of the task it was prepared for (0 before `prepare`).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    /// Observation length of the task it was built for.
     observation_dim: usize,
 }
 
 impl UniformAction {
     /// The number of actions, after checking the observation's length.
     fn n(&self, obs: &[f64]) -> Result<usize, PolicyError> {
-        match self.actions {
-            0 => Err(crate::policy::not_prepared("uniform_action")),
-            n => {
-                crate::policy::check_input_len("the observation", self.observation_dim, obs.len())?;
-                Ok(n)
-            }
-        }
+        crate::policy::check_input_len("the observation", self.observation_dim, obs.len())?;
+        Ok(self.actions.max(1))
     }
 }
 
-crate::register!(Policy UniformAction as "uniform_action": "a uniformly random discrete action (a random baseline)"; learned = ["actions"]; example = UniformAction::default());
-
 #[typetag::serde(name = "uniform_action")]
 impl Policy for UniformAction {
-    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
-        match task.action_space {
-            ActionSpace::Discrete { n } if n > 0 && (self.actions == 0 || self.actions == n) => {
-                crate::policy::prepare_observation_dim(
-                    &mut self.observation_dim,
-                    task,
-                    "uniform_action",
-                )?;
-                self.actions = n;
-                Ok(())
-            }
-            ActionSpace::Discrete { n } if n > 0 => Err(PolicyError::Incompatible(format!(
-                "uniform_action was prepared for {} actions, the task has {n}",
-                self.actions
-            ))),
-            _ => Err(PolicyError::Incompatible(
-                "uniform_action needs a discrete action space".into(),
-            )),
-        }
-    }
     fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError> {
         Ok(Action::Discrete(rng.random_range(0..self.n(obs)?)))
     }
@@ -82,48 +74,45 @@ impl Policy for UniformAction {
             ..FitReport::default()
         })
     }
-    fn clone_box(&self) -> Box<dyn Policy> {
-        Box::new(self.clone())
+}
+
+/// The settings of [`UniformDuration`]: none (`type = "uniform_duration"`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UniformDurationSpec {}
+
+crate::register!(Duration UniformDurationSpec as "uniform_duration": "a uniformly random duration in 1..tau_max"; example = UniformDurationSpec::default());
+
+#[typetag::serde(name = "uniform_duration")]
+impl DurationSpec for UniformDurationSpec {
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn DurationPolicy>, PolicyError> {
+        Ok(Box::new(UniformDuration {
+            tau_max: crate::policy::task_tau_max(task)?,
+            observation_dim: task.observation_dim,
+        }))
     }
 }
 
 /// Chooses a duration uniformly in `1..=tau_max`.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct UniformDuration {
-    /// tau_max of the task it was prepared for (0 before `prepare`).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    /// tau_max of the task it was built for.
     tau_max: u32,
-    /// Observation length of the task it was prepared for (0 before `prepare`).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    /// Observation length of the task it was built for.
     observation_dim: usize,
 }
 
 impl UniformDuration {
     /// tau_max, after checking the observation's length.
     fn tau_max(&self, obs: &[f64]) -> Result<u32, PolicyError> {
-        match self.tau_max {
-            0 => Err(crate::policy::not_prepared("uniform_duration")),
-            t => {
-                crate::policy::check_input_len("the observation", self.observation_dim, obs.len())?;
-                Ok(t)
-            }
-        }
+        crate::policy::check_input_len("the observation", self.observation_dim, obs.len())?;
+        Ok(self.tau_max.max(1))
     }
 }
 
-crate::register!(Duration UniformDuration as "uniform_duration": "a uniformly random duration in 1..tau_max"; learned = ["tau_max"]; example = UniformDuration::default());
-
 #[typetag::serde(name = "uniform_duration")]
 impl DurationPolicy for UniformDuration {
-    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
-        crate::policy::prepare_observation_dim(
-            &mut self.observation_dim,
-            task,
-            "uniform_duration",
-        )?;
-        crate::policy::prepare_tau_max(&mut self.tau_max, task, "uniform_duration")
-    }
     fn input(&self) -> DurationInput {
         DurationInput::State
     }
@@ -149,12 +138,9 @@ impl DurationPolicy for UniformDuration {
             ..FitReport::default()
         })
     }
-    fn clone_box(&self) -> Box<dyn DurationPolicy> {
-        Box::new(self.clone())
-    }
 }
 
-/// A learner that leaves the policies as they are.
+/// A learner that leaves the policies as they are (`type = "none"`).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NoLearning {}
@@ -162,10 +148,13 @@ pub struct NoLearning {}
 crate::register!(Learner NoLearning as "none": "changes nothing (for baselines that do not learn)"; example = NoLearning::default());
 
 #[typetag::serde(name = "none")]
-impl Learner for NoLearning {
-    fn validate(&self) -> Result<(), LearnError> {
-        Ok(())
+impl LearnerSpec for NoLearning {
+    fn build(&self, _task: &TaskInfo) -> Result<Box<dyn Learner>, LearnError> {
+        Ok(Box::new(NoLearning {}))
     }
+}
+
+impl Learner for NoLearning {
     fn update(
         &mut self,
         _agent: &mut Agent,
@@ -173,9 +162,6 @@ impl Learner for NoLearning {
         _iteration: usize,
     ) -> Result<LearnReport, LearnError> {
         Ok(LearnReport::default())
-    }
-    fn clone_box(&self) -> Box<dyn Learner> {
-        Box::new(self.clone())
     }
 }
 
@@ -279,18 +265,16 @@ mod tests {
     use crate::rng::stream_rng;
 
     fn agent() -> Agent {
-        let mut a = Agent {
-            action: Box::new(UniformAction::default()),
-            duration: Box::new(UniformDuration::default()),
-        };
-        a.prepare(&TaskInfo {
+        let task = TaskInfo {
             observation_dim: 5,
             action_space: ActionSpace::Discrete { n: 3 },
             tau_max: 6,
             seed: 0,
-        })
-        .unwrap();
-        a
+        };
+        Agent {
+            action: UniformActionSpec::default().build(&task).unwrap(),
+            duration: UniformDurationSpec::default().build(&task).unwrap(),
+        }
     }
 
     fn counter(terminate_after: usize, truncate_after: usize) -> CounterTask {

@@ -31,7 +31,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Format version of `checkpoint.json` and `result.json`.
-pub const RUN_FILE_FORMAT: u32 = 1;
+pub const RUN_FILE_FORMAT: u32 = 2;
 
 /// The name of this host (from the kernel, else `$HOSTNAME`, else `unknown`).
 pub fn hostname() -> String {

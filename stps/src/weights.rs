@@ -19,7 +19,7 @@ use std::fmt;
 /// checks the returns, handles a batch of equal returns and normalises to mean 1, for
 /// every transform alike.
 #[typetag::serde(tag = "type")]
-pub trait ReturnTransform: Send + Sync + fmt::Debug {
+pub trait ReturnTransform: Send + Sync + fmt::Debug + dyn_clone::DynClone {
     /// Check the parameters (field names as in the config).
     fn validate(&self) -> Result<(), LearnError> {
         Ok(())
@@ -27,15 +27,9 @@ pub trait ReturnTransform: Send + Sync + fmt::Debug {
     /// Non-negative weights, one per return, not yet normalised, and the temperature used
     /// (in return units), if the transform has one. `returns` are finite and not all equal.
     fn unnormalised(&self, returns: &[f64]) -> Result<(Vec<f64>, Option<f64>), LearnError>;
-    /// A boxed copy.
-    fn clone_box(&self) -> Box<dyn ReturnTransform>;
 }
 
-impl Clone for Box<dyn ReturnTransform> {
-    fn clone(&self) -> Self {
-        self.clone_box()
-    }
-}
+dyn_clone::clone_trait_object!(ReturnTransform);
 
 impl Default for Box<dyn ReturnTransform> {
     fn default() -> Self {
@@ -134,9 +128,6 @@ impl ReturnTransform for Raw {
         }
         Ok((returns.to_vec(), None))
     }
-    fn clone_box(&self) -> Box<dyn ReturnTransform> {
-        Box::new(self.clone())
-    }
 }
 
 /// `shift_min`: w ∝ R - min R, the worst episode of the batch gets weight 0.
@@ -151,9 +142,6 @@ impl ReturnTransform for ShiftMin {
     fn unnormalised(&self, returns: &[f64]) -> Result<(Vec<f64>, Option<f64>), LearnError> {
         let min = returns.iter().cloned().fold(f64::INFINITY, f64::min);
         Ok((returns.iter().map(|r| r - min).collect(), None))
-    }
-    fn clone_box(&self) -> Box<dyn ReturnTransform> {
-        Box::new(self.clone())
     }
 }
 
@@ -181,9 +169,6 @@ impl ReturnTransform for Exponential {
         let eta = self.temperature * var.sqrt();
         Ok((softmax_weights(returns, max, eta), Some(eta)))
     }
-    fn clone_box(&self) -> Box<dyn ReturnTransform> {
-        Box::new(self.clone())
-    }
 }
 
 /// `reps`: w ∝ exp(R / eta) with eta from the dual of REPS, so that the KL divergence
@@ -206,9 +191,6 @@ impl ReturnTransform for Reps {
         let max = returns.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         let eta = reps_temperature(returns, self.epsilon);
         Ok((softmax_weights(returns, max, eta), Some(eta)))
-    }
-    fn clone_box(&self) -> Box<dyn ReturnTransform> {
-        Box::new(self.clone())
     }
 }
 
@@ -265,7 +247,16 @@ mod tests {
     #[test]
     fn configs_read_as_before() {
         let t: Box<dyn ReturnTransform> = toml::from_str("type = \"reps\"\nepsilon = 0.8").unwrap();
-        assert_eq!(format!("{t:?}"), "Reps { epsilon: 0.8 }");
+        // It is REPS with that bound: the same weights, and the same table written back.
+        let returns = [0.5, -1.0, 2.0, 3.0, 0.0];
+        assert_eq!(
+            t.weights(&returns).unwrap(),
+            (&Reps { epsilon: 0.8 } as &dyn ReturnTransform)
+                .weights(&returns)
+                .unwrap()
+        );
+        let written: toml::Value = toml::Value::try_from(&t).unwrap();
+        assert_eq!(written.get("epsilon").and_then(|e| e.as_float()), Some(0.8));
         let t: Box<dyn ReturnTransform> = toml::from_str("type = \"shift_min\"").unwrap();
         assert_eq!(toml::to_string(&t).unwrap().trim(), "type = \"shift_min\"");
         assert!(
@@ -283,9 +274,6 @@ mod tests {
     impl ReturnTransform for Negative {
         fn unnormalised(&self, returns: &[f64]) -> Result<(Vec<f64>, Option<f64>), LearnError> {
             Ok((returns.iter().map(|_| -1.0).collect(), None))
-        }
-        fn clone_box(&self) -> Box<dyn ReturnTransform> {
-            Box::new(self.clone())
         }
     }
 

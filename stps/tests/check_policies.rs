@@ -6,11 +6,11 @@ use gpstps_core::check::{
     check_action_policy, check_duration_policy, check_policies, PolicyCheckOptions,
     PolicyCheckReport,
 };
-use gpstps_core::policy::{check_input_len, not_prepared, round_duration};
-use gpstps_core::simple::{UniformAction, UniformDuration};
+use gpstps_core::policy::{check_input_len, round_duration, task_tau_max};
+use gpstps_core::simple::{UniformActionSpec, UniformDurationSpec};
 use gpstps_core::{
-    Action, ActionSpace, Agent, DecisionData, DurationInput, DurationPolicy, FitReport, Policy,
-    PolicyError, StpsRng, TaskInfo,
+    Action, ActionSpace, DecisionData, DurationInput, DurationPolicy, DurationSpec, FitReport,
+    Policy, PolicyError, PolicySpec, StpsRng, TaskInfo,
 };
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
@@ -31,21 +31,17 @@ fn failed(report: &PolicyCheckReport) -> Vec<&str> {
 #[test]
 fn uniform_policies_pass() {
     for (n, d) in [(2, 1), (3, 2), (5, 4)] {
-        let agent = Agent {
-            action: Box::new(UniformAction::default()),
-            duration: Box::new(UniformDuration::default()),
-        };
-        let report = check_policies(&agent, &task(n, d), &PolicyCheckOptions::default());
+        let report = check_policies(
+            &UniformActionSpec::default(),
+            &UniformDurationSpec::default(),
+            &task(n, d),
+            &PolicyCheckOptions::default(),
+        );
         assert!(report.is_ok(), "{report}");
-        // They keep the observation length they were prepared for and refuse others.
+        // They keep the observation length they were built for and refuse others.
         let wrong = report.get("action: wrong observation length").unwrap();
         assert!(wrong.detail.contains("refused"), "{report}");
     }
-    // A prepared (saved) uniform policy passes too.
-    let mut prepared = UniformDuration::default();
-    prepared.prepare(&task(2, 1)).unwrap();
-    let report = check_duration_policy(&prepared, &task(2, 1), &Default::default());
-    assert!(report.is_ok(), "{report}");
 }
 
 /// One thing wrong with a test policy.
@@ -58,19 +54,53 @@ enum Defect {
     NoLengthCheck,
     /// Durations are drawn from `0..=tau_max`.
     SamplesZero,
+    /// The settings are written under another name than they are read.
+    MisnamedSetting,
+}
+
+/// The settings of [`Preference`]: which defect it has, and a prior tilt.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PreferenceSpec {
+    #[serde(default)]
+    defect: Option<Defect>,
+    #[serde(default)]
+    tilt: f64,
+}
+
+impl PreferenceSpec {
+    fn with(defect: Option<Defect>) -> Self {
+        PreferenceSpec { defect, tilt: 0.3 }
+    }
+}
+
+#[typetag::serde(name = "check-test-preference")]
+impl PolicySpec for PreferenceSpec {
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn Policy>, PolicyError> {
+        match task.action_space {
+            ActionSpace::Discrete { n } if n >= 1 && task.observation_dim >= 1 => {
+                Ok(Box::new(Preference {
+                    actions: n,
+                    observation_dim: task.observation_dim,
+                    tilt: self.tilt,
+                    logits: Vec::new(),
+                    defect: self.defect,
+                    unsaved: Vec::new(),
+                }))
+            }
+            _ => Err(PolicyError::Incompatible("discrete actions only".into())),
+        }
+    }
 }
 
 /// A learned preference over discrete actions, tilted by the first observation entry:
-/// p_k proportional to exp(logit_k + 0.3 k obs[0]).
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+/// p_k proportional to exp(logit_k + tilt k obs[0]).
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct Preference {
-    #[serde(default)]
     actions: usize,
-    #[serde(default)]
     observation_dim: usize,
-    #[serde(default)]
+    tilt: f64,
     logits: Vec<f64>,
-    #[serde(default)]
     defect: Option<Defect>,
     /// Where the `Forgets` defect keeps what it learns.
     #[serde(skip)]
@@ -78,17 +108,7 @@ struct Preference {
 }
 
 impl Preference {
-    fn with(defect: Option<Defect>) -> Self {
-        Preference {
-            defect,
-            ..Preference::default()
-        }
-    }
-
     fn probs(&self, obs: &[f64]) -> Result<Vec<f64>, PolicyError> {
-        if self.actions == 0 {
-            return Err(not_prepared("preference"));
-        }
         if self.defect == Some(Defect::NoLengthCheck) {
             // Reads the last entry it expects, unchecked.
             let _ = obs[self.observation_dim - 1];
@@ -101,7 +121,7 @@ impl Preference {
             &self.logits
         };
         let z: Vec<f64> = (0..self.actions)
-            .map(|k| learned.get(k).copied().unwrap_or(0.0) + 0.3 * k as f64 * obs[0])
+            .map(|k| learned.get(k).copied().unwrap_or(0.0) + self.tilt * k as f64 * obs[0])
             .collect();
         let top = z.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         let e: Vec<f64> = z.iter().map(|v| (v - top).exp()).collect();
@@ -112,16 +132,6 @@ impl Preference {
 
 #[typetag::serde(name = "check-test-preference")]
 impl Policy for Preference {
-    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
-        match task.action_space {
-            ActionSpace::Discrete { n } if n >= 1 && task.observation_dim >= 1 => {
-                self.actions = n;
-                self.observation_dim = task.observation_dim;
-                Ok(())
-            }
-            _ => Err(PolicyError::Incompatible("discrete actions only".into())),
-        }
-    }
     fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError> {
         let p = self.probs(obs)?;
         let u: f64 = rng.random();
@@ -160,27 +170,38 @@ impl Policy for Preference {
         }
         Ok(FitReport::default())
     }
-    fn clone_box(&self) -> Box<dyn Policy> {
-        Box::new(self.clone())
+}
+
+/// The settings of [`Spread`]: which defect it has (a misnamed setting is written as
+/// `flaw` and read as `defect`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SpreadSpec {
+    #[serde(default, rename(serialize = "flaw", deserialize = "defect"))]
+    defect: Option<Defect>,
+}
+
+#[typetag::serde(name = "check-test-spread")]
+impl DurationSpec for SpreadSpec {
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn DurationPolicy>, PolicyError> {
+        Ok(Box::new(Spread {
+            tau_max: task_tau_max(task)?,
+            observation_dim: task.observation_dim,
+            defect: self.defect,
+        }))
     }
 }
 
 /// Durations uniform on `1..=tau_max` (or, with `SamplesZero`, on `0..=tau_max`).
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct Spread {
-    #[serde(default)]
     tau_max: u32,
-    #[serde(default)]
     observation_dim: usize,
-    #[serde(default)]
     defect: Option<Defect>,
 }
 
 impl Spread {
     fn ready(&self, obs: &[f64]) -> Result<u32, PolicyError> {
-        if self.tau_max == 0 {
-            return Err(not_prepared("spread"));
-        }
         check_input_len("the observation", self.observation_dim, obs.len())?;
         Ok(self.tau_max)
     }
@@ -188,11 +209,6 @@ impl Spread {
 
 #[typetag::serde(name = "check-test-spread")]
 impl DurationPolicy for Spread {
-    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
-        gpstps_core::policy::prepare_tau_max(&mut self.tau_max, task, "spread")?;
-        self.observation_dim = task.observation_dim;
-        Ok(())
-    }
     fn input(&self) -> DurationInput {
         DurationInput::State
     }
@@ -218,28 +234,33 @@ impl DurationPolicy for Spread {
     fn fit(&mut self, _data: &DecisionData) -> Result<FitReport, PolicyError> {
         Ok(FitReport::default())
     }
-    fn clone_box(&self) -> Box<dyn DurationPolicy> {
-        Box::new(self.clone())
-    }
 }
 
 #[test]
 fn the_test_policies_as_written_pass() {
-    let agent = Agent {
-        action: Box::new(Preference::with(None)),
-        duration: Box::new(Spread::default()),
-    };
-    let report = check_policies(&agent, &task(3, 2), &PolicyCheckOptions::default());
+    let report = check_policies(
+        &PreferenceSpec::with(None),
+        &SpreadSpec::default(),
+        &task(3, 2),
+        &PolicyCheckOptions::default(),
+    );
     eprintln!("{report}");
     assert!(report.is_ok(), "{report}");
-    assert!(report.get("action: JSON round trip after fit").is_some());
-    assert!(report.get("agent JSON round trip").is_some());
+    for name in [
+        "action: settings round trip",
+        "action: build",
+        "action: JSON round trip after fit",
+        "duration: JSON round trip after fit",
+        "agent JSON round trip",
+    ] {
+        assert!(report.get(name).is_some(), "{name} missing: {report}");
+    }
 }
 
 #[test]
 fn a_round_trip_that_loses_the_learned_state_is_found() {
     let report = check_action_policy(
-        &Preference::with(Some(Defect::Forgets)),
+        &PreferenceSpec::with(Some(Defect::Forgets)),
         &task(3, 2),
         &PolicyCheckOptions::default(),
     );
@@ -251,15 +272,16 @@ fn a_round_trip_that_loses_the_learned_state_is_found() {
             .get("JSON round trip after fit")
             .unwrap()
             .detail
-            .contains("differ after the round trip"),
+            .contains("after the round trip it says"),
         "{report}"
     );
     // The agent-level check finds it too.
-    let agent = Agent {
-        action: Box::new(Preference::with(Some(Defect::Forgets))),
-        duration: Box::new(Spread::default()),
-    };
-    let report = check_policies(&agent, &task(3, 2), &PolicyCheckOptions::default());
+    let report = check_policies(
+        &PreferenceSpec::with(Some(Defect::Forgets)),
+        &SpreadSpec::default(),
+        &task(3, 2),
+        &PolicyCheckOptions::default(),
+    );
     assert_eq!(
         failed(&report),
         ["action: JSON round trip after fit", "agent JSON round trip"],
@@ -270,17 +292,21 @@ fn a_round_trip_that_loses_the_learned_state_is_found() {
 #[test]
 fn a_duration_of_zero_is_found() {
     let report = check_duration_policy(
-        &Spread {
+        &SpreadSpec {
             defect: Some(Defect::SamplesZero),
-            ..Spread::default()
         },
         &task(2, 1),
         &PolicyCheckOptions::default(),
     );
     eprintln!("{report}");
+    // The spec writes its defect under another name than it reads: that is found too.
     assert_eq!(
         failed(&report),
-        ["samples in 1..=tau_max", "samples in 1..=tau_max after fit"],
+        [
+            "settings round trip",
+            "samples in 1..=tau_max",
+            "samples in 1..=tau_max after fit"
+        ],
         "{report}"
     );
     assert!(
@@ -294,9 +320,31 @@ fn a_duration_of_zero_is_found() {
 }
 
 #[test]
+fn settings_that_do_not_read_back_are_found() {
+    // Written as `flaw`, read as `defect` (which denies unknown fields): what a results
+    // folder's `config.toml` keeps would not parse again.
+    let spec = SpreadSpec {
+        defect: Some(Defect::MisnamedSetting),
+    };
+    let report = check_duration_policy(&spec, &task(2, 1), &PolicyCheckOptions::default());
+    assert_eq!(failed(&report), ["settings round trip"], "{report}");
+    assert!(
+        report
+            .get("settings round trip")
+            .unwrap()
+            .detail
+            .contains("do not read back"),
+        "{report}"
+    );
+    // Settings without the defect have nothing to misname.
+    let report = check_duration_policy(&SpreadSpec::default(), &task(2, 1), &Default::default());
+    assert!(report.is_ok(), "{report}");
+}
+
+#[test]
 fn a_panic_on_a_short_observation_is_reported_not_raised() {
     let report = check_action_policy(
-        &Preference::with(Some(Defect::NoLengthCheck)),
+        &PreferenceSpec::with(Some(Defect::NoLengthCheck)),
         &task(2, 3),
         &PolicyCheckOptions::default(),
     );
@@ -320,7 +368,7 @@ fn a_panic_on_a_short_observation_is_reported_not_raised() {
 }
 
 #[test]
-fn a_policy_that_does_not_fit_the_task_fails_prepare_only() {
+fn settings_that_do_not_suit_the_task_fail_build_only() {
     let continuous = TaskInfo {
         observation_dim: 1,
         action_space: ActionSpace::Continuous {
@@ -330,7 +378,11 @@ fn a_policy_that_does_not_fit_the_task_fails_prepare_only() {
         tau_max: 3,
         seed: 0,
     };
-    let report = check_action_policy(&UniformAction::default(), &continuous, &Default::default());
-    assert_eq!(failed(&report), ["prepare"], "{report}");
-    assert!(report.to_string().contains("FAIL prepare"), "{report}");
+    let report = check_action_policy(
+        &UniformActionSpec::default(),
+        &continuous,
+        &Default::default(),
+    );
+    assert_eq!(failed(&report), ["build"], "{report}");
+    assert!(report.to_string().contains("FAIL build"), "{report}");
 }
