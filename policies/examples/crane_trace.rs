@@ -7,7 +7,7 @@ use gpstps_core::engine::{run_batch, BatchSpec, EpisodeMode};
 use gpstps_core::episode::mean_return;
 use gpstps_core::experiment::ExperimentConfig;
 use gpstps_core::rng::purpose;
-use gpstps_core::{Agent, TaskInfo};
+use gpstps_core::TaskInfo;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     gpstps_envs::link();
@@ -23,12 +23,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             seed: run_seed,
             ..task.clone()
         };
-        let mut agent = Agent {
-            action: m.action.clone(),
-            duration: m.duration.clone(),
-        };
-        agent.prepare(&task)?;
-        let mut learner = m.learner.clone();
+        let mut agent = cfg.build_agent(m, &task)?;
+        let mut learner = cfg.build_learner(m, &task)?;
         let mut line = Vec::new();
         for it in 0..cfg.iterations {
             let spec = BatchSpec {

@@ -4,9 +4,10 @@
 //! predictive mean, clipped, is P(a = 1). Its predictive uncertainty is ignored,
 //! as in the paper.
 
-use crate::model::GpModel;
+use crate::model::{check_prior_mean, under, GpModel, GpSettings};
 use gpstps_core::{
-    Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, StpsRng, TaskInfo,
+    Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, PolicySpec, StpsRng,
+    TaskInfo,
 };
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
@@ -15,13 +16,13 @@ fn half() -> f64 {
     0.5
 }
 
-/// P(a = 1 | s) = clip(mean of a GP regression on a in {0, 1}, p_min, 1 - p_min).
+/// The settings of [`GpBinaryPolicy`] (`type = "gp_binary"`).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct GpBinaryPolicy {
-    /// The GP (settings and learned state), the `gp` table of a config.
-    #[serde(default, rename = "gp")]
-    pub model: GpModel,
+pub struct GpBinarySpec {
+    /// The GP's settings, the `gp` table of a config.
+    #[serde(default)]
+    pub gp: GpSettings,
     /// Prior mean m_f of the GP (paper: 0.5, i.e. no preference).
     #[serde(default = "half")]
     pub prior_mean: f64,
@@ -32,14 +33,52 @@ pub struct GpBinaryPolicy {
     pub min_probability: f64,
 }
 
-impl Default for GpBinaryPolicy {
+impl Default for GpBinarySpec {
     fn default() -> Self {
-        GpBinaryPolicy {
-            model: GpModel::default(),
+        GpBinarySpec {
+            gp: GpSettings::default(),
             prior_mean: 0.5,
             min_probability: 0.0,
         }
     }
+}
+
+gpstps_core::register!(Policy GpBinarySpec as "gp_binary": "two actions: GP regression on a in {0, 1} with prior mean 0.5, its clipped mean is P(a = 1) (the paper's)"; example = GpBinarySpec::default());
+
+#[typetag::serde(name = "gp_binary")]
+impl PolicySpec for GpBinarySpec {
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn Policy>, PolicyError> {
+        if task.action_space != (ActionSpace::Discrete { n: 2 }) {
+            return Err(PolicyError::Incompatible(format!(
+                "gp_binary needs two discrete actions, the task has {:?}",
+                task.action_space
+            )));
+        }
+        if !(0.0..0.5).contains(&self.min_probability) {
+            return Err(PolicyError::BadConfig {
+                field: "min_probability".into(),
+                message: "must be in [0, 0.5)".into(),
+            });
+        }
+        check_prior_mean(self.prior_mean)?;
+        Ok(Box::new(GpBinaryPolicy {
+            prior_mean: self.prior_mean,
+            min_probability: self.min_probability,
+            model: self.gp.build(task.observation_dim).map_err(under("gp"))?,
+        }))
+    }
+}
+
+/// P(a = 1 | s) = clip(mean of a GP regression on a in {0, 1}, p_min, 1 - p_min).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GpBinaryPolicy {
+    /// Prior mean m_f of the GP.
+    pub prior_mean: f64,
+    /// Probabilities are clipped to `[min_probability, 1 - min_probability]`.
+    pub min_probability: f64,
+    /// The GP: its checked settings and learned state.
+    pub model: GpModel,
 }
 
 impl GpBinaryPolicy {
@@ -55,26 +94,8 @@ impl GpBinaryPolicy {
     }
 }
 
-gpstps_core::register!(Policy GpBinaryPolicy as "gp_binary": "two actions: GP regression on a in {0, 1} with prior mean 0.5, its clipped mean is P(a = 1) (the paper's)"; learned = ["fitted", "posterior", "input_dim"]; example = GpBinaryPolicy::default());
-
 #[typetag::serde(name = "gp_binary")]
 impl Policy for GpBinaryPolicy {
-    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
-        if task.action_space != (ActionSpace::Discrete { n: 2 }) {
-            return Err(PolicyError::Incompatible(format!(
-                "gp_binary needs two discrete actions, the task has {:?}",
-                task.action_space
-            )));
-        }
-        if !(0.0..0.5).contains(&self.min_probability) {
-            return Err(PolicyError::BadConfig {
-                field: "min_probability".into(),
-                message: "must be in [0, 0.5)".into(),
-            });
-        }
-        self.model.prepare(task.observation_dim, self.prior_mean)
-    }
-
     fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError> {
         let p = self.p_action1(obs)?;
         Ok(Action::Discrete(usize::from(rng.random::<f64>() < p)))
@@ -95,16 +116,10 @@ impl Policy for GpBinaryPolicy {
             .iter()
             .map(|a| match a {
                 Action::Discrete(i) => Ok(*i as f64),
-                Action::Continuous(_) => {
-                    Err(PolicyError::Fit("gp_binary got a continuous action".into()))
-                }
+                Action::Continuous(_) => Err(PolicyError::fit("gp_binary got a continuous action")),
             })
             .collect::<Result<_, _>>()?;
         self.model
             .fit(&data.observations, &targets, &data.weights, self.prior_mean)
-    }
-
-    fn clone_box(&self) -> Box<dyn Policy> {
-        Box::new(self.clone())
     }
 }

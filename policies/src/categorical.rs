@@ -35,76 +35,43 @@
 //! inducing_points = 5
 //! ```
 //!
-//! [`Policy::prepare`] copies the template `gp` once per class; the fitted per-class models
-//! are saved in `models`, so a saved policy predicts exactly as the learned one did.
+//! [`PolicySpec::build`] builds one model per class from the `gp` settings; the fitted
+//! per-class models are saved in `models`, so a saved policy predicts exactly as the learned
+//! one did.
 
-use crate::model::GpModel;
+use crate::model::{under, GpModel, GpSettings};
 use gpstps_core::{
-    Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, StpsRng, TaskInfo,
+    Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, PolicySpec, StpsRng,
+    TaskInfo,
 };
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-/// `n`-class action policy by one-vs-rest GP probability regression (see the
-/// [module docs](self)).
+/// The settings of [`GpCategoricalPolicy`] (`type = "gp_categorical"`).
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct GpCategoricalPolicy {
-    /// The GP settings every class's model starts from: the `gp` table of a config.
-    #[serde(default, rename = "gp")]
-    pub template: GpModel,
+pub struct GpCategoricalSpec {
+    /// The GP settings every class's model is built from: the `gp` table of a config.
+    #[serde(default)]
+    pub gp: GpSettings,
     /// The clipped predictive means are at least this before renormalisation (in
     /// `[0, 1 / n)`); 0 is the plain clip, a small positive value keeps every action explored.
     #[serde(default)]
     pub min_probability: f64,
-    /// One GP per class (class `k` regresses `[a = k]`): empty until [`Policy::prepare`]
-    /// (which rebuilds them from `gp` while none is fitted), fitted after [`Policy::fit`].
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub models: Vec<GpModel>,
 }
 
-impl GpCategoricalPolicy {
-    /// Number of classes (0 before [`Policy::prepare`] on a fresh policy).
-    pub fn classes(&self) -> usize {
-        self.models.len()
-    }
-
-    /// The GP prior mean of every class: `1 / n`.
-    pub fn prior_mean(&self) -> f64 {
-        1.0 / self.models.len().max(1) as f64
-    }
-
-    /// The action probabilities at `obs` (see the [module docs](self)); an error before
-    /// [`Policy::prepare`].
-    pub fn class_probabilities(&self, obs: &[f64]) -> Result<Vec<f64>, PolicyError> {
-        let n = self.models.len();
-        if n == 0 {
-            return Err(gpstps_core::policy::not_prepared("gp_categorical"));
-        }
-        let prior = self.prior_mean();
-        let clipped: Vec<f64> = self
-            .models
-            .iter()
-            .map(|m| {
-                let (mean, _) = m.predict(obs, prior)?;
-                let mean = if mean.is_finite() { mean } else { prior };
-                Ok(mean.clamp(self.min_probability, 1.0))
-            })
-            .collect::<Result<_, PolicyError>>()?;
-        let total: f64 = clipped.iter().sum();
-        Ok(if total > 0.0 && total.is_finite() {
-            clipped.iter().map(|c| c / total).collect()
-        } else {
-            vec![prior; n]
-        })
-    }
-}
-
-gpstps_core::register!(Policy GpCategoricalPolicy as "gp_categorical": "n actions: one-vs-rest GP probability regression, clipped and renormalised"; learned = ["models", "fitted", "posterior", "input_dim"]; example = GpCategoricalPolicy::default());
+gpstps_core::register!(Policy GpCategoricalSpec as "gp_categorical": "n actions: one-vs-rest GP probability regression, clipped and renormalised"; example = GpCategoricalSpec::default());
 
 #[typetag::serde(name = "gp_categorical")]
-impl Policy for GpCategoricalPolicy {
-    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
+impl PolicySpec for GpCategoricalSpec {
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn Policy>, PolicyError> {
+        Ok(Box::new(self.build_policy(task)?))
+    }
+}
+
+impl GpCategoricalSpec {
+    /// [`PolicySpec::build`], as the concrete policy.
+    pub fn build_policy(&self, task: &TaskInfo) -> Result<GpCategoricalPolicy, PolicyError> {
         let n = match task.action_space {
             ActionSpace::Discrete { n } if n >= 2 => n,
             ref other => {
@@ -126,27 +93,69 @@ impl Policy for GpCategoricalPolicy {
                 ),
             });
         }
-        if self.models.iter().all(|m| m.fitted.is_none()) {
-            // Nothing learned yet: (re)build from the template, checked once so that an
-            // error names its field only once.
-            let mut template = self.template.clone();
-            template.prepare(task.observation_dim, 1.0 / n as f64)?;
-            self.models = vec![template; n];
-            return Ok(());
-        }
-        if self.models.len() != n {
-            return Err(PolicyError::Incompatible(format!(
-                "the saved policy has {} classes, the task has {n} actions",
-                self.models.len()
-            )));
-        }
-        let prior = 1.0 / n as f64;
-        for model in &mut self.models {
-            model.prepare(task.observation_dim, prior)?;
-        }
-        Ok(())
+        // Built once and copied, so that an error names its field only once.
+        let model = self.gp.build(task.observation_dim).map_err(under("gp"))?;
+        Ok(GpCategoricalPolicy {
+            min_probability: self.min_probability,
+            models: vec![model; n],
+        })
+    }
+}
+
+/// `n`-class action policy by one-vs-rest GP probability regression (see the
+/// [module docs](self)).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GpCategoricalPolicy {
+    /// The clipped predictive means are at least this before renormalisation.
+    pub min_probability: f64,
+    /// One GP per class (class `k` regresses `[a = k]`), each with its checked settings and
+    /// learned state.
+    pub models: Vec<GpModel>,
+}
+
+impl GpCategoricalPolicy {
+    /// Number of classes.
+    pub fn classes(&self) -> usize {
+        self.models.len()
     }
 
+    /// The GP prior mean of every class: `1 / n`.
+    pub fn prior_mean(&self) -> f64 {
+        1.0 / self.models.len().max(1) as f64
+    }
+
+    /// The action probabilities at `obs` (see the [module docs](self)); an error for a saved
+    /// policy without classes.
+    pub fn class_probabilities(&self, obs: &[f64]) -> Result<Vec<f64>, PolicyError> {
+        let n = self.models.len();
+        if n == 0 {
+            return Err(PolicyError::Act {
+                message: "gp_categorical has no classes".into(),
+                source: None,
+            });
+        }
+        let prior = self.prior_mean();
+        let clipped: Vec<f64> = self
+            .models
+            .iter()
+            .map(|m| {
+                let (mean, _) = m.predict(obs, prior)?;
+                let mean = if mean.is_finite() { mean } else { prior };
+                Ok(mean.clamp(self.min_probability, 1.0))
+            })
+            .collect::<Result<_, PolicyError>>()?;
+        let total: f64 = clipped.iter().sum();
+        Ok(if total > 0.0 && total.is_finite() {
+            clipped.iter().map(|c| c / total).collect()
+        } else {
+            vec![prior; n]
+        })
+    }
+}
+
+#[typetag::serde(name = "gp_categorical")]
+impl Policy for GpCategoricalPolicy {
     fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError> {
         let p = self.class_probabilities(obs)?;
         let u: f64 = rng.random();
@@ -184,17 +193,12 @@ impl Policy for GpCategoricalPolicy {
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {
         let n = self.models.len();
-        if n == 0 {
-            return Err(PolicyError::Fit(
-                "gp_categorical was not prepared for a task".into(),
-            ));
-        }
         let labels: Vec<usize> = data
             .actions
             .iter()
             .map(|a| match a {
                 Action::Discrete(k) if *k < n => Ok(*k),
-                other => Err(PolicyError::Fit(format!(
+                other => Err(PolicyError::fit(format!(
                     "gp_categorical with {n} classes got action {other}"
                 ))),
             })
@@ -224,9 +228,5 @@ impl Policy for GpCategoricalPolicy {
         }
         total.note = notes.join("; ");
         Ok(total)
-    }
-
-    fn clone_box(&self) -> Box<dyn Policy> {
-        Box::new(self.clone())
     }
 }

@@ -1,6 +1,6 @@
 //! The per-decision credit learner (docs/method.md, "Per-decision credit").
 //!
-//! The paper's learner ([`crate::VariationalLearner`]) weights every decision of an episode by
+//! The paper's learner ([`crate::VariationalSpec`]) weights every decision of an episode by
 //! that episode's return. This one weights each decision by its own advantage: the discounted
 //! reward-to-go from the tick the decision was made, over its own segment and every later one,
 //! minus a learned baseline of the state,
@@ -18,9 +18,12 @@
 //! the same weighted sparse-GP fits as the paper's learner: only the weights change.
 
 use crate::learner::{fit_policies, state_from_json, state_to_json};
-use crate::model::GpModel;
+use crate::model::{GpModel, GpSettings};
 use gpstps_core::episode::{weighted_decisions, Decision};
-use gpstps_core::{Agent, Episode, LearnError, LearnReport, Learner, PolicyError, ReturnTransform};
+use gpstps_core::{
+    Agent, Episode, LearnError, LearnReport, Learner, LearnerSpec, PolicyError, ReturnTransform,
+    TaskInfo,
+};
 use gpstps_kernels::SquaredExponentialArd;
 use ndarray::Array2;
 use serde::{Deserialize, Serialize};
@@ -36,13 +39,13 @@ fn default_gamma() -> f64 {
 
 /// The value function's default model: 20 pseudo-inputs on standardised returns-to-go (unit
 /// prior variance), noise 0.1 of their variance.
-fn default_baseline() -> GpModel {
-    GpModel {
+fn default_baseline() -> GpSettings {
+    GpSettings {
         kernel: Box::new(SquaredExponentialArd::new(1.0, vec![1.0]).expect("positive defaults")),
         inducing_points: 20,
         noise_variance: 0.1,
         noise_floor: 1e-4,
-        ..GpModel::default()
+        ..GpSettings::default()
     }
 }
 
@@ -141,11 +144,12 @@ struct CreditState {
     value: Option<ValueFunction>,
 }
 
-/// Policy search with per-decision credit: each decision weighted by its transformed advantage
-/// (see the [module docs](self)).
+/// The settings of [`AdvantageLearner`] (`type = "advantage"`): policy search with
+/// per-decision credit, each decision weighted by its transformed advantage (see the
+/// [module docs](self)).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct AdvantageLearner {
+pub struct AdvantageSpec {
     /// How advantages become weights (the same transforms as for returns).
     #[serde(default)]
     pub transform: Box<dyn ReturnTransform>,
@@ -155,10 +159,10 @@ pub struct AdvantageLearner {
     /// Subtract the learned value of the decision's state (off: the raw reward-to-go).
     #[serde(default = "yes")]
     pub state_baseline: bool,
-    /// The value function's sparse GP (settings only; it is fitted to standardised
-    /// returns-to-go, so unit variance suits any task's scale).
+    /// The value function's sparse GP (it is fitted to standardised returns-to-go, so unit
+    /// variance suits any task's scale).
     #[serde(default = "default_baseline")]
-    pub baseline: GpModel,
+    pub baseline: GpSettings,
     /// Earlier batches kept and learned from again (0: the current batch only).
     #[serde(default)]
     pub replay_batches: usize,
@@ -168,13 +172,11 @@ pub struct AdvantageLearner {
     /// Fit the duration policy.
     #[serde(default = "yes")]
     pub fit_duration: bool,
-    #[serde(skip)]
-    state: CreditState,
 }
 
-impl Default for AdvantageLearner {
+impl Default for AdvantageSpec {
     fn default() -> Self {
-        AdvantageLearner {
+        AdvantageSpec {
             transform: Box::default(),
             gamma: default_gamma(),
             state_baseline: true,
@@ -182,12 +184,45 @@ impl Default for AdvantageLearner {
             replay_batches: 0,
             fit_action: true,
             fit_duration: true,
-            state: CreditState::default(),
         }
     }
 }
 
-gpstps_core::register!(Learner AdvantageLearner as "advantage": "per-decision credit: each decision weighted by its transformed advantage (discounted reward-to-go from its tick minus a sparse-GP value of its state)"; example = AdvantageLearner::default());
+gpstps_core::register!(Learner AdvantageSpec as "advantage": "per-decision credit: each decision weighted by its transformed advantage (discounted reward-to-go from its tick minus a sparse-GP value of its state)"; example = AdvantageSpec::default());
+
+#[typetag::serde(name = "advantage")]
+impl LearnerSpec for AdvantageSpec {
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn Learner>, LearnError> {
+        self.transform.validate()?;
+        if !(self.gamma > 0.0 && self.gamma <= 1.0) {
+            return Err(bad_config("gamma", "must be in (0, 1]"));
+        }
+        if self.replay_batches > 1000 {
+            return Err(bad_config(
+                "replay_batches",
+                "at most 1000 earlier batches can be kept",
+            ));
+        }
+        let value_model = self
+            .baseline
+            .build(task.observation_dim)
+            .map_err(baseline_error)?;
+        Ok(Box::new(AdvantageLearner {
+            settings: self.clone(),
+            untrained_value: value_model,
+            state: CreditState::default(),
+        }))
+    }
+}
+
+/// Policy search with per-decision credit for one run: its settings, the untrained value
+/// model, and what it carries between iterations.
+#[derive(Clone, Debug)]
+pub struct AdvantageLearner {
+    settings: AdvantageSpec,
+    untrained_value: GpModel,
+    state: CreditState,
+}
 
 fn bad_config(field: &str, message: impl Into<String>) -> LearnError {
     LearnError::BadConfig {
@@ -226,22 +261,17 @@ impl AdvantageLearner {
         let mut returns = Vec::new();
         for episode in self.state.buffer.iter().flatten() {
             let end = value(&self.state.value, &episode.bootstrap)?;
-            returns.extend(episode.returns_to_go(self.gamma, end));
+            returns.extend(episode.returns_to_go(self.settings.gamma, end));
         }
-        if !self.state_baseline {
+        if !self.settings.state_baseline {
             return Ok(returns);
         }
-        let dim = observations.ncols();
         let (offset, spread) = gpstps_core::stats::mean_std(&returns);
         let scale = if spread > 0.0 { spread } else { 1.0 };
         let targets: Vec<f64> = returns.iter().map(|g| (g - offset) / scale).collect();
         let mut model = match self.state.value.take() {
             Some(v) => v.model,
-            None => {
-                let mut m = self.baseline.clone();
-                m.prepare(dim, 0.0).map_err(baseline_error)?;
-                m
-            }
+            None => self.untrained_value.clone(),
         };
         let fit = model.fit(observations, &targets, &vec![1.0; targets.len()], 0.0)?;
         report.value = Some(fit);
@@ -265,29 +295,7 @@ impl AdvantageLearner {
     }
 }
 
-#[typetag::serde(name = "advantage")]
 impl Learner for AdvantageLearner {
-    fn validate(&self) -> Result<(), LearnError> {
-        self.transform.validate()?;
-        if !(self.gamma > 0.0 && self.gamma <= 1.0) {
-            return Err(bad_config("gamma", "must be in (0, 1]"));
-        }
-        if self.replay_batches > 1000 {
-            return Err(bad_config(
-                "replay_batches",
-                "at most 1000 earlier batches can be kept",
-            ));
-        }
-        // The value model's settings, checked at its kernel's own input length (the task's
-        // observation length is checked when the model is first prepared for it).
-        let input_dim = self.baseline.kernel.input_dim();
-        self.baseline
-            .clone()
-            .prepare(input_dim, 0.0)
-            .map_err(baseline_error)?;
-        Ok(())
-    }
-
     fn update(
         &mut self,
         agent: &mut Agent,
@@ -299,10 +307,10 @@ impl Learner for AdvantageLearner {
         }
         let episodes = batch
             .iter()
-            .map(|e| CreditEpisode::new(e, self.gamma))
+            .map(|e| CreditEpisode::new(e, self.settings.gamma))
             .collect::<Result<Vec<_>, _>>()?;
         self.state.buffer.push_back(episodes);
-        while self.state.buffer.len() > self.replay_batches + 1 {
+        while self.state.buffer.len() > self.settings.replay_batches + 1 {
             self.state.buffer.pop_front();
         }
         let segments = self.state.buffer.iter().flatten().flat_map(|e| &e.segments);
@@ -313,7 +321,7 @@ impl Learner for AdvantageLearner {
         if advantages.is_empty() {
             return Err(LearnError::BadBatch("the batch has no decisions".into()));
         }
-        let weights = self.transform.weights(&advantages)?;
+        let weights = self.settings.transform.weights(&advantages)?;
         let n_episodes = self.state.buffer.iter().map(Vec::len).sum::<usize>();
         // Kish's size in decisions, expressed in episodes of the buffer's mean length.
         report.effective_episodes =
@@ -325,15 +333,11 @@ impl Learner for AdvantageLearner {
         fit_policies(
             agent,
             &data,
-            self.fit_action,
-            self.fit_duration,
+            self.settings.fit_action,
+            self.settings.fit_duration,
             &mut report,
         )?;
         Ok(report)
-    }
-
-    fn clone_box(&self) -> Box<dyn Learner> {
-        Box::new(self.clone())
     }
 
     fn state(&self) -> Result<serde_json::Value, LearnError> {
@@ -429,25 +433,39 @@ mod tests {
         );
     }
 
+    fn task(observation_dim: usize) -> TaskInfo {
+        TaskInfo {
+            observation_dim,
+            action_space: gpstps_core::ActionSpace::Discrete { n: 2 },
+            tau_max: 4,
+            seed: 0,
+        }
+    }
+
+    fn build_error(spec: &AdvantageSpec, observation_dim: usize) -> String {
+        match spec.build(&task(observation_dim)) {
+            Ok(_) => panic!("{spec:?} built"),
+            Err(e) => e.to_string(),
+        }
+    }
+
     #[test]
     fn bad_settings_name_their_field() {
-        let learner = AdvantageLearner {
+        let spec = AdvantageSpec {
             gamma: 1.5,
-            ..AdvantageLearner::default()
+            ..AdvantageSpec::default()
         };
-        assert!(learner
-            .validate()
-            .unwrap_err()
-            .to_string()
-            .contains("gamma"));
-        let mut learner = AdvantageLearner::default();
-        learner.baseline.inducing_points = 0;
-        let err = learner.validate().unwrap_err().to_string();
+        assert!(build_error(&spec, 1).contains("gamma"));
+        let mut spec = AdvantageSpec::default();
+        spec.baseline.inducing_points = 0;
+        let err = build_error(&spec, 1);
         assert!(err.contains("baseline.inducing_points"), "{err}");
-        // A kernel with one lengthscale per observation dimension is a valid setting.
-        let mut learner = AdvantageLearner::default();
-        learner.baseline.kernel =
+        // One lengthscale per observation dimension suits that observation length only.
+        let mut spec = AdvantageSpec::default();
+        spec.baseline.kernel =
             Box::new(SquaredExponentialArd::new(1.0, vec![1.0, 0.5, 2.0]).unwrap());
-        learner.validate().unwrap();
+        assert!(spec.build(&task(3)).is_ok());
+        let err = build_error(&spec, 2);
+        assert!(err.contains("baseline.kernel"), "{err}");
     }
 }

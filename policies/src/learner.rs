@@ -20,7 +20,10 @@
 
 use gpstps_core::episode::decision_data;
 use gpstps_core::policy::DecisionData;
-use gpstps_core::{Agent, Episode, LearnError, LearnReport, Learner, ReturnTransform, Weights};
+use gpstps_core::{
+    Agent, Episode, LearnError, LearnReport, Learner, LearnerSpec, ReturnTransform, TaskInfo,
+    Weights,
+};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, VecDeque};
@@ -29,14 +32,15 @@ fn yes() -> bool {
     true
 }
 
-/// Return-weighted variational policy search.
+/// The settings of [`VariationalLearner`] (`type = "variational"`): return-weighted
+/// variational policy search.
 ///
 /// Defaults: REPS weights with a KL bound of 1 nat, no replay (only the
 /// current batch), both policies fitted. The shipped configs choose otherwise (README.md,
 /// "Learning defaults, and why").
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct VariationalLearner {
+pub struct VariationalSpec {
     /// How returns become weights.
     #[serde(default)]
     pub transform: Box<dyn ReturnTransform>,
@@ -53,28 +57,25 @@ pub struct VariationalLearner {
     /// Fit the duration policy (off: an ablation that learns actions only).
     #[serde(default = "yes")]
     pub fit_duration: bool,
-    #[serde(skip)]
-    buffer: VecDeque<Vec<Episode>>,
 }
 
-impl Default for VariationalLearner {
+impl Default for VariationalSpec {
     fn default() -> Self {
-        VariationalLearner {
+        VariationalSpec {
             transform: Box::default(),
             replay_batches: 0,
             group_by_start: false,
             fit_action: true,
             fit_duration: true,
-            buffer: VecDeque::new(),
         }
     }
 }
 
-gpstps_core::register!(Learner VariationalLearner as "variational": "return-weighted variational policy search: each decision weighted by its episode's transformed return, each policy fitted to the weighted decisions"; example = VariationalLearner::default());
+gpstps_core::register!(Learner VariationalSpec as "variational": "return-weighted variational policy search: each decision weighted by its episode's transformed return, each policy fitted to the weighted decisions"; example = VariationalSpec::default());
 
 #[typetag::serde(name = "variational")]
-impl Learner for VariationalLearner {
-    fn validate(&self) -> Result<(), LearnError> {
+impl LearnerSpec for VariationalSpec {
+    fn build(&self, _task: &TaskInfo) -> Result<Box<dyn Learner>, LearnError> {
         self.transform.validate()?;
         if self.replay_batches > 1000 {
             return Err(LearnError::BadConfig {
@@ -82,9 +83,22 @@ impl Learner for VariationalLearner {
                 message: "at most 1000 earlier batches can be kept".into(),
             });
         }
-        Ok(())
+        Ok(Box::new(VariationalLearner {
+            settings: self.clone(),
+            buffer: VecDeque::new(),
+        }))
     }
+}
 
+/// Return-weighted variational policy search for one run: its settings and the batches it
+/// keeps for replay.
+#[derive(Clone, Debug)]
+pub struct VariationalLearner {
+    settings: VariationalSpec,
+    buffer: VecDeque<Vec<Episode>>,
+}
+
+impl Learner for VariationalLearner {
     fn update(
         &mut self,
         agent: &mut Agent,
@@ -94,19 +108,20 @@ impl Learner for VariationalLearner {
         if batch.is_empty() {
             return Err(LearnError::BadBatch("the batch has no episodes".into()));
         }
+        let s = &self.settings;
         // The ticks are not needed: decisions are weighted by their episode's return.
         self.buffer
             .push_back(batch.iter().map(Episode::without_ticks).collect());
-        while self.buffer.len() > self.replay_batches + 1 {
+        while self.buffer.len() > s.replay_batches + 1 {
             self.buffer.pop_front();
         }
         let episodes: Vec<&Episode> = self.buffer.iter().flatten().collect();
         let returns: Vec<f64> = episodes.iter().map(|e| e.episode_return).collect();
-        let weights = if self.group_by_start {
+        let weights = if s.group_by_start {
             let starts: Vec<u64> = episodes.iter().map(|e| e.reset_seed).collect();
-            grouped_weights(self.transform.as_ref(), &returns, &starts)?
+            grouped_weights(s.transform.as_ref(), &returns, &starts)?
         } else {
-            self.transform.weights(&returns)?
+            s.transform.weights(&returns)?
         };
         let data = decision_data(&episodes, &weights.values);
         if data.is_empty() {
@@ -119,18 +134,8 @@ impl Learner for VariationalLearner {
         if let Some(eta) = weights.temperature {
             report.extra.push(("temperature".into(), eta));
         }
-        fit_policies(
-            agent,
-            &data,
-            self.fit_action,
-            self.fit_duration,
-            &mut report,
-        )?;
+        fit_policies(agent, &data, s.fit_action, s.fit_duration, &mut report)?;
         Ok(report)
-    }
-
-    fn clone_box(&self) -> Box<dyn Learner> {
-        Box::new(self.clone())
     }
 
     fn state(&self) -> Result<serde_json::Value, LearnError> {

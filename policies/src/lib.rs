@@ -7,7 +7,11 @@
 //! - [`model`]: the GP shared by every GP policy; [`binary`], [`duration`],
 //!   [`continuous`], [`categorical`]: the policies (`gp_binary`, `gp_duration`,
 //!   `gp_continuous`, `gp_categorical`).
-//! - [`learner`]: return-weighted variational policy search (`variational`).
+//! - [`learner`]: return-weighted variational policy search (`variational`); [`credit`]:
+//!   per-decision credit (`advantage`).
+//!
+//! Each policy and learner comes as its settings (`...Spec`, what a config names) and the
+//! policy or learner they build, which holds the checked settings and the learned state.
 //! - [`inspect`]: the backend of `stps gp FILE.json`.
 
 #![warn(missing_docs)]
@@ -24,14 +28,14 @@ pub mod model;
 pub mod optimise;
 pub mod sgp;
 
-pub use binary::GpBinaryPolicy;
-pub use categorical::GpCategoricalPolicy;
-pub use continuous::GpContinuousPolicy;
-pub use credit::AdvantageLearner;
-pub use duration::GpDurationPolicy;
+pub use binary::{GpBinaryPolicy, GpBinarySpec};
+pub use categorical::{GpCategoricalPolicy, GpCategoricalSpec};
+pub use continuous::{GpContinuousPolicy, GpContinuousSpec};
+pub use credit::{AdvantageLearner, AdvantageSpec};
+pub use duration::{GpDurationPolicy, GpDurationSpec};
 pub use inspect::evaluate_json;
-pub use learner::VariationalLearner;
-pub use model::GpModel;
+pub use learner::{VariationalLearner, VariationalSpec};
+pub use model::{FittedGp, GpModel, GpSettings};
 pub use optimise::{fit_sparse_gp, FitOptions, FitOutcome};
 pub use sgp::{BoundGrad, GpError, Posterior, Prediction, SparseGp, WeightedData, Workspace};
 

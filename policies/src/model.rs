@@ -1,5 +1,6 @@
-//! [`GpModel`]: the sparse GP that every GP policy is built on, with its
-//! configuration, its learned state and its fitting routine.
+//! [`GpModel`]: the sparse GP that every GP policy is built on, from its settings
+//! ([`GpSettings`], a config's `gp` table) and holding its learned state ([`FittedGp`]),
+//! with its fitting routine.
 //!
 //! The GP policies differ only in their targets (actions or durations) and in
 //! how a prediction becomes an action; everything else is here, once.
@@ -23,18 +24,11 @@ fn default_noise() -> f64 {
 fn default_jitter() -> f64 {
     1e-6
 }
-fn is_zero(v: &usize) -> bool {
-    *v == 0
-}
 
-/// Configuration and learned state of one sparse GP policy model.
-///
-/// In a config only the settings appear; after fitting, `gp` and `posterior`
-/// hold the learned hyperparameters, pseudo-inputs and q(u), so a saved policy
-/// predicts exactly as the learned one did.
+/// The settings of one sparse GP policy model: the `gp` table of a config.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct GpModel {
+pub struct GpSettings {
     /// The kernel and its initial hyperparameters (a single lengthscale is
     /// broadcast to every input dimension).
     #[serde(default = "default_kernel")]
@@ -62,20 +56,11 @@ pub struct GpModel {
     /// at the policy's `prior_mean`); otherwise it stays fixed, as in the paper.
     #[serde(default)]
     pub optimise_mean: bool,
-    /// Length of the inputs it was prepared for (set by [`GpModel::prepare`]; 0 before).
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub input_dim: usize,
-    /// The learned GP (absent before the first fit).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fitted: Option<SparseGp>,
-    /// The learned q(u), ready for prediction (absent before the first fit).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub posterior: Option<Posterior>,
 }
 
-impl Default for GpModel {
+impl Default for GpSettings {
     fn default() -> Self {
-        GpModel {
+        GpSettings {
             kernel: default_kernel(),
             inducing_points: default_inducing(),
             noise_variance: default_noise(),
@@ -84,9 +69,6 @@ impl Default for GpModel {
             optimiser: FitOptions::default(),
             reinit_inducing: false,
             optimise_mean: false,
-            input_dim: 0,
-            fitted: None,
-            posterior: None,
         }
     }
 }
@@ -98,12 +80,36 @@ fn bad(field: &str, message: &str) -> PolicyError {
     }
 }
 
-impl GpModel {
-    /// Check the settings (and the owning policy's `prior_mean`) and size the
-    /// kernel for inputs of length `input_dim`.
-    pub fn prepare(&mut self, input_dim: usize, prior_mean: f64) -> Result<(), PolicyError> {
-        if !prior_mean.is_finite() {
-            return Err(bad("prior_mean", "must be a finite number"));
+/// A settings error of a model whose settings are the table `table` of a policy's (`gp`):
+/// its field named from the policy's table (`gp.noise_variance`).
+pub fn under(table: &'static str) -> impl Fn(PolicyError) -> PolicyError {
+    move |e| match e {
+        PolicyError::BadConfig { field, message } => PolicyError::BadConfig {
+            field: format!("{table}.{field}"),
+            message,
+        },
+        other => other,
+    }
+}
+
+/// Check a GP policy's `prior_mean` setting.
+pub fn check_prior_mean(prior_mean: f64) -> Result<(), PolicyError> {
+    if prior_mean.is_finite() {
+        Ok(())
+    } else {
+        Err(bad("prior_mean", "must be a finite number"))
+    }
+}
+
+impl GpSettings {
+    /// Check the settings and build the untrained model for inputs of length `input_dim`
+    /// (the kernel sized for them). Errors name the field of these settings
+    /// (`noise_variance`); see [`under`] for the path from a policy's table.
+    pub fn build(&self, input_dim: usize) -> Result<GpModel, PolicyError> {
+        if input_dim == 0 {
+            return Err(PolicyError::Incompatible(
+                "a GP needs inputs of at least one dimension".into(),
+            ));
         }
         if self.inducing_points == 0 {
             return Err(bad("inducing_points", "must be at least 1"));
@@ -123,56 +129,77 @@ impl GpModel {
         self.optimiser
             .validate()
             .map_err(|e| bad("optimiser", &e.to_string()))?;
-        if self.input_dim != 0 && self.input_dim != input_dim {
-            return Err(PolicyError::Incompatible(format!(
-                "the GP was prepared for inputs of length {}, the task gives {input_dim}",
-                self.input_dim
-            )));
-        }
-        if let Some(gp) = &self.fitted {
-            // A loaded, fitted model: its dimension must match.
-            if gp.input_dim() != input_dim {
-                return Err(PolicyError::Incompatible(format!(
-                    "the saved GP has inputs of dimension {}, the task gives {input_dim}",
-                    gp.input_dim()
-                )));
-            }
-            if self.posterior.is_none() {
-                return Err(PolicyError::Incompatible(
-                    "the saved GP is fitted but has no posterior".into(),
-                ));
-            }
-        } else {
-            self.kernel
-                .resize(input_dim)
-                .map_err(|e| bad("kernel", &e.to_string()))?;
-        }
-        self.input_dim = input_dim;
-        Ok(())
+        let mut settings = self.clone();
+        settings
+            .kernel
+            .resize(input_dim)
+            .map_err(|e| bad("kernel", &e.to_string()))?;
+        Ok(GpModel {
+            settings,
+            input_dim,
+            fitted: None,
+        })
     }
+}
 
-    /// The latent predictive mean and variance at one input; the prior
-    /// (`prior_mean`, kernel variance) before the first fit. Fails on an input of
-    /// the wrong length, before [`GpModel::prepare`], or if the prediction fails.
+/// What a fit learned: the GP's hyperparameters, noise and pseudo-inputs, and q(u), ready for
+/// prediction.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FittedGp {
+    /// The learned GP.
+    pub gp: SparseGp,
+    /// The learned q(u).
+    pub posterior: Posterior,
+}
+
+/// One sparse GP policy model, built for inputs of one length: its checked settings and, after
+/// the first fit, what it learned ([`FittedGp`]), so that a saved policy predicts exactly as
+/// the learned one did.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GpModel {
+    /// The checked settings, the kernel sized for the inputs.
+    pub settings: GpSettings,
+    /// Length of the inputs.
+    pub input_dim: usize,
+    /// What the last successful fit learned (absent before the first).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fitted: Option<FittedGp>,
+}
+
+impl GpModel {
+    /// The latent predictive mean and variance at one input; the prior (`prior_mean`, kernel
+    /// variance) before the first fit. Fails on an input of the wrong length, on a saved model
+    /// whose learned GP has another input length, or if the prediction fails.
     pub fn predict(&self, x: &[f64], prior_mean: f64) -> Result<(f64, f64), PolicyError> {
-        if self.input_dim == 0 {
-            return Err(gpstps_core::policy::not_prepared("the GP model"));
-        }
         gpstps_core::policy::check_input_len("the GP input", self.input_dim, x.len())?;
-        match (&self.fitted, &self.posterior) {
-            (Some(_), Some(post)) => post.predict_point(x).map_err(|e| PolicyError::Act {
-                message: "the GP prediction failed".into(),
-                source: Some(Box::new(e)),
-            }),
-            _ => Ok((prior_mean, self.kernel.variance())),
+        match &self.fitted {
+            Some(f) => {
+                if f.gp.input_dim() != self.input_dim {
+                    return Err(PolicyError::Act {
+                        message: format!(
+                            "the learned GP has inputs of length {}, the model {}",
+                            f.gp.input_dim(),
+                            self.input_dim
+                        ),
+                        source: None,
+                    });
+                }
+                f.posterior.predict_point(x).map_err(|e| PolicyError::Act {
+                    message: "the GP prediction failed".into(),
+                    source: Some(Box::new(e)),
+                })
+            }
+            None => Ok((prior_mean, self.settings.kernel.variance())),
         }
     }
 
     /// The current likelihood noise variance.
     pub fn noise(&self) -> f64 {
         match &self.fitted {
-            Some(gp) => gp.noise_variance(),
-            None => self.noise_variance,
+            Some(f) => f.gp.noise_variance(),
+            None => self.settings.noise_variance,
         }
     }
 
@@ -197,43 +224,43 @@ impl GpModel {
         let x = inputs.select(ndarray::Axis(0), &keep);
         let y: Array1<f64> = keep.iter().map(|&i| targets[i]).collect();
         let w: Array1<f64> = keep.iter().map(|&i| weights[i]).collect();
-        let z = initial_inducing(&x, &w, self.inducing_points);
-        let data = WeightedData::new(x, y, w).map_err(|e| PolicyError::Fit(e.to_string()))?;
+        let s = &self.settings;
+        let z = initial_inducing(&x, &w, s.inducing_points);
+        let data = WeightedData::new(x, y, w).map_err(fit_error("the weighted data"))?;
         let fresh = || {
             SparseGp::new(
-                self.kernel.clone(),
+                s.kernel.clone(),
                 z.clone(),
-                self.noise_variance,
-                self.noise_floor,
+                s.noise_variance,
+                s.noise_floor,
                 prior_mean,
-                self.jitter,
+                s.jitter,
             )
             .map(|mut gp| {
-                gp.set_optimise_mean(self.optimise_mean);
+                gp.set_optimise_mean(s.optimise_mean);
                 gp
             })
         };
-        let attempt =
-            |mut gp: SparseGp| -> Result<(SparseGp, Posterior, FitReport), crate::sgp::GpError> {
-                let outcome = fit_sparse_gp(&mut gp, &data, &self.optimiser)?;
-                let posterior = gp.posterior(&data)?;
-                let report = FitReport {
-                    objective: Some(outcome.bound),
-                    iterations: outcome.iterations as usize,
-                    points: data.len(),
-                    note: outcome.termination,
-                    fell_back: false,
-                };
-                Ok((gp, posterior, report))
+        let attempt = |mut gp: SparseGp| -> Result<(FittedGp, FitReport), crate::sgp::GpError> {
+            let outcome = fit_sparse_gp(&mut gp, &data, &s.optimiser)?;
+            let posterior = gp.posterior(&data)?;
+            let report = FitReport {
+                objective: Some(outcome.bound),
+                iterations: outcome.iterations as usize,
+                points: data.len(),
+                note: outcome.termination,
+                fell_back: false,
             };
+            Ok((FittedGp { gp, posterior }, report))
+        };
         // Warm start from the previous optimum; if that point cannot even be
         // evaluated on the new data, start afresh from the configured values.
         let warm = match &self.fitted {
-            Some(gp) => {
-                let mut gp = gp.clone();
-                if self.reinit_inducing {
+            Some(f) => {
+                let mut gp = f.gp.clone();
+                if s.reinit_inducing {
                     gp.set_inducing(z.clone())
-                        .map_err(|e| PolicyError::Fit(e.to_string()))?;
+                        .map_err(fit_error("the new pseudo-inputs"))?;
                 }
                 Some(attempt(gp))
             }
@@ -241,19 +268,18 @@ impl GpModel {
         };
         let result = match warm {
             Some(Ok(done)) => Ok(done),
-            Some(Err(warm_err)) => fresh().and_then(attempt).map(|(gp, post, mut report)| {
+            Some(Err(warm_err)) => fresh().and_then(attempt).map(|(fitted, mut report)| {
                 report.note = format!(
                     "warm start failed ({warm_err}); refitted from the initial values: {}",
                     report.note
                 );
-                (gp, post, report)
+                (fitted, report)
             }),
             None => fresh().and_then(attempt),
         };
         match result {
-            Ok((gp, posterior, report)) => {
-                self.fitted = Some(gp);
-                self.posterior = Some(posterior);
+            Ok((fitted, report)) => {
+                self.fitted = Some(fitted);
                 Ok(report)
             }
             // Keep the previous policy: one failed fit must not end a run.
@@ -264,6 +290,14 @@ impl GpModel {
                 ..FitReport::default()
             }),
         }
+    }
+}
+
+/// A GP error as a failed fit of `what`, keeping the error as its source.
+fn fit_error(what: &'static str) -> impl Fn(crate::sgp::GpError) -> PolicyError {
+    move |e| PolicyError::Fit {
+        message: format!("{what} cannot be fitted"),
+        source: Some(Box::new(e)),
     }
 }
 

@@ -2,8 +2,8 @@
 //! one, sampling frequencies, zero weights, save/load, config errors.
 
 use gpstps_core::rng::stream_rng;
-use gpstps_core::{Action, ActionSpace, DecisionData, Policy, PolicyError, TaskInfo};
-use gpstps_policies::categorical::GpCategoricalPolicy;
+use gpstps_core::{Action, ActionSpace, DecisionData, Policy, PolicyError, PolicySpec, TaskInfo};
+use gpstps_policies::categorical::{GpCategoricalPolicy, GpCategoricalSpec};
 use ndarray::Array2;
 use serde::Deserialize;
 
@@ -45,8 +45,7 @@ fn data() -> DecisionData {
 }
 
 fn fitted() -> GpCategoricalPolicy {
-    let mut p = GpCategoricalPolicy::default();
-    p.prepare(&task(4)).unwrap();
+    let mut p = GpCategoricalSpec::default().build_policy(&task(4)).unwrap();
     let report = p.fit(&data()).unwrap();
     assert!(report.objective.is_some_and(f64::is_finite), "{report:?}");
     assert_eq!(report.points, data().len());
@@ -61,8 +60,7 @@ fn assert_distribution(p: &[f64], n: usize) {
 
 #[test]
 fn untrained_policy_is_uniform() {
-    let mut p = GpCategoricalPolicy::default();
-    p.prepare(&task(3)).unwrap();
+    let p = GpCategoricalSpec::default().build_policy(&task(3)).unwrap();
     assert_eq!(p.classes(), 3);
     assert_eq!(p.prior_mean(), 1.0 / 3.0);
     let probs = p.probabilities(&[1.0]).unwrap().unwrap();
@@ -144,8 +142,7 @@ fn zero_weight_rows_change_nothing() {
     with.durations.extend([1; 5]);
     with.weights.extend([0.0; 5]);
     let a = fitted();
-    let mut b = GpCategoricalPolicy::default();
-    b.prepare(&task(4)).unwrap();
+    let mut b = GpCategoricalSpec::default().build_policy(&task(4)).unwrap();
     b.fit(&with).unwrap();
     for s in [0.0, 2.0, 3.0, 5.0, 9.0] {
         assert_eq!(
@@ -161,12 +158,9 @@ fn saved_policy_predicts_identically() {
     let json = serde_json::to_string(&boxed).unwrap();
     assert!(json.contains("\"gp_categorical\""));
     let loaded: Box<dyn Policy> = serde_json::from_str(&json).unwrap();
-    let mut prepared: Box<dyn Policy> = serde_json::from_str(&json).unwrap();
-    prepared.prepare(&task(4)).unwrap();
     for s in [0.0, 1.3, 2.7, 4.1, 6.6, 9.0] {
         let want = boxed.probabilities(&[s]).unwrap();
         assert_eq!(want, loaded.probabilities(&[s]).unwrap());
-        assert_eq!(want, prepared.probabilities(&[s]).unwrap());
         assert_eq!(boxed.mode(&[s]).unwrap(), loaded.mode(&[s]).unwrap());
         let (mut r1, mut r2) = (stream_rng(9, &[]), stream_rng(9, &[]));
         for _ in 0..20 {
@@ -176,25 +170,16 @@ fn saved_policy_predicts_identically() {
             );
         }
     }
-    // A saved policy refuses a task with another number of actions or dimension.
-    let mut other: Box<dyn Policy> = serde_json::from_str(&json).unwrap();
+    // A saved policy refuses an observation of another length.
     assert!(matches!(
-        other.prepare(&task(3)),
-        Err(PolicyError::Incompatible(_))
-    ));
-    let wide = TaskInfo {
-        observation_dim: 2,
-        ..task(4)
-    };
-    assert!(matches!(
-        other.prepare(&wide),
-        Err(PolicyError::Incompatible(_))
+        loaded.probabilities(&[1.0, 2.0]),
+        Err(PolicyError::Act { .. })
     ));
 }
 
 #[derive(Deserialize)]
 struct Config {
-    action_policy: Box<dyn Policy>,
+    action_policy: Box<dyn PolicySpec>,
 }
 
 #[test]
@@ -204,8 +189,7 @@ fn config_by_type_name_and_bad_settings_named() {
          [action_policy.gp]\ninducing_points = 4\n",
     )
     .unwrap();
-    let mut p = cfg.action_policy;
-    p.prepare(&task(4)).unwrap();
+    let p = cfg.action_policy.build(&task(4)).unwrap();
     assert_eq!(p.probabilities(&[0.0]).unwrap().unwrap(), vec![0.25; 4]);
 
     let cases: [(&str, usize, &str); 5] = [
@@ -220,16 +204,16 @@ fn config_by_type_name_and_bad_settings_named() {
         ),
     ];
     for (json, n, field) in cases {
-        let mut p: GpCategoricalPolicy = serde_json::from_str(json).unwrap();
-        match p.prepare(&task(n)) {
+        let spec: GpCategoricalSpec = serde_json::from_str(json).unwrap();
+        match spec.build_policy(&task(n)) {
             Err(e @ PolicyError::BadConfig { .. }) => {
                 assert!(e.to_string().contains(field), "{json}: {e}")
             }
             other => panic!("{json}: expected a bad `{field}`, got {other:?}"),
         }
     }
-    assert!(serde_json::from_str::<GpCategoricalPolicy>(r#"{"bogus": 1}"#).is_err());
-    assert!(serde_json::from_str::<GpCategoricalPolicy>(r#"{"gp": {"bogus": 1}}"#).is_err());
+    assert!(serde_json::from_str::<GpCategoricalSpec>(r#"{"bogus": 1}"#).is_err());
+    assert!(serde_json::from_str::<GpCategoricalSpec>(r#"{"gp": {"bogus": 1}}"#).is_err());
     for space in [
         ActionSpace::Discrete { n: 1 },
         ActionSpace::Continuous {
@@ -237,15 +221,16 @@ fn config_by_type_name_and_bad_settings_named() {
             high: vec![1.0],
         },
     ] {
-        let mut p = GpCategoricalPolicy::default();
         let t = TaskInfo {
             action_space: space,
             ..task(2)
         };
-        assert!(matches!(p.prepare(&t), Err(PolicyError::Incompatible(_))));
+        assert!(matches!(
+            GpCategoricalSpec::default().build_policy(&t),
+            Err(PolicyError::Incompatible(_))
+        ));
     }
     // Actions outside the classes are a fit error, not a panic.
-    let mut p = GpCategoricalPolicy::default();
-    p.prepare(&task(3)).unwrap();
-    assert!(matches!(p.fit(&data()), Err(PolicyError::Fit(_))));
+    let mut p = GpCategoricalSpec::default().build_policy(&task(3)).unwrap();
+    assert!(matches!(p.fit(&data()), Err(PolicyError::Fit { .. })));
 }

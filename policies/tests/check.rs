@@ -2,8 +2,8 @@
 //! fit to the checker's synthetic weighted decisions.
 
 use gpstps_core::check::{check_policies, PolicyCheckOptions};
-use gpstps_core::{ActionSpace, Agent, DurationInput, TaskInfo};
-use gpstps_policies::{GpBinaryPolicy, GpCategoricalPolicy, GpContinuousPolicy, GpDurationPolicy};
+use gpstps_core::{ActionSpace, DurationInput, PolicySpec, TaskInfo};
+use gpstps_policies::{GpBinarySpec, GpCategoricalSpec, GpContinuousSpec, GpDurationSpec};
 
 fn task(observation_dim: usize, action_space: ActionSpace) -> TaskInfo {
     TaskInfo {
@@ -14,15 +14,15 @@ fn task(observation_dim: usize, action_space: ActionSpace) -> TaskInfo {
     }
 }
 
-fn duration(input: DurationInput) -> Box<GpDurationPolicy> {
-    Box::new(GpDurationPolicy {
+fn duration(input: DurationInput) -> GpDurationSpec {
+    GpDurationSpec {
         input,
-        ..GpDurationPolicy::default()
-    })
+        ..GpDurationSpec::default()
+    }
 }
 
-fn assert_passes(agent: Agent, task: &TaskInfo) {
-    let report = check_policies(&agent, task, &PolicyCheckOptions::default());
+fn assert_passes(action: &(dyn PolicySpec + 'static), duration: GpDurationSpec, task: &TaskInfo) {
+    let report = check_policies(action, &duration, task, &PolicyCheckOptions::default());
     eprintln!("{report}");
     assert!(report.is_ok(), "{report}");
     // The fits ran: the checks after them are in the report.
@@ -39,11 +39,11 @@ fn assert_passes(agent: Agent, task: &TaskInfo) {
 #[test]
 fn gp_binary_and_gp_duration_pass() {
     for (d, input) in [(1, DurationInput::State), (2, DurationInput::StateAction)] {
-        let agent = Agent {
-            action: Box::new(GpBinaryPolicy::default()),
-            duration: duration(input),
-        };
-        assert_passes(agent, &task(d, ActionSpace::Discrete { n: 2 }));
+        assert_passes(
+            &GpBinarySpec::default(),
+            duration(input),
+            &task(d, ActionSpace::Discrete { n: 2 }),
+        );
     }
 }
 
@@ -54,21 +54,21 @@ fn gp_continuous_passes() {
         high: vec![2.0],
     };
     for (d, input) in [(1, DurationInput::StateAction), (3, DurationInput::State)] {
-        let agent = Agent {
-            action: Box::new(GpContinuousPolicy::default()),
-            duration: duration(input),
-        };
-        assert_passes(agent, &task(d, space.clone()));
+        assert_passes(
+            &GpContinuousSpec::default(),
+            duration(input),
+            &task(d, space.clone()),
+        );
     }
 }
 
 #[test]
 fn gp_categorical_passes() {
     for (n, d) in [(4, 1), (3, 2)] {
-        let agent = Agent {
-            action: Box::new(GpCategoricalPolicy::default()),
-            duration: duration(DurationInput::StateAction),
-        };
-        assert_passes(agent, &task(d, ActionSpace::Discrete { n }));
+        assert_passes(
+            &GpCategoricalSpec::default(),
+            duration(DurationInput::StateAction),
+            &task(d, ActionSpace::Discrete { n }),
+        );
     }
 }

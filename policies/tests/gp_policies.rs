@@ -3,9 +3,10 @@
 
 use gpstps_core::rng::stream_rng;
 use gpstps_core::{
-    Action, ActionSpace, DecisionData, DurationInput, DurationPolicy, Policy, PolicyError, TaskInfo,
+    Action, ActionSpace, DecisionData, DurationInput, DurationPolicy, DurationSpec, Policy,
+    PolicySpec, TaskInfo,
 };
-use gpstps_policies::{GpBinaryPolicy, GpContinuousPolicy, GpDurationPolicy};
+use gpstps_policies::{GpBinarySpec, GpContinuousSpec, GpDurationSpec};
 use ndarray::Array2;
 
 fn task(action_space: ActionSpace) -> TaskInfo {
@@ -52,11 +53,9 @@ fn data() -> DecisionData {
 
 #[test]
 fn untrained_policies_follow_their_priors() {
-    let mut a = GpBinaryPolicy::default();
-    a.prepare(&binary_task()).unwrap();
+    let a = GpBinarySpec::default().build(&binary_task()).unwrap();
     assert_eq!(a.probabilities(&[3.0]).unwrap(), Some(vec![0.5, 0.5]));
-    let mut d = GpDurationPolicy::default();
-    d.prepare(&binary_task()).unwrap();
+    let d = GpDurationSpec::default().build(&binary_task()).unwrap();
     assert_eq!(d.mean(&[1.0], &Action::Discrete(0)).unwrap(), 3.5);
     let mut rng = stream_rng(1, &[]);
     let mut seen = [0usize; 7];
@@ -73,8 +72,7 @@ fn untrained_policies_follow_their_priors() {
 
 #[test]
 fn binary_policy_learns_the_weighted_action() {
-    let mut a = GpBinaryPolicy::default();
-    a.prepare(&binary_task()).unwrap();
+    let mut a = GpBinarySpec::default().build(&binary_task()).unwrap();
     let report = a.fit(&data()).unwrap();
     assert!(report.objective.is_some_and(f64::is_finite), "{report:?}");
     for (s, want) in [(0.5, 0), (1.5, 0), (3.5, 1), (5.5, 1)] {
@@ -96,8 +94,7 @@ fn binary_policy_learns_the_weighted_action() {
 
 #[test]
 fn duration_policy_learns_the_weighted_duration() {
-    let mut d = GpDurationPolicy::default();
-    d.prepare(&binary_task()).unwrap();
+    let mut d = GpDurationSpec::default().build(&binary_task()).unwrap();
     d.fit(&data()).unwrap();
     for s in [1.0, 2.0, 3.0, 4.0] {
         let want = (s as u32 + 1) as f64;
@@ -112,11 +109,12 @@ fn duration_policy_learns_the_weighted_duration() {
 
 #[test]
 fn state_action_duration_separates_actions() {
-    let mut d = GpDurationPolicy {
+    let mut d = GpDurationSpec {
         input: DurationInput::StateAction,
-        ..GpDurationPolicy::default()
-    };
-    d.prepare(&binary_task()).unwrap();
+        ..GpDurationSpec::default()
+    }
+    .build(&binary_task())
+    .unwrap();
     // Action 0 always lasts 1, action 1 always lasts 5, at every state.
     let n = 40;
     let obs: Vec<f64> = (0..n).map(|i| (i / 2) as f64 * 0.3).collect();
@@ -144,10 +142,8 @@ fn zero_weight_rows_change_nothing() {
     with.actions.extend(vec![Action::Discrete(0); 3]);
     with.durations.extend([1; 3]);
     with.weights.extend([0.0; 3]);
-    let mut a1 = GpBinaryPolicy::default();
-    let mut a2 = GpBinaryPolicy::default();
-    a1.prepare(&binary_task()).unwrap();
-    a2.prepare(&binary_task()).unwrap();
+    let mut a1 = GpBinarySpec::default().build(&binary_task()).unwrap();
+    let mut a2 = GpBinarySpec::default().build(&binary_task()).unwrap();
     a1.fit(&data()).unwrap();
     a2.fit(&with).unwrap();
     for s in [0.0, 2.0, 4.0, 8.0] {
@@ -160,16 +156,13 @@ fn zero_weight_rows_change_nothing() {
 
 #[test]
 fn saved_policies_predict_identically() {
-    let mut a: Box<dyn Policy> = Box::new(GpBinaryPolicy::default());
-    let mut d: Box<dyn DurationPolicy> = Box::new(GpDurationPolicy::default());
-    a.prepare(&binary_task()).unwrap();
-    d.prepare(&binary_task()).unwrap();
+    let mut a: Box<dyn Policy> = GpBinarySpec::default().build(&binary_task()).unwrap();
+    let mut d: Box<dyn DurationPolicy> = GpDurationSpec::default().build(&binary_task()).unwrap();
     a.fit(&data()).unwrap();
     d.fit(&data()).unwrap();
     let a2: Box<dyn Policy> = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
-    let mut d2: Box<dyn DurationPolicy> =
+    let d2: Box<dyn DurationPolicy> =
         serde_json::from_str(&serde_json::to_string(&d).unwrap()).unwrap();
-    d2.prepare(&binary_task()).unwrap();
     for s in [0.0, 1.3, 2.7, 4.1, 7.0] {
         assert_eq!(
             a.probabilities(&[s]).unwrap(),
@@ -184,15 +177,8 @@ fn saved_policies_predict_identically() {
             d2.sample(&[s], &act, &mut r2).unwrap()
         );
     }
-    // A saved GP refuses a task of another dimension.
-    let wide = TaskInfo {
-        observation_dim: 2,
-        ..binary_task()
-    };
-    assert!(matches!(
-        d2.prepare(&wide),
-        Err(PolicyError::Incompatible(_))
-    ));
+    // A saved GP refuses an input of another length.
+    assert!(d2.mean(&[1.0, 2.0], &Action::Discrete(1)).is_err());
 }
 
 #[test]
@@ -201,8 +187,8 @@ fn continuous_policy_learns_and_clips() {
         low: vec![-2.0],
         high: vec![2.0],
     });
-    let mut p: GpContinuousPolicy = serde_json::from_str("{}").unwrap();
-    p.prepare(&bounds).unwrap();
+    let spec: GpContinuousSpec = serde_json::from_str("{}").unwrap();
+    let mut p = spec.build(&bounds).unwrap();
     let n = 30;
     let obs: Vec<f64> = (0..n).map(|i| i as f64 * 0.2).collect();
     let actions: Vec<Action> = obs
@@ -228,7 +214,7 @@ fn continuous_policy_learns_and_clips() {
         }
     }
     assert!(
-        p.prepare(&binary_task()).is_err(),
+        spec.build(&binary_task()).is_err(),
         "a continuous policy refuses discrete actions"
     );
 }
@@ -249,14 +235,15 @@ fn bad_settings_are_named() {
         ),
     ];
     for (json, field) in cases {
-        let mut p: GpBinaryPolicy = serde_json::from_str(json).unwrap();
-        let err = p.prepare(&binary_task()).unwrap_err().to_string();
+        let spec: GpBinarySpec = serde_json::from_str(json).unwrap();
+        let err = spec.build(&binary_task()).unwrap_err().to_string();
         assert!(err.contains(field), "{json}: {err}");
     }
-    assert!(serde_json::from_str::<GpBinaryPolicy>(r#"{"gp": {"bogus": 1}}"#).is_err());
-    let mut p = GpBinaryPolicy::default();
+    assert!(serde_json::from_str::<GpBinarySpec>(r#"{"gp": {"bogus": 1}}"#).is_err());
     assert!(
-        p.prepare(&task(ActionSpace::Discrete { n: 3 })).is_err(),
+        GpBinarySpec::default()
+            .build(&task(ActionSpace::Discrete { n: 3 }))
+            .is_err(),
         "gp_binary needs two actions"
     );
 }
