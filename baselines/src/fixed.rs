@@ -1,65 +1,87 @@
-//! [`FixedDuration`]: the duration policy of GPPS (docs/method.md, "Baselines"), tau = d always.
+//! [`FixedDuration`]: the duration policy of GPPS (docs/method.md, "Baselines"), tau = d always,
+//! built from its settings [`FixedDurationSpec`].
 
+use gpstps_core::policy::{check_input_len, task_tau_max};
 use gpstps_core::{
-    Action, DecisionData, DurationInput, DurationPolicy, FitReport, PolicyError, StpsRng, TaskInfo,
+    Action, DecisionData, DurationInput, DurationPolicy, DurationSpec, FitReport, PolicyError,
+    StpsRng, TaskInfo,
 };
 use serde::{Deserialize, Serialize};
 
+/// The settings of [`FixedDuration`] (`type = "fixed"`): `duration` (required, in
+/// `1..=tau_max`).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FixedDurationSpec {
+    /// The duration every decision chooses, in `1..=tau_max`.
+    pub duration: u32,
+}
+
+impl FixedDurationSpec {
+    /// Settings of a policy that always chooses `duration`.
+    pub fn new(duration: u32) -> Self {
+        Self { duration }
+    }
+
+    /// [`DurationSpec::build`], as the concrete policy.
+    pub fn build_policy(&self, task: &TaskInfo) -> Result<FixedDuration, PolicyError> {
+        let tau_max = task_tau_max(task)?;
+        if self.duration == 0 || self.duration > tau_max {
+            return Err(PolicyError::BadConfig {
+                field: "duration".into(),
+                message: format!("must be in 1..={tau_max} (tau_max), got {}", self.duration),
+            });
+        }
+        Ok(FixedDuration {
+            duration: self.duration,
+            observation_dim: task.observation_dim,
+        })
+    }
+}
+
+gpstps_core::register!(Duration FixedDurationSpec as "fixed": "always the same duration (GPPS, the paper's fixed-duration baseline); settings: duration");
+
+#[typetag::serde(name = "fixed")]
+impl DurationSpec for FixedDurationSpec {
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn DurationPolicy>, PolicyError> {
+        Ok(Box::new(self.build_policy(task)?))
+    }
+
+    fn fixed_duration(&self) -> Option<u32> {
+        Some(self.duration)
+    }
+}
+
 /// A duration policy that always chooses `duration` ticks (GPPS with a fixed duration).
 ///
-/// Config: `type = "fixed"`, `duration` (required, in `1..=tau_max`). Nothing is learned:
-/// [`DurationPolicy::fit`] is a no-op and the standard deviation is 0.
+/// Nothing is learned: [`DurationPolicy::fit`] is a no-op and the standard deviation is 0.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FixedDuration {
-    /// The duration every decision chooses, in `1..=tau_max`.
+    /// The duration every decision chooses, in `1..=tau_max` of the task it was built for.
     pub duration: u32,
-    /// Observation length of the task it was prepared for (0 before `prepare`).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    /// Observation length of the task it was built for.
     pub observation_dim: usize,
 }
 
-fn is_zero(v: &usize) -> bool {
-    *v == 0
-}
-
 impl FixedDuration {
-    /// A policy that always chooses `duration`.
-    pub fn new(duration: u32) -> Self {
-        Self {
-            duration,
-            observation_dim: 0,
-        }
-    }
-
     /// The duration, after checking the observation (a fixed duration ignores it, but a
     /// wrong length is the caller's bug all the same).
     fn checked(&self, obs: &[f64]) -> Result<u32, PolicyError> {
-        if self.observation_dim == 0 {
-            return Err(gpstps_core::policy::not_prepared("fixed"));
+        check_input_len("the observation", self.observation_dim, obs.len())?;
+        if self.duration == 0 {
+            // Only a hand-edited saved policy can hold it: `build` refuses 0.
+            return Err(PolicyError::Act {
+                message: "the saved fixed duration is 0; durations start at 1".into(),
+                source: None,
+            });
         }
-        gpstps_core::policy::check_input_len("the observation", self.observation_dim, obs.len())?;
         Ok(self.duration)
     }
 }
 
-gpstps_core::register!(Duration FixedDuration as "fixed": "always the same duration (GPPS, the paper's fixed-duration baseline); settings: duration");
-
 #[typetag::serde(name = "fixed")]
 impl DurationPolicy for FixedDuration {
-    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
-        if self.duration == 0 || self.duration > task.tau_max {
-            return Err(PolicyError::BadConfig {
-                field: "duration".into(),
-                message: format!(
-                    "must be in 1..={} (tau_max), got {}",
-                    task.tau_max, self.duration
-                ),
-            });
-        }
-        gpstps_core::policy::prepare_observation_dim(&mut self.observation_dim, task, "fixed")
-    }
-
     fn input(&self) -> DurationInput {
         DurationInput::State
     }
@@ -94,9 +116,5 @@ impl DurationPolicy for FixedDuration {
             note: format!("fixed duration {}: nothing to fit", self.duration),
             fell_back: false,
         })
-    }
-
-    fn clone_box(&self) -> Box<dyn DurationPolicy> {
-        Box::new(self.clone())
     }
 }

@@ -1,17 +1,21 @@
-//! [`NnActionPolicy`]: the NN-STPS action policy pi_a(a | s), an MLP (docs/method.md, "NN-STPS").
+//! [`NnActionPolicy`]: the NN-STPS action policy pi_a(a | s), an MLP (docs/method.md, "NN-STPS"),
+//! built from its settings [`NnActionSpec`].
 
 use crate::mlp::{
     self, bad, Activation, Head, Init, InputScaling, NetSettings, NetState, TrainData,
 };
+use gpstps_core::policy::check_input_len;
 use gpstps_core::rng::derive_seed;
 use gpstps_core::{
-    Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, StpsRng, TaskInfo,
+    Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, PolicySpec, StpsRng,
+    TaskInfo,
 };
 use rand::RngExt;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-/// An MLP action policy (`type = "nn_action"`).
+/// The settings of an MLP action policy (`type = "nn_action"`), which build an
+/// [`NnActionPolicy`].
 ///
 /// - Discrete actions (`n` strategies): softmax over `n` logits, optionally mixed with a
 ///   floor, `p = (1 - n min_probability) softmax + min_probability`. The output bias starts
@@ -30,10 +34,10 @@ use serde::{Deserialize, Serialize};
 /// `init = "xavier_uniform"`, `output_scale = 0.01`, `seed = 0`, `input_scaling =
 /// "first_fit"`, `warm_start = true`, `min_probability = 0.0`, `initial_probabilities`
 /// (uniform), `min_std = 0.05`, `initial_std = 0.5`. See [`crate::mlp`] for the network,
-/// scaling and training. `state` holds the learned weights (absent in a config).
+/// scaling and training.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct NnActionPolicy {
+pub struct NnActionSpec {
     /// Hidden units per hidden layer (H; the paper uses 10, 100, 300). Default 100.
     #[serde(default = "default_hidden")]
     pub hidden: usize,
@@ -55,7 +59,7 @@ pub struct NnActionPolicy {
     /// Scale of the output layer's initial weights relative to `init`. Default 0.01.
     #[serde(default = "default_output_scale")]
     pub output_scale: f64,
-    /// Seed of the initial weights and of the minibatch order. Default 0.
+    /// Seed of the initial weights (with the run's seed) and of the minibatch order. Default 0.
     #[serde(default)]
     pub seed: u64,
     /// Input standardisation. Default `first_fit`.
@@ -77,15 +81,12 @@ pub struct NnActionPolicy {
     /// Continuous: initial standard deviation, in half-widths (above `min_std`). Default 0.5.
     #[serde(default = "default_initial_std")]
     pub initial_std: f64,
-    /// Learned state (weights, scaling); set by `prepare` and `fit`, absent in a config.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub state: Option<ActionState>,
 }
 
 /// Per-dimension mean and standard deviation of a continuous action.
 pub type MeanStd = (Vec<f64>, Vec<f64>);
 
-/// The learned part of an [`NnActionPolicy`].
+/// The learned part of an [`NnActionPolicy`], with the task facts its network was built for.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActionState {
@@ -122,7 +123,7 @@ fn default_initial_std() -> f64 {
     0.5
 }
 
-impl Default for NnActionPolicy {
+impl Default for NnActionSpec {
     fn default() -> Self {
         Self {
             hidden: default_hidden(),
@@ -139,7 +140,6 @@ impl Default for NnActionPolicy {
             initial_probabilities: None,
             min_std: default_min_std(),
             initial_std: default_initial_std(),
-            state: None,
         }
     }
 }
@@ -152,8 +152,8 @@ fn mid_half(low: &[f64], high: &[f64]) -> (Vec<f64>, Vec<f64>) {
         .unzip()
 }
 
-impl NnActionPolicy {
-    /// A policy with `hidden` units per hidden layer and the other fields at their defaults.
+impl NnActionSpec {
+    /// Settings with `hidden` units per hidden layer and the other fields at their defaults.
     pub fn with_hidden(hidden: usize) -> Self {
         Self {
             hidden,
@@ -161,7 +161,25 @@ impl NnActionPolicy {
         }
     }
 
-    fn settings(&self) -> NetSettings {
+    /// [`PolicySpec::build`], as the concrete policy. The initial weights are drawn from
+    /// `seed` and the run's seed (`task.seed`), so that each run starts differently.
+    pub fn build_policy(&self, task: &TaskInfo) -> Result<NnActionPolicy, PolicyError> {
+        let d = task.observation_dim;
+        let (bias, rho) = self.check(&task.action_space, d)?;
+        let mut settings = self.net_settings();
+        settings.seed = derive_seed(self.seed, &[task.seed]);
+        let net = settings.init_state(d, &bias, rho);
+        Ok(NnActionPolicy {
+            settings: self.clone(),
+            state: ActionState {
+                space: task.action_space.clone(),
+                observation_dim: d,
+                net,
+            },
+        })
+    }
+
+    fn net_settings(&self) -> NetSettings {
         NetSettings {
             hidden: self.hidden,
             activation: self.activation,
@@ -192,14 +210,14 @@ impl NnActionPolicy {
         }
     }
 
-    /// Validate the config for `space`; returns the output bias and noise parameters of a
+    /// Check the settings for `space`; returns the output bias and noise parameters of a
     /// fresh network.
     fn check(
         &self,
         space: &ActionSpace,
         observation_dim: usize,
     ) -> Result<(Vec<f64>, Vec<f32>), PolicyError> {
-        self.settings().validate(observation_dim)?;
+        self.net_settings().validate(observation_dim)?;
         match space {
             ActionSpace::Discrete { n } => {
                 let n = *n;
@@ -274,159 +292,204 @@ impl NnActionPolicy {
             }
         }
     }
+}
 
-    /// Network output at `obs` with the state; an error before `prepare` or for an
-    /// observation of the wrong length.
-    fn output(&self, obs: &[f64]) -> Result<(&ActionState, Vec<f64>), PolicyError> {
-        let st = self
-            .state
-            .as_ref()
-            .ok_or_else(|| gpstps_core::policy::not_prepared("nn_action"))?;
-        gpstps_core::policy::check_input_len("the observation", st.observation_dim, obs.len())?;
-        Ok((st, st.net.output(obs, self.activation)?))
+gpstps_core::register!(Policy NnActionSpec as "nn_action": "a multilayer perceptron trained with Adam on the weighted log-likelihood (NN-STPS)"; example = NnActionSpec::default());
+
+#[typetag::serde(name = "nn_action")]
+impl PolicySpec for NnActionSpec {
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn Policy>, PolicyError> {
+        Ok(Box::new(self.build_policy(task)?))
+    }
+}
+
+/// An MLP action policy built by [`NnActionSpec`] for one task: its settings and its learned
+/// state (see [`NnActionSpec`] for what it computes).
+///
+/// A saved policy whose settings do not suit the task facts it holds, or whose weights do not
+/// match its settings and action space, is refused at deserialisation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "SavedNnAction")]
+pub struct NnActionPolicy {
+    /// The checked settings.
+    pub settings: NnActionSpec,
+    /// The learned state and the task facts it was built for.
+    pub state: ActionState,
+}
+
+/// The serialised form of an [`NnActionPolicy`], checked before it becomes one.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SavedNnAction {
+    settings: NnActionSpec,
+    state: ActionState,
+}
+
+impl TryFrom<SavedNnAction> for NnActionPolicy {
+    type Error = String;
+
+    fn try_from(saved: SavedNnAction) -> Result<Self, String> {
+        let policy = NnActionPolicy {
+            settings: saved.settings,
+            state: saved.state,
+        };
+        let what = "the saved nn_action policy";
+        if let Some(mismatch) = policy.state_mismatch() {
+            return Err(format!("{what} is inconsistent: {mismatch}"));
+        }
+        policy
+            .settings
+            .check(&policy.state.space, policy.state.observation_dim)
+            .map_err(|e| format!("{what} does not suit the task it holds: {e}"))?;
+        Ok(policy)
+    }
+}
+
+impl NnActionPolicy {
+    /// What in the learned state does not match the settings and the action space, if
+    /// anything: what prediction would otherwise trip over.
+    fn state_mismatch(&self) -> Option<String> {
+        let st = &self.state;
+        let (outputs, noise) = match &st.space {
+            ActionSpace::Discrete { n } => (*n, 0),
+            ActionSpace::Continuous { low, high } => {
+                if low.len() != high.len() {
+                    return Some(format!(
+                        "the action space has {} lower and {} upper bounds",
+                        low.len(),
+                        high.len()
+                    ));
+                }
+                (low.len(), low.len())
+            }
+        };
+        let p = st.net.params();
+        if !p.is_consistent() {
+            return Some("the weight vectors do not match the network's dimensions".into());
+        }
+        let want = (st.observation_dim, self.settings.hidden, outputs);
+        if (p.input_dim, p.hidden, p.output_dim) != want {
+            return Some(format!(
+                "the network is {} -> {} -> {} -> {}; the observation length, hidden and the action space need {} -> {} -> {} -> {}",
+                p.input_dim, p.hidden, p.hidden, p.output_dim, want.0, want.1, want.1, want.2
+            ));
+        }
+        if st.net.rho.len() != noise {
+            return Some(format!(
+                "{} noise parameters, the action space needs {noise}",
+                st.net.rho.len()
+            ));
+        }
+        mlp::scaler_mismatch(&st.net, st.observation_dim)
+    }
+
+    /// Network output at `obs`; an error for an observation of the wrong length.
+    fn output(&self, obs: &[f64]) -> Result<Vec<f64>, PolicyError> {
+        check_input_len("the observation", self.state.observation_dim, obs.len())?;
+        self.state.net.output(obs, self.settings.activation)
+    }
+
+    /// Mean and standard deviation per dimension of the Gaussians of the box `[low, high]`
+    /// for network output `out`.
+    fn moments(&self, out: &[f64], low: &[f64], high: &[f64]) -> MeanStd {
+        let (mid, half) = mid_half(low, high);
+        let rho = &self.state.net.rho;
+        let mean = (0..out.len()).map(|k| mid[k] + half[k] * out[k]).collect();
+        let sd = (0..out.len())
+            .map(|k| half[k] * (self.settings.min_std + mlp::softplus(f64::from(rho[k]))))
+            .collect();
+        (mean, sd)
     }
 
     /// Mean and standard deviation per dimension of a continuous policy at `obs`
     /// (`None` for a discrete one).
     pub fn gaussian(&self, obs: &[f64]) -> Result<Option<MeanStd>, PolicyError> {
-        let (st, out) = self.output(obs)?;
-        let ActionSpace::Continuous { low, high } = &st.space else {
-            return Ok(None);
-        };
-        let (mid, half) = mid_half(low, high);
-        let mean = (0..out.len()).map(|k| mid[k] + half[k] * out[k]).collect();
-        let sd = (0..out.len())
-            .map(|k| half[k] * (self.min_std + mlp::softplus(f64::from(st.net.rho[k]))))
-            .collect();
-        Ok(Some((mean, sd)))
+        let out = self.output(obs)?;
+        Ok(match &self.state.space {
+            ActionSpace::Continuous { low, high } => Some(self.moments(&out, low, high)),
+            ActionSpace::Discrete { .. } => None,
+        })
     }
 }
 
-fn clip(v: Vec<f64>, space: &ActionSpace) -> Vec<f64> {
-    match space {
-        ActionSpace::Continuous { low, high } => v
-            .iter()
-            .zip(low.iter().zip(high))
-            .map(|(x, (l, h))| x.clamp(*l, *h))
-            .collect(),
-        ActionSpace::Discrete { .. } => v,
-    }
+fn clip(v: Vec<f64>, low: &[f64], high: &[f64]) -> Vec<f64> {
+    v.iter()
+        .zip(low.iter().zip(high))
+        .map(|(x, (l, h))| x.clamp(*l, *h))
+        .collect()
 }
-
-gpstps_core::register!(Policy NnActionPolicy as "nn_action": "a multilayer perceptron trained with Adam on the weighted log-likelihood (NN-STPS)"; learned = ["state"]; example = NnActionPolicy::default());
 
 #[typetag::serde(name = "nn_action")]
 impl Policy for NnActionPolicy {
-    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
-        let (bias, rho) = self.check(&task.action_space, task.observation_dim)?;
-        let d = task.observation_dim;
-        match &self.state {
-            Some(st) => {
-                let p = st.net.params();
-                if st.space != task.action_space || st.observation_dim != d {
-                    return Err(PolicyError::Incompatible(format!(
-                        "the saved network was built for observation length {} and {:?}, the task has {} and {:?}",
-                        st.observation_dim, st.space, d, task.action_space
-                    )));
-                }
-                if !p.is_consistent()
-                    || p.hidden != self.hidden
-                    || p.input_dim != d
-                    || p.output_dim != bias.len()
-                {
-                    return Err(PolicyError::Incompatible(format!(
-                        "the saved weights do not match hidden = {} and the task's dimensions",
-                        self.hidden
-                    )));
-                }
-                if st.net.rho.len() != rho.len()
-                    || st.net.scaler.as_ref().is_some_and(|s| s.shift.len() != d)
-                {
-                    return Err(PolicyError::Incompatible(
-                        "the saved noise or scaling parameters are malformed".into(),
-                    ));
-                }
-            }
-            None => {
-                let mut settings = self.settings();
-                settings.seed = derive_seed(self.seed, &[task.seed]);
-                let net = settings.init_state(d, &bias, rho);
-                self.state = Some(ActionState {
-                    space: task.action_space.clone(),
-                    observation_dim: d,
-                    net,
-                });
-            }
-        }
-        Ok(())
-    }
-
     fn sample(&self, obs: &[f64], rng: &mut StpsRng) -> Result<Action, PolicyError> {
-        if let Some(p) = self.probabilities(obs)? {
-            let u: f64 = rng.random();
-            let mut acc = 0.0;
-            for (i, pi) in p.iter().enumerate() {
-                acc += pi;
-                if u < acc {
-                    return Ok(Action::Discrete(i));
+        let out = self.output(obs)?;
+        match &self.state.space {
+            ActionSpace::Discrete { .. } => {
+                let p = mlp::categorical_probs(&out, self.settings.min_probability);
+                let u: f64 = rng.random();
+                let mut acc = 0.0;
+                for (i, pi) in p.iter().enumerate() {
+                    acc += pi;
+                    if u < acc {
+                        return Ok(Action::Discrete(i));
+                    }
                 }
+                Ok(Action::Discrete(p.len().saturating_sub(1)))
             }
-            return Ok(Action::Discrete(p.len().saturating_sub(1)));
+            ActionSpace::Continuous { low, high } => {
+                let (mean, sd) = self.moments(&out, low, high);
+                let v = mean
+                    .iter()
+                    .zip(&sd)
+                    .map(|(m, s)| {
+                        let e: f64 = rng.sample(StandardNormal);
+                        m + s * e
+                    })
+                    .collect();
+                Ok(Action::Continuous(clip(v, low, high)))
+            }
         }
-        let (st, _) = self.output(obs)?;
-        let (mean, sd) = self
-            .gaussian(obs)?
-            .ok_or_else(|| gpstps_core::policy::not_prepared("nn_action"))?;
-        let v = mean
-            .iter()
-            .zip(&sd)
-            .map(|(m, s)| {
-                let e: f64 = rng.sample(StandardNormal);
-                m + s * e
-            })
-            .collect();
-        Ok(Action::Continuous(clip(v, &st.space)))
     }
 
     fn mode(&self, obs: &[f64]) -> Result<Action, PolicyError> {
-        if let Some(p) = self.probabilities(obs)? {
-            let mut best = 0;
-            for (i, pi) in p.iter().enumerate() {
-                if *pi > p[best] {
-                    best = i;
+        let out = self.output(obs)?;
+        match &self.state.space {
+            ActionSpace::Discrete { .. } => {
+                let p = mlp::categorical_probs(&out, self.settings.min_probability);
+                let mut best = 0;
+                for (i, pi) in p.iter().enumerate() {
+                    if *pi > p[best] {
+                        best = i;
+                    }
                 }
+                Ok(Action::Discrete(best))
             }
-            return Ok(Action::Discrete(best));
+            ActionSpace::Continuous { low, high } => {
+                let (mean, _) = self.moments(&out, low, high);
+                Ok(Action::Continuous(clip(mean, low, high)))
+            }
         }
-        let (st, _) = self.output(obs)?;
-        let (mean, _) = self
-            .gaussian(obs)?
-            .ok_or_else(|| gpstps_core::policy::not_prepared("nn_action"))?;
-        Ok(Action::Continuous(clip(mean, &st.space)))
     }
 
     fn probabilities(&self, obs: &[f64]) -> Result<Option<Vec<f64>>, PolicyError> {
-        let (st, out) = self.output(obs)?;
-        Ok(match st.space {
+        let out = self.output(obs)?;
+        Ok(match self.state.space {
             ActionSpace::Discrete { .. } => {
-                Some(mlp::categorical_probs(&out, self.min_probability))
+                Some(mlp::categorical_probs(&out, self.settings.min_probability))
             }
             ActionSpace::Continuous { .. } => None,
         })
     }
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {
-        let st = self
-            .state
-            .as_ref()
-            .ok_or_else(|| PolicyError::Fit("nn_action: fit called before prepare".into()))?;
+        let st = &self.state;
         let d = st.observation_dim;
         let k = st.net.params().output_dim;
         if data.observations.ncols() != d
             || data.observations.nrows() != data.len()
             || data.weights.len() != data.len()
         {
-            return Err(PolicyError::Fit(format!(
+            return Err(PolicyError::fit(format!(
                 "decision data has {} observation rows of length {}, {} actions and {} weights; expected length {d}",
                 data.observations.nrows(),
                 data.observations.ncols(),
@@ -443,7 +506,7 @@ impl Policy for NnActionPolicy {
         };
         for (i, (action, &w)) in data.actions.iter().zip(&data.weights).enumerate() {
             if !(w.is_finite() && w >= 0.0) {
-                return Err(PolicyError::Fit(format!(
+                return Err(PolicyError::fit(format!(
                     "decision {i}: weight {w} is not finite and non-negative"
                 )));
             }
@@ -452,7 +515,7 @@ impl Policy for NnActionPolicy {
             }
             let obs = data.observation(i);
             if obs.iter().any(|v| !v.is_finite()) {
-                return Err(PolicyError::Fit(format!(
+                return Err(PolicyError::fit(format!(
                     "decision {i}: non-finite observation"
                 )));
             }
@@ -466,7 +529,7 @@ impl Policy for NnActionPolicy {
                     td.y.extend(v.iter().map(|&x| x as f32));
                 }
                 _ => {
-                    return Err(PolicyError::Fit(format!(
+                    return Err(PolicyError::fit(format!(
                         "decision {i}: action {action} is not in the action space {:?}",
                         st.space
                     )))
@@ -484,9 +547,10 @@ impl Policy for NnActionPolicy {
                 fell_back: true,
             });
         }
-        let head = self.head(&st.space);
-        let settings = self.settings();
-        let (bias, rho) = self.check(&st.space, d)?;
+        let spec = &self.settings;
+        let head = spec.head(&st.space);
+        let settings = spec.net_settings();
+        let (bias, rho) = spec.check(&st.space, d)?;
         let outcome = mlp::train(
             &st.net,
             || settings.init_state(d, &bias, rho),
@@ -495,22 +559,16 @@ impl Policy for NnActionPolicy {
             &settings,
         )?;
         let points = td.len();
-        if let Some(st) = self.state.as_mut() {
-            st.net = outcome.state;
-        }
+        self.state.net = outcome.state;
         Ok(FitReport {
             objective: Some(outcome.after),
             iterations: outcome.steps,
             points,
             note: format!(
                 "adam {} steps ({} epochs); weighted mean log-lik {:.4} -> {:.4}",
-                outcome.steps, self.epochs, outcome.before, outcome.after
+                outcome.steps, self.settings.epochs, outcome.before, outcome.after
             ),
             fell_back: false,
         })
-    }
-
-    fn clone_box(&self) -> Box<dyn Policy> {
-        Box::new(self.clone())
     }
 }

@@ -1,22 +1,24 @@
 //! [`NnDurationPolicy`]: the NN-STPS duration policy pi_tau(tau | s) or pi_tau(tau | s, a),
-//! an MLP with a Gaussian output (docs/method.md, "NN-STPS").
+//! an MLP with a Gaussian output (docs/method.md, "NN-STPS"), built from its settings
+//! [`NnDurationSpec`].
 
 use crate::mlp::{
     self, bad, Activation, Head, Init, InputScaling, NetSettings, NetState, TrainData,
 };
-use gpstps_core::policy::round_duration;
+use gpstps_core::policy::{check_input_len, round_duration, task_tau_max};
 use gpstps_core::rng::derive_seed;
 use gpstps_core::{
-    Action, DecisionData, DurationInput, DurationPolicy, FitReport, PolicyError, StpsRng, TaskInfo,
+    Action, DecisionData, DurationInput, DurationPolicy, DurationSpec, FitReport, PolicyError,
+    StpsRng, TaskInfo,
 };
 use rand::RngExt;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-/// An MLP duration policy (`type = "nn_duration"`): `p(tau | g) = N(g, sigma^2)` with `g`
-/// the network's output at the input chosen by `input` (the state, or the state and the
-/// action's features) and `sigma = min_std + softplus(rho)` one learned, input-independent
-/// parameter with a floor.
+/// The settings of an MLP duration policy (`type = "nn_duration"`), which build an
+/// [`NnDurationPolicy`]: `p(tau | g) = N(g, sigma^2)` with `g` the network's output at the
+/// input chosen by `input` (the state, or the state and the action's features) and
+/// `sigma = min_std + softplus(rho)` one learned, input-independent parameter with a floor.
 ///
 /// `sample` is `round_duration(g + sigma * eps)`, `mode` is `round_duration(g)` (rounded and
 /// clipped to `1..=tau_max`). `fit` minimises the return-weighted Gaussian NLL of the
@@ -34,10 +36,9 @@ use serde::{Deserialize, Serialize};
 /// (0 = full batch), `init = "xavier_uniform"`, `output_scale = 0.01`, `seed = 0`,
 /// `input_scaling = "first_fit"`, `warm_start = true`, `min_std = 0.3`, `initial_mean`,
 /// `initial_std` (as above). See [`crate::mlp`] for the network, scaling and training.
-/// `state` holds the learned weights (absent in a config).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct NnDurationPolicy {
+pub struct NnDurationSpec {
     /// Condition on the state (`state`, default) or the state and the action (`state_action`).
     #[serde(default)]
     pub input: DurationInput,
@@ -62,7 +63,7 @@ pub struct NnDurationPolicy {
     /// Scale of the output layer's initial weights relative to `init`. Default 0.01.
     #[serde(default = "default_output_scale")]
     pub output_scale: f64,
-    /// Seed of the initial weights and of the minibatch order. Default 0.
+    /// Seed of the initial weights (with the run's seed) and of the minibatch order. Default 0.
     #[serde(default)]
     pub seed: u64,
     /// Input standardisation. Default `first_fit`.
@@ -80,12 +81,9 @@ pub struct NnDurationPolicy {
     /// Sigma of the untrained policy (above `min_std`). Default `tau_max / sqrt(12)`.
     #[serde(default)]
     pub initial_std: Option<f64>,
-    /// Learned state (weights, scaling); set by `prepare` and `fit`, absent in a config.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub state: Option<DurationState>,
 }
 
-/// The learned part of an [`NnDurationPolicy`].
+/// The learned part of an [`NnDurationPolicy`], with the task facts its network was built for.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DurationState {
@@ -119,7 +117,7 @@ fn default_min_std() -> f64 {
     0.3
 }
 
-impl Default for NnDurationPolicy {
+impl Default for NnDurationSpec {
     fn default() -> Self {
         Self {
             input: DurationInput::State,
@@ -136,13 +134,12 @@ impl Default for NnDurationPolicy {
             min_std: default_min_std(),
             initial_mean: None,
             initial_std: None,
-            state: None,
         }
     }
 }
 
-impl NnDurationPolicy {
-    /// A policy with `hidden` units per hidden layer and the other fields at their defaults.
+impl NnDurationSpec {
+    /// Settings with `hidden` units per hidden layer and the other fields at their defaults.
     pub fn with_hidden(hidden: usize) -> Self {
         Self {
             hidden,
@@ -150,7 +147,26 @@ impl NnDurationPolicy {
         }
     }
 
-    fn settings(&self) -> NetSettings {
+    /// [`DurationSpec::build`], as the concrete policy. The initial weights are drawn from
+    /// `seed` and the run's seed (`task.seed`), so that each run starts differently.
+    pub fn build_policy(&self, task: &TaskInfo) -> Result<NnDurationPolicy, PolicyError> {
+        let tau_max = task_tau_max(task)?;
+        let d = self.input.input_dim(task);
+        let (mean, rho) = self.check(tau_max, d)?;
+        let mut settings = self.net_settings();
+        settings.seed = derive_seed(self.seed, &[task.seed]);
+        let net = settings.init_state(d, &[mean], vec![rho]);
+        Ok(NnDurationPolicy {
+            settings: self.clone(),
+            state: DurationState {
+                tau_max,
+                input_dim: d,
+                net,
+            },
+        })
+    }
+
+    fn net_settings(&self) -> NetSettings {
         NetSettings {
             hidden: self.hidden,
             activation: self.activation,
@@ -173,12 +189,10 @@ impl NnDurationPolicy {
         }
     }
 
-    /// Validate the config; returns the initial output bias and noise parameter.
+    /// Check the settings for `tau_max` (at least 1) and inputs of length `input_dim`;
+    /// returns the initial output bias and noise parameter.
     fn check(&self, tau_max: u32, input_dim: usize) -> Result<(f64, f32), PolicyError> {
-        if tau_max == 0 {
-            return Err(PolicyError::Incompatible("tau_max is 0".into()));
-        }
-        self.settings().validate(input_dim)?;
+        self.net_settings().validate(input_dim)?;
         if !(self.min_std.is_finite() && self.min_std > 0.0) {
             return Err(bad(
                 "min_std",
@@ -205,106 +219,135 @@ impl NnDurationPolicy {
         }
         Ok((mean, mlp::softplus_inv(sd - self.min_std) as f32))
     }
+}
 
-    fn g(&self, obs: &[f64], action: &Action) -> Result<(&DurationState, f64), PolicyError> {
-        let st = self
-            .state
-            .as_ref()
-            .ok_or_else(|| gpstps_core::policy::not_prepared("nn_duration"))?;
-        let x = self.input.input(obs, action);
-        gpstps_core::policy::check_input_len("the duration input", st.input_dim, x.len())?;
-        let out = st.net.output(&x, self.activation)?;
-        Ok((st, out.first().copied().unwrap_or(f64::NAN)))
-    }
+gpstps_core::register!(Duration NnDurationSpec as "nn_duration": "a multilayer perceptron Gaussian duration, rounded and clipped (NN-STPS)"; example = NnDurationSpec::default());
 
-    fn sigma(&self, st: &DurationState) -> f64 {
-        self.min_std + mlp::softplus(st.net.rho.first().map_or(0.0, |r| f64::from(*r)))
+#[typetag::serde(name = "nn_duration")]
+impl DurationSpec for NnDurationSpec {
+    fn build(&self, task: &TaskInfo) -> Result<Box<dyn DurationPolicy>, PolicyError> {
+        Ok(Box::new(self.build_policy(task)?))
     }
 }
 
-gpstps_core::register!(Duration NnDurationPolicy as "nn_duration": "a multilayer perceptron Gaussian duration, rounded and clipped (NN-STPS)"; learned = ["state"]; example = NnDurationPolicy::default());
+/// An MLP duration policy built by [`NnDurationSpec`] for one task: its settings and its
+/// learned state (see [`NnDurationSpec`] for what it computes).
+///
+/// A saved policy whose settings do not suit the task facts it holds, or whose weights do not
+/// match its settings and input length, is refused at deserialisation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "SavedNnDuration")]
+pub struct NnDurationPolicy {
+    /// The checked settings.
+    pub settings: NnDurationSpec,
+    /// The learned state and the task facts it was built for.
+    pub state: DurationState,
+}
+
+/// The serialised form of an [`NnDurationPolicy`], checked before it becomes one.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SavedNnDuration {
+    settings: NnDurationSpec,
+    state: DurationState,
+}
+
+impl TryFrom<SavedNnDuration> for NnDurationPolicy {
+    type Error = String;
+
+    fn try_from(saved: SavedNnDuration) -> Result<Self, String> {
+        let policy = NnDurationPolicy {
+            settings: saved.settings,
+            state: saved.state,
+        };
+        let what = "the saved nn_duration policy";
+        if let Some(mismatch) = policy.state_mismatch() {
+            return Err(format!("{what} is inconsistent: {mismatch}"));
+        }
+        policy
+            .settings
+            .check(policy.state.tau_max, policy.state.input_dim)
+            .map_err(|e| format!("{what} does not suit the task it holds: {e}"))?;
+        Ok(policy)
+    }
+}
+
+impl NnDurationPolicy {
+    /// What in the learned state does not match the settings and the task facts, if anything:
+    /// what prediction would otherwise trip over.
+    fn state_mismatch(&self) -> Option<String> {
+        let st = &self.state;
+        if st.tau_max == 0 {
+            return Some("tau_max is 0".into());
+        }
+        let p = st.net.params();
+        if !p.is_consistent() {
+            return Some("the weight vectors do not match the network's dimensions".into());
+        }
+        let want = (st.input_dim, self.settings.hidden, 1);
+        if (p.input_dim, p.hidden, p.output_dim) != want {
+            return Some(format!(
+                "the network is {} -> {} -> {} -> {}; the input length and hidden need {} -> {} -> {} -> 1",
+                p.input_dim, p.hidden, p.hidden, p.output_dim, want.0, want.1, want.1
+            ));
+        }
+        if st.net.rho.len() != 1 {
+            return Some(format!(
+                "{} noise parameters, a duration has 1",
+                st.net.rho.len()
+            ));
+        }
+        mlp::scaler_mismatch(&st.net, st.input_dim)
+    }
+
+    /// The network's output g at the duration input for `obs` and `action`.
+    fn g(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError> {
+        let x = self.settings.input.input(obs, action);
+        check_input_len("the duration input", self.state.input_dim, x.len())?;
+        let out = self.state.net.output(&x, self.settings.activation)?;
+        Ok(out.first().copied().unwrap_or(f64::NAN))
+    }
+
+    fn sigma(&self) -> f64 {
+        let rho = self.state.net.rho.first().map_or(0.0, |r| f64::from(*r));
+        self.settings.min_std + mlp::softplus(rho)
+    }
+}
 
 #[typetag::serde(name = "nn_duration")]
 impl DurationPolicy for NnDurationPolicy {
-    fn prepare(&mut self, task: &TaskInfo) -> Result<(), PolicyError> {
-        let d = self.input.input_dim(task);
-        let (mean, rho) = self.check(task.tau_max, d)?;
-        match &self.state {
-            Some(st) => {
-                let p = st.net.params();
-                if st.tau_max != task.tau_max || st.input_dim != d {
-                    return Err(PolicyError::Incompatible(format!(
-                        "the saved network was built for tau_max {} and input length {}, the task has {} and {d}",
-                        st.tau_max, st.input_dim, task.tau_max
-                    )));
-                }
-                if !p.is_consistent()
-                    || p.hidden != self.hidden
-                    || p.input_dim != d
-                    || p.output_dim != 1
-                {
-                    return Err(PolicyError::Incompatible(format!(
-                        "the saved weights do not match hidden = {} and the input length {d}",
-                        self.hidden
-                    )));
-                }
-                if st.net.rho.len() != 1
-                    || st.net.scaler.as_ref().is_some_and(|s| s.shift.len() != d)
-                {
-                    return Err(PolicyError::Incompatible(
-                        "the saved noise or scaling parameters are malformed".into(),
-                    ));
-                }
-            }
-            None => {
-                let mut settings = self.settings();
-                settings.seed = derive_seed(self.seed, &[task.seed]);
-                let net = settings.init_state(d, &[mean], vec![rho]);
-                self.state = Some(DurationState {
-                    tau_max: task.tau_max,
-                    input_dim: d,
-                    net,
-                });
-            }
-        }
-        Ok(())
-    }
-
     fn input(&self) -> DurationInput {
-        self.input
+        self.settings.input
     }
 
     fn sample(&self, obs: &[f64], action: &Action, rng: &mut StpsRng) -> Result<u32, PolicyError> {
-        let (st, g) = self.g(obs, action)?;
+        let g = self.g(obs, action)?;
         let e: f64 = rng.sample(StandardNormal);
-        Ok(round_duration(g + self.sigma(st) * e, st.tau_max))
+        Ok(round_duration(g + self.sigma() * e, self.state.tau_max))
     }
 
     fn mean(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError> {
-        Ok(self.g(obs, action)?.1)
+        self.g(obs, action)
     }
 
     fn std(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError> {
-        let (st, _) = self.g(obs, action)?;
-        Ok(self.sigma(st))
+        self.g(obs, action)?;
+        Ok(self.sigma())
     }
 
     fn mode(&self, obs: &[f64], action: &Action) -> Result<u32, PolicyError> {
-        let (st, g) = self.g(obs, action)?;
-        Ok(round_duration(g, st.tau_max))
+        Ok(round_duration(self.g(obs, action)?, self.state.tau_max))
     }
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {
-        let st = self
-            .state
-            .as_ref()
-            .ok_or_else(|| PolicyError::Fit("nn_duration: fit called before prepare".into()))?;
+        let st = &self.state;
+        let spec = &self.settings;
         let d = st.input_dim;
         if data.observations.nrows() != data.len()
             || data.weights.len() != data.len()
             || data.durations.len() != data.len()
         {
-            return Err(PolicyError::Fit(format!(
+            return Err(PolicyError::fit(format!(
                 "decision data has {} observation rows, {} actions, {} durations and {} weights",
                 data.observations.nrows(),
                 data.len(),
@@ -322,7 +365,7 @@ impl DurationPolicy for NnDurationPolicy {
         for i in 0..data.len() {
             let w = data.weights[i];
             if !(w.is_finite() && w >= 0.0) {
-                return Err(PolicyError::Fit(format!(
+                return Err(PolicyError::fit(format!(
                     "decision {i}: weight {w} is not finite and non-negative"
                 )));
             }
@@ -330,9 +373,9 @@ impl DurationPolicy for NnDurationPolicy {
                 continue;
             }
             let obs = data.observation(i).to_vec();
-            let x = self.input.input(&obs, &data.actions[i]);
+            let x = spec.input.input(&obs, &data.actions[i]);
             if x.len() != d || x.iter().any(|v| !v.is_finite()) {
-                return Err(PolicyError::Fit(format!(
+                return Err(PolicyError::fit(format!(
                     "decision {i}: input {x:?} is not {d} finite numbers (observation and action features)"
                 )));
             }
@@ -349,32 +392,27 @@ impl DurationPolicy for NnDurationPolicy {
                 fell_back: true,
             });
         }
-        let settings = self.settings();
-        let (mean, rho) = self.check(st.tau_max, d)?;
+        let settings = spec.net_settings();
+        let (mean, rho) = spec.check(st.tau_max, d)?;
         let outcome = mlp::train(
             &st.net,
             || settings.init_state(d, &[mean], vec![rho]),
             &td,
-            &self.head(),
+            &spec.head(),
             &settings,
         )?;
         let points = td.len();
-        if let Some(st) = self.state.as_mut() {
-            st.net = outcome.state;
-        }
+        let epochs = spec.epochs;
+        self.state.net = outcome.state;
         Ok(FitReport {
             objective: Some(outcome.after),
             iterations: outcome.steps,
             points,
             note: format!(
                 "adam {} steps ({} epochs); weighted mean log-lik {:.4} -> {:.4}",
-                outcome.steps, self.epochs, outcome.before, outcome.after
+                outcome.steps, epochs, outcome.before, outcome.after
             ),
             fell_back: false,
         })
-    }
-
-    fn clone_box(&self) -> Box<dyn DurationPolicy> {
-        Box::new(self.clone())
     }
 }

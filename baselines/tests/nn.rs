@@ -1,9 +1,9 @@
 //! NN-STPS policies: fitting, serialisation, configuration errors, determinism.
 
-use gpstps_baselines::{NnActionPolicy, NnDurationPolicy};
+use gpstps_baselines::{NnActionPolicy, NnActionSpec, NnDurationPolicy, NnDurationSpec};
 use gpstps_core::{
-    Action, ActionSpace, DecisionData, DurationInput, DurationPolicy, Policy, PolicyError, StpsRng,
-    TaskInfo,
+    Action, ActionSpace, DecisionData, DurationInput, DurationPolicy, DurationSpec, Policy,
+    PolicyError, PolicySpec, StpsRng, TaskInfo,
 };
 use ndarray::Array2;
 use rand::{RngExt, SeedableRng};
@@ -65,19 +65,19 @@ fn action_log_lik(p: &dyn Policy, d: &DecisionData) -> f64 {
     total / d.weights.iter().sum::<f64>()
 }
 
-fn prepared_action(hidden: usize) -> NnActionPolicy {
-    let mut p = NnActionPolicy::with_hidden(hidden);
-    p.prepare(&task()).expect("valid config");
-    p
+fn built_action(hidden: usize) -> NnActionPolicy {
+    NnActionSpec::with_hidden(hidden)
+        .build_policy(&task())
+        .expect("valid config")
 }
 
-fn prepared_duration(hidden: usize) -> NnDurationPolicy {
-    let mut p = NnDurationPolicy::with_hidden(hidden);
-    p.prepare(&task()).expect("valid config");
-    p
+fn built_duration(hidden: usize) -> NnDurationPolicy {
+    NnDurationSpec::with_hidden(hidden)
+        .build_policy(&task())
+        .expect("valid config")
 }
 
-fn field_of(e: Result<(), PolicyError>) -> String {
+fn field_of<T: std::fmt::Debug>(e: Result<T, PolicyError>) -> String {
     match e {
         Err(PolicyError::BadConfig { field, .. }) => field,
         other => panic!("expected a BadConfig error, got {other:?}"),
@@ -86,16 +86,17 @@ fn field_of(e: Result<(), PolicyError>) -> String {
 
 #[test]
 fn untrained_action_policy_is_uniform() {
-    let p = prepared_action(100);
+    let p = built_action(100);
     for s in [0.0, 1.0, 5.0, 20.0] {
         let probs = p.probabilities(&[s]).unwrap().expect("discrete");
         assert!((probs[0] - 0.5).abs() < 0.02, "{probs:?}");
     }
-    let mut q = NnActionPolicy {
+    let q = NnActionSpec {
         initial_probabilities: Some(vec![0.8, 0.2]),
-        ..NnActionPolicy::default()
-    };
-    q.prepare(&task()).expect("valid");
+        ..NnActionSpec::default()
+    }
+    .build_policy(&task())
+    .expect("valid");
     let probs = q.probabilities(&[1.0]).unwrap().expect("discrete");
     assert!((probs[0] - 0.8).abs() < 0.02, "{probs:?}");
 }
@@ -103,7 +104,7 @@ fn untrained_action_policy_is_uniform() {
 #[test]
 fn weighted_action_fit_learns_the_threshold_and_raises_the_likelihood() {
     let d = data(300, 1, threshold_weight);
-    let mut p = prepared_action(32);
+    let mut p = built_action(32);
     let before = action_log_lik(&p, &d);
     let mut report = None;
     for _ in 0..3 {
@@ -158,8 +159,8 @@ fn zero_weights_are_ignored() {
     d.actions.extend(noise.actions);
     d.durations.extend(noise.durations);
     d.weights.extend(noise.weights.iter().map(|_| 0.0));
-    let mut p = prepared_action(16);
-    let mut q = prepared_action(16);
+    let mut p = built_action(16);
+    let mut q = built_action(16);
     let only = data(200, 2, threshold_weight);
     let r = p.fit(&d).expect("fits");
     q.fit(&only).expect("fits");
@@ -178,11 +179,9 @@ fn continuous_action_fit_learns_a_linear_mean() {
         tau_max: 6,
         seed: 0,
     };
-    let mut p = NnActionPolicy {
-        hidden: 16,
-        ..NnActionPolicy::default()
-    };
-    p.prepare(&t).expect("valid");
+    let mut p = NnActionSpec::with_hidden(16)
+        .build_policy(&t)
+        .expect("valid");
     assert!(p.probabilities(&[1.0]).unwrap().is_none());
     let Action::Continuous(a0) = p.mode(&[1.0]).unwrap() else {
         panic!("continuous")
@@ -225,7 +224,7 @@ fn continuous_action_fit_learns_a_linear_mean() {
 
 #[test]
 fn untrained_duration_policy_explores_broadly() {
-    let p = prepared_duration(100);
+    let p = built_duration(100);
     let a = Action::Discrete(0);
     assert!((p.mean(&[1.0], &a).unwrap() - 3.5).abs() < 0.05);
     assert!((p.std(&[1.0], &a).unwrap() - 6.0 / 12f64.sqrt()).abs() < 1e-6);
@@ -250,7 +249,7 @@ fn duration_fit_learns_a_linear_target() {
     for i in 0..d.len() {
         d.durations[i] = (1.0 + d.observations[[i, 0]]).round() as u32;
     }
-    let mut p = prepared_duration(32);
+    let mut p = built_duration(32);
     for _ in 0..4 {
         p.fit(&d).expect("fits");
     }
@@ -275,7 +274,7 @@ fn duration_fit_raises_the_weighted_likelihood() {
         7,
         |s, _, tau| if (s > 2.5) == (tau >= 4) { 3.0 } else { 0.2 },
     );
-    let mut p = prepared_duration(32);
+    let mut p = built_duration(32);
     let r0 = p.fit(&all_zero_weights()).expect("empty fit is a no-op");
     assert_eq!(r0.iterations, 0);
     let r1 = p.fit(&d).expect("fits");
@@ -320,12 +319,12 @@ fn state_action_duration_input() {
             5
         };
     }
-    let mut p = NnDurationPolicy {
+    let mut p = NnDurationSpec {
         input: DurationInput::StateAction,
-        hidden: 16,
-        ..NnDurationPolicy::default()
-    };
-    p.prepare(&task()).expect("valid");
+        ..NnDurationSpec::with_hidden(16)
+    }
+    .build_policy(&task())
+    .expect("valid");
     assert_eq!(p.input(), DurationInput::StateAction);
     for _ in 0..4 {
         p.fit(&d).expect("fits");
@@ -339,21 +338,18 @@ fn state_action_duration_input() {
 #[test]
 fn serde_round_trip_predicts_identically() {
     let d = data(200, 10, threshold_weight);
-    let mut action: Box<dyn Policy> = Box::new(prepared_action(20));
-    let mut duration: Box<dyn DurationPolicy> = Box::new(prepared_duration(20));
+    let mut action = NnActionSpec::with_hidden(20).build(&task()).expect("valid");
+    let mut duration = NnDurationSpec::with_hidden(20)
+        .build(&task())
+        .expect("valid");
     action.fit(&d).expect("fits");
     duration.fit(&d).expect("fits");
     let aj = serde_json::to_string(&action).expect("serialises");
     let dj = serde_json::to_string(&duration).expect("serialises");
     assert!(aj.contains(r#""type":"nn_action""#) && dj.contains(r#""type":"nn_duration""#));
-    let mut action2: Box<dyn Policy> = serde_json::from_str(&aj).expect("loads");
-    let mut duration2: Box<dyn DurationPolicy> = serde_json::from_str(&dj).expect("loads");
-    action2
-        .prepare(&task())
-        .expect("a saved policy prepares again");
-    duration2
-        .prepare(&task())
-        .expect("a saved policy prepares again");
+    // A saved policy acts as it is loaded, with no further step.
+    let action2: Box<dyn Policy> = serde_json::from_str(&aj).expect("loads");
+    let duration2: Box<dyn DurationPolicy> = serde_json::from_str(&dj).expect("loads");
     assert_eq!(serde_json::to_string(&action2).expect("serialises"), aj);
     assert_eq!(serde_json::to_string(&duration2).expect("serialises"), dj);
     let (mut r1, mut r2) = (StpsRng::seed_from_u64(3), StpsRng::seed_from_u64(3));
@@ -381,31 +377,121 @@ fn serde_round_trip_predicts_identically() {
             duration2.sample(&[s], &a, &mut r2).unwrap()
         );
     }
-    // A saved policy refuses a task it was not built for.
-    let other = TaskInfo {
-        tau_max: 4,
-        ..task()
+    // A saved policy refuses an observation of another length.
+    assert!(action2.probabilities(&[1.0, 2.0]).is_err());
+    assert!(action2.sample(&[], &mut r1).is_err());
+    assert!(duration2.mean(&[1.0, 2.0], &Action::Discrete(0)).is_err());
+}
+
+/// `json` with the value at `path` (keys from the top) replaced by `value`.
+fn edited(json: &str, path: &[&str], value: serde_json::Value) -> String {
+    let mut v: serde_json::Value = serde_json::from_str(json).expect("JSON");
+    let mut at = &mut v;
+    for key in path {
+        at = at.get_mut(*key).expect("the path exists");
+    }
+    *at = value;
+    v.to_string()
+}
+
+#[test]
+fn a_saved_policy_whose_state_does_not_match_is_refused_at_load() {
+    let d = data(50, 14, threshold_weight);
+    let mut action = NnActionSpec::with_hidden(6).build(&task()).expect("valid");
+    let mut duration = NnDurationSpec::with_hidden(6)
+        .build(&task())
+        .expect("valid");
+    action.fit(&d).expect("fits");
+    duration.fit(&d).expect("fits");
+    let aj = serde_json::to_string(&action).expect("serialises");
+    let dj = serde_json::to_string(&duration).expect("serialises");
+    let refused = |what: &str, json: String, duration_policy: bool| {
+        let err = if duration_policy {
+            serde_json::from_str::<Box<dyn DurationPolicy>>(&json)
+                .map(|_| ())
+                .expect_err(what)
+        } else {
+            serde_json::from_str::<Box<dyn Policy>>(&json)
+                .map(|_| ())
+                .expect_err(what)
+        };
+        assert!(err.to_string().contains("saved nn_"), "{what}: {err}");
     };
-    assert!(matches!(
-        duration2.prepare(&other),
-        Err(PolicyError::Incompatible(_))
-    ));
-    let other = TaskInfo {
-        action_space: ActionSpace::Discrete { n: 3 },
-        ..task()
-    };
-    assert!(matches!(
-        action2.prepare(&other),
-        Err(PolicyError::Incompatible(_))
-    ));
+    let three = serde_json::json!({"type": "discrete", "n": 3});
+    refused(
+        "more actions than outputs",
+        edited(&aj, &["state", "space"], three),
+        false,
+    );
+    refused(
+        "another hidden size",
+        edited(&aj, &["settings", "hidden"], 7.into()),
+        false,
+    );
+    refused(
+        "another observation length",
+        edited(&aj, &["state", "observation_dim"], 2.into()),
+        false,
+    );
+    refused(
+        "a short weight vector",
+        edited(
+            &aj,
+            &["state", "net", "params", "b2"],
+            serde_json::json!([0.0]),
+        ),
+        false,
+    );
+    refused(
+        "a noise parameter on a discrete policy",
+        edited(&aj, &["state", "net", "rho"], serde_json::json!([0.0])),
+        false,
+    );
+    refused(
+        "a short scaler",
+        edited(
+            &aj,
+            &["state", "net", "scaler", "scale"],
+            serde_json::json!([]),
+        ),
+        false,
+    );
+    refused(
+        "settings the task does not allow",
+        edited(&aj, &["settings", "min_probability"], 0.7.into()),
+        false,
+    );
+    refused(
+        "tau_max 0",
+        edited(&dj, &["state", "tau_max"], 0.into()),
+        true,
+    );
+    refused(
+        "another input length",
+        edited(&dj, &["state", "input_dim"], 3.into()),
+        true,
+    );
+    refused(
+        "two noise parameters",
+        edited(&dj, &["state", "net", "rho"], serde_json::json!([0.0, 0.0])),
+        true,
+    );
+    refused(
+        "an initial std below its floor",
+        edited(&dj, &["settings", "initial_std"], 0.1.into()),
+        true,
+    );
+    // The unedited forms load (the edits are what is refused).
+    serde_json::from_str::<Box<dyn Policy>>(&aj).expect("loads");
+    serde_json::from_str::<Box<dyn DurationPolicy>>(&dj).expect("loads");
 }
 
 #[test]
 fn same_data_and_seed_give_identical_weights_on_any_thread() {
     let d = data(300, 11, threshold_weight);
     let fit = |d: DecisionData| {
-        let mut a = prepared_action(24);
-        let mut t = prepared_duration(24);
+        let mut a = built_action(24);
+        let mut t = built_duration(24);
         a.fit(&d).expect("fits");
         t.fit(&d).expect("fits");
         a.fit(&d).expect("fits");
@@ -425,88 +511,139 @@ fn same_data_and_seed_give_identical_weights_on_any_thread() {
         assert_eq!(h.join().expect("thread"), here);
     }
     // Another seed gives other weights.
-    let mut a = NnActionPolicy {
-        hidden: 24,
+    let mut a = NnActionSpec {
         seed: 1,
-        ..NnActionPolicy::default()
-    };
-    a.prepare(&task()).expect("valid");
+        ..NnActionSpec::with_hidden(24)
+    }
+    .build_policy(&task())
+    .expect("valid");
     a.fit(&d).expect("fits");
     a.fit(&d).expect("fits");
     assert_ne!(serde_json::to_string(&a).expect("json"), here.0);
 }
 
 #[test]
+fn initial_weights_depend_on_the_settings_seed_and_the_run_seed() {
+    let weights = |seed: u64, run_seed: u64| {
+        let task = TaskInfo {
+            seed: run_seed,
+            ..task()
+        };
+        let spec = NnActionSpec {
+            seed,
+            ..NnActionSpec::with_hidden(5)
+        };
+        let a = spec
+            .build_policy(&task)
+            .expect("valid")
+            .state
+            .net
+            .params()
+            .clone();
+        let spec = NnDurationSpec {
+            seed,
+            ..NnDurationSpec::with_hidden(5)
+        };
+        let d = spec
+            .build_policy(&task)
+            .expect("valid")
+            .state
+            .net
+            .params()
+            .clone();
+        (a, d)
+    };
+    assert_eq!(weights(0, 0), weights(0, 0), "two builds agree");
+    for (other, what) in [
+        (weights(1, 0), "settings seed"),
+        (weights(0, 1), "run seed"),
+    ] {
+        let here = weights(0, 0);
+        assert_ne!(
+            other.0.w1, here.0.w1,
+            "the {what} changes the action network"
+        );
+        assert_ne!(
+            other.1.w1, here.1.w1,
+            "the {what} changes the duration network"
+        );
+    }
+}
+
+#[test]
 fn config_from_toml_with_defaults_and_errors_naming_fields() {
-    let p: NnDurationPolicy =
+    let p: NnDurationSpec =
         toml::from_str("hidden = 10\nlearning_rate = 0.01\ninput = \"state_action\"")
             .expect("parses");
     assert_eq!(p.hidden, 10);
     assert_eq!(p.epochs, 20);
     assert_eq!(p.input, DurationInput::StateAction);
     assert!(
-        toml::from_str::<NnDurationPolicy>("hiden = 10").is_err(),
+        toml::from_str::<NnDurationSpec>("hiden = 10").is_err(),
         "unknown fields are refused"
     );
     assert!(
-        toml::from_str::<NnActionPolicy>("min_sd = 0.1").is_err(),
+        toml::from_str::<NnActionSpec>("min_sd = 0.1").is_err(),
         "unknown fields are refused"
     );
-    let p: NnActionPolicy =
+    let p: NnActionSpec =
         toml::from_str("input_scaling = { fixed = { shift = [2.5], scale = [2.0] } }")
             .expect("parses");
-    let mut p2 = p.clone();
-    p2.prepare(&task()).expect("valid");
-    let bad_scaling: NnActionPolicy =
+    p.build_policy(&task()).expect("valid");
+    assert!(
+        toml::from_str::<NnActionSpec>("state = {}").is_err(),
+        "a config holds settings only"
+    );
+    let bad_scaling: NnActionSpec =
         toml::from_str("input_scaling = { fixed = { shift = [2.5, 1.0], scale = [2.0, 1.0] } }")
             .expect("parses");
 
     let t = task();
-    let cases_a: Vec<(NnActionPolicy, &str)> = vec![
+    let cases_a: Vec<(NnActionSpec, &str)> = vec![
         (
-            NnActionPolicy {
+            NnActionSpec {
                 hidden: 0,
                 ..Default::default()
             },
             "hidden",
         ),
         (
-            NnActionPolicy {
+            NnActionSpec {
                 learning_rate: -1.0,
                 ..Default::default()
             },
             "learning_rate",
         ),
         (
-            NnActionPolicy {
+            NnActionSpec {
                 learning_rate: f64::NAN,
                 ..Default::default()
             },
             "learning_rate",
         ),
         (
-            NnActionPolicy {
+            NnActionSpec {
                 output_scale: -0.1,
                 ..Default::default()
             },
             "output_scale",
         ),
         (
-            NnActionPolicy {
+            NnActionSpec {
                 min_probability: 0.5,
                 ..Default::default()
             },
             "min_probability",
         ),
         (
-            NnActionPolicy {
+            NnActionSpec {
                 initial_probabilities: Some(vec![1.0]),
                 ..Default::default()
             },
             "initial_probabilities",
         ),
         (
-            NnActionPolicy {
+            NnActionSpec {
                 initial_probabilities: Some(vec![0.5, 0.6]),
                 ..Default::default()
             },
@@ -514,8 +651,8 @@ fn config_from_toml_with_defaults_and_errors_naming_fields() {
         ),
         (bad_scaling, "input_scaling"),
     ];
-    for (mut p, field) in cases_a {
-        assert_eq!(field_of(p.prepare(&t)), field);
+    for (p, field) in cases_a {
+        assert_eq!(field_of(p.build(&t)), field);
     }
     let cont = TaskInfo {
         action_space: ActionSpace::Continuous {
@@ -526,21 +663,21 @@ fn config_from_toml_with_defaults_and_errors_naming_fields() {
     };
     assert_eq!(
         field_of(
-            NnActionPolicy {
+            NnActionSpec {
                 min_std: 0.0,
                 ..Default::default()
             }
-            .prepare(&cont)
+            .build(&cont)
         ),
         "min_std"
     );
     assert_eq!(
         field_of(
-            NnActionPolicy {
+            NnActionSpec {
                 initial_std: 0.01,
                 ..Default::default()
             }
-            .prepare(&cont)
+            .build(&cont)
         ),
         "initial_std"
     );
@@ -552,85 +689,84 @@ fn config_from_toml_with_defaults_and_errors_naming_fields() {
         ..task()
     };
     assert!(matches!(
-        NnActionPolicy::default().prepare(&unbounded),
+        NnActionSpec::default().build(&unbounded),
         Err(PolicyError::Incompatible(_))
     ));
 
-    let cases_d: Vec<(NnDurationPolicy, &str)> = vec![
+    let cases_d: Vec<(NnDurationSpec, &str)> = vec![
         (
-            NnDurationPolicy {
+            NnDurationSpec {
                 hidden: 0,
                 ..Default::default()
             },
             "hidden",
         ),
         (
-            NnDurationPolicy {
+            NnDurationSpec {
                 min_std: 0.0,
                 ..Default::default()
             },
             "min_std",
         ),
         (
-            NnDurationPolicy {
+            NnDurationSpec {
                 min_std: f64::INFINITY,
                 ..Default::default()
             },
             "min_std",
         ),
         (
-            NnDurationPolicy {
+            NnDurationSpec {
                 initial_std: Some(0.2),
                 ..Default::default()
             },
             "initial_std",
         ),
         (
-            NnDurationPolicy {
+            NnDurationSpec {
                 initial_mean: Some(f64::NAN),
                 ..Default::default()
             },
             "initial_mean",
         ),
         (
-            NnDurationPolicy {
+            NnDurationSpec {
                 learning_rate: 0.0,
                 ..Default::default()
             },
             "learning_rate",
         ),
     ];
-    for (mut p, field) in cases_d {
-        assert_eq!(field_of(p.prepare(&t)), field);
+    for (p, field) in cases_d {
+        assert_eq!(field_of(p.build(&t)), field);
     }
 }
 
 #[test]
 fn fit_refuses_bad_data() {
-    let mut p = prepared_duration(8);
+    let mut p = built_duration(8);
     let mut d = data(10, 12, |_, _, _| 1.0);
     d.observations[[3, 0]] = f64::NAN;
-    assert!(matches!(p.fit(&d), Err(PolicyError::Fit(_))));
+    assert!(matches!(p.fit(&d), Err(PolicyError::Fit { .. })));
     let mut d = data(10, 12, |_, _, _| 1.0);
     d.weights[2] = -1.0;
-    assert!(matches!(p.fit(&d), Err(PolicyError::Fit(_))));
-    let mut a = prepared_action(8);
+    assert!(matches!(p.fit(&d), Err(PolicyError::Fit { .. })));
+    let mut a = built_action(8);
     let mut d = data(10, 12, |_, _, _| 1.0);
     d.actions[0] = Action::Discrete(5);
-    assert!(matches!(a.fit(&d), Err(PolicyError::Fit(_))));
-    let mut unprepared = NnActionPolicy::default();
-    assert!(matches!(
-        unprepared.fit(&data(5, 1, |_, _, _| 1.0)),
-        Err(PolicyError::Fit(_))
-    ));
+    assert!(matches!(a.fit(&d), Err(PolicyError::Fit { .. })));
+    // Observations of another length than the policy was built for.
+    let mut wide = data(5, 1, |_, _, _| 1.0);
+    wide.observations = Array2::zeros((5, 2));
+    assert!(matches!(a.fit(&wide), Err(PolicyError::Fit { .. })));
 }
 
 #[test]
 fn fit_timing() {
     let d = data(300, 13, threshold_weight);
     for hidden in [10, 100, 300] {
-        let mut a = prepared_action(hidden);
-        let mut t = prepared_duration(hidden);
+        let mut a = built_action(hidden);
+        let mut t = built_duration(hidden);
         a.fit(&d).expect("fits");
         let start = Instant::now();
         let r = a.fit(&d).expect("fits");

@@ -199,6 +199,19 @@ impl Scaler {
     }
 }
 
+/// What is wrong with the input scaling of a saved state for inputs of length `input_dim`, if
+/// anything.
+pub(crate) fn scaler_mismatch(state: &NetState, input_dim: usize) -> Option<String> {
+    let scaler = state.scaler.as_ref()?;
+    (scaler.shift.len() != input_dim || scaler.scale.len() != input_dim).then(|| {
+        format!(
+            "the input scaling has {} shifts and {} scales, the input length is {input_dim}",
+            scaler.shift.len(),
+            scaler.scale.len()
+        )
+    })
+}
+
 /// `log(1 + exp(x))`, stable.
 pub(crate) fn softplus(x: f64) -> f64 {
     if x > 20.0 {
@@ -217,7 +230,7 @@ pub(crate) fn softplus_inv(y: f64) -> f64 {
     }
 }
 
-/// The network's settings shared by the NN policies (copied from their config fields).
+/// The network's settings shared by the NN policies (copied from their specs' fields).
 #[derive(Clone, Debug)]
 pub(crate) struct NetSettings {
     pub hidden: usize,

@@ -104,11 +104,16 @@ fn linear(w: &[f32], b: &[f32], fan_in: usize, fan_out: usize, dev: &Device) -> 
 
 /// The values of a tensor, as `f32`.
 pub(crate) fn read<const D: usize>(t: Tensor<D>) -> Result<Vec<f32>, PolicyError> {
-    let err = |e: String| PolicyError::Fit(format!("reading values back from burn: {e}"));
+    fn err(e: impl std::error::Error + Send + Sync + 'static) -> PolicyError {
+        PolicyError::Fit {
+            message: "reading values back from burn failed".into(),
+            source: Some(Box::new(e)),
+        }
+    }
     t.try_into_data()
-        .map_err(|e| err(format!("{e:?}")))?
+        .map_err(err)?
         .try_into_vec::<f32>()
-        .map_err(|e| err(format!("{e:?}")))
+        .map_err(err)
 }
 
 impl Mlp {

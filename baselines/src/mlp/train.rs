@@ -258,8 +258,8 @@ pub(crate) fn train(
         .iter()
         .all(|v| finite(v))
     {
-        return Err(PolicyError::Fit(
-            "Adam produced non-finite weights (try a smaller learning_rate); the policy is unchanged".into(),
+        return Err(PolicyError::fit(
+            "Adam produced non-finite weights (try a smaller learning_rate); the policy is unchanged",
         ));
     }
     let after = data.mean_log_lik(&out, head, cfg)?;
