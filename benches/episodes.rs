@@ -7,7 +7,7 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use gpstps_core::episode::decision_data;
 use gpstps_core::{
-    run_episode, stream_rng, Agent, DurationPolicy, EnvSpec, EpisodeMode, Policy, TaskInfo,
+    run_episode, stream_rng, Agent, DurationSpec, EnvSpec, EpisodeMode, PolicySpec, TaskInfo,
 };
 use std::time::Duration;
 
@@ -18,8 +18,8 @@ fn agent(task: &str, action: &str) -> (Box<dyn EnvSpec>, Agent) {
     gpstps_policies::link();
     let spec: Box<dyn EnvSpec> =
         serde_json::from_str(&format!(r#"{{"type": "{task}"}}"#)).expect("env spec");
-    let action: Box<dyn Policy> = toml::from_str(action).expect("action policy");
-    let duration: Box<dyn DurationPolicy> = toml::from_str(
+    let action: Box<dyn PolicySpec> = toml::from_str(action).expect("action policy");
+    let duration: Box<dyn DurationSpec> = toml::from_str(
         r#"type = "gp_duration"
 input = "state"
 prior_mean = 2.0
@@ -29,7 +29,6 @@ noise_floor = 0.2
 kernel = { type = "se_ard", variance = 1.0, lengthscales = [1.0] }"#,
     )
     .expect("duration policy");
-    let mut agent = Agent { action, duration };
     let env = spec.make().expect("env");
     let task_info = TaskInfo {
         observation_dim: env.observation_dim(),
@@ -37,7 +36,10 @@ kernel = { type = "se_ard", variance = 1.0, lengthscales = [1.0] }"#,
         tau_max: TAU_MAX,
         seed: 0,
     };
-    agent.prepare(&task_info).expect("prepare");
+    let mut agent = Agent {
+        action: action.build(&task_info).expect("action policy"),
+        duration: duration.build(&task_info).expect("duration policy"),
+    };
     // Fit on random (prior) episodes.
     let mut rng = stream_rng(1, &[1]);
     let mut env = spec.make().expect("env");

@@ -97,7 +97,7 @@ fn setting(saved: &SavedAgent, env: Option<&str>) -> Result<Setting> {
 pub fn eval_saved(req: &EvalRequest) -> Result<EvalReport> {
     let text = std::fs::read_to_string(req.policy)
         .with_context(|| format!("reading {}", req.policy.display()))?;
-    let mut saved = SavedAgent::from_json(&text, req.policy)?;
+    let saved = SavedAgent::from_json(&text, req.policy)?;
     let s = setting(&saved, req.env)?;
     let episodes = req.episodes.unwrap_or(s.eval_episodes);
     if episodes == 0 {
@@ -114,10 +114,6 @@ pub fn eval_saved(req: &EvalRequest) -> Result<EvalReport> {
     };
     saved
         .check_task(&task)
-        .with_context(|| format!("{}", req.policy.display()))?;
-    saved
-        .agent
-        .prepare(&task)
         .with_context(|| format!("{}", req.policy.display()))?;
     let spec = EvalSpec {
         run_seed,

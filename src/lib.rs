@@ -43,12 +43,12 @@ pub mod prelude {
     pub use crate::rand::RngExt;
     pub use crate::serde::{self, Deserialize, Serialize};
     pub use crate::typetag;
-    pub use gpstps_core::policy::{check_input_len, not_prepared, round_duration};
+    pub use gpstps_core::policy::{check_input_len, round_duration, task_tau_max};
     pub use gpstps_core::{
         register, stream_rng, Action, ActionSpace, Agent, DecisionData, DurationInput,
-        DurationPolicy, EnvError, EnvSpec, Environment, Episode, FitReport, LearnError,
-        LearnReport, Learner, Policy, PolicyError, ReturnTransform, Step, StpsRng, TaskInfo,
-        TickContext, Weights,
+        DurationPolicy, DurationSpec, EnvError, EnvSpec, Environment, Episode, FitReport,
+        LearnError, LearnReport, Learner, LearnerSpec, Policy, PolicyError, PolicySpec,
+        ReturnTransform, Step, StpsRng, TaskInfo, TickContext, Weights,
     };
     pub use gpstps_kernels::{Kernel, KernelError};
 }

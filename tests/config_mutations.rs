@@ -1,6 +1,6 @@
 //! Random mutations of every shipped config never panic: a changed value (zero, negative,
 //! huge, NaN, infinite, wrong type), a deleted, renamed or unknown key, each either parses
-//! and prepares every method's policies for the task or gives an error naming a field.
+//! and builds every method's policies for the task or gives an error naming a field.
 
 use gpstps::core::experiment::ExperimentConfig;
 use proptest::prelude::*;
@@ -120,12 +120,14 @@ fn mutate(config: &mut Value, kind: u8, at: usize, pick: u8) {
     }
 }
 
-/// Parses `text` and prepares every method for the task: `Ok` or an error, never a panic.
+/// Parses `text` and builds every method's policies and learner for the task: `Ok` or an
+/// error, never a panic.
 fn parse_and_prepare(text: &str) -> Result<(), String> {
     let cfg = ExperimentConfig::from_toml(text).map_err(|e| e.to_string())?;
     let task = cfg.task().map_err(|e| e.to_string())?;
     for method in &cfg.methods {
-        cfg.prepared_agent(method, &task)
+        cfg.build_agent(method, &task).map_err(|e| e.to_string())?;
+        cfg.build_learner(method, &task)
             .map_err(|e| e.to_string())?;
     }
     Ok(())

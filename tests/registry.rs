@@ -40,13 +40,15 @@ fn registered_names(kind: Kind) -> Vec<String> {
 #[test]
 fn every_type_a_config_can_name_is_registered() {
     gpstps::link_all();
-    use gpstps::core::{DurationPolicy, EnvSpec, Learner, Policy, ReturnTransform};
+    use gpstps::core::{
+        DurationPolicy, DurationSpec, EnvSpec, LearnerSpec, Policy, PolicySpec, ReturnTransform,
+    };
     use gpstps::kernels::Kernel;
     let cases = [
         (Kind::Env, typetag_names::<Box<dyn EnvSpec>>()),
-        (Kind::Policy, typetag_names::<Box<dyn Policy>>()),
-        (Kind::Duration, typetag_names::<Box<dyn DurationPolicy>>()),
-        (Kind::Learner, typetag_names::<Box<dyn Learner>>()),
+        (Kind::Policy, typetag_names::<Box<dyn PolicySpec>>()),
+        (Kind::Duration, typetag_names::<Box<dyn DurationSpec>>()),
+        (Kind::Learner, typetag_names::<Box<dyn LearnerSpec>>()),
         (Kind::Kernel, typetag_names::<Box<dyn Kernel>>()),
         (Kind::Transform, typetag_names::<Box<dyn ReturnTransform>>()),
     ];
@@ -69,15 +71,24 @@ fn every_type_a_config_can_name_is_registered() {
         let value = toml::Value::Table(table);
         let ok = match r.kind {
             Kind::Env => value.try_into::<Box<dyn EnvSpec>>().map(|_| ()),
-            Kind::Policy => value.try_into::<Box<dyn Policy>>().map(|_| ()),
-            Kind::Duration => value.try_into::<Box<dyn DurationPolicy>>().map(|_| ()),
-            Kind::Learner => value.try_into::<Box<dyn Learner>>().map(|_| ()),
+            Kind::Policy => value.try_into::<Box<dyn PolicySpec>>().map(|_| ()),
+            Kind::Duration => value.try_into::<Box<dyn DurationSpec>>().map(|_| ()),
+            Kind::Learner => value.try_into::<Box<dyn LearnerSpec>>().map(|_| ()),
             Kind::Kernel => value.try_into::<Box<dyn Kernel>>().map(|_| ()),
             Kind::Transform => value.try_into::<Box<dyn ReturnTransform>>().map(|_| ()),
         };
         assert!(ok.is_ok(), "{} {}: {ok:?}", r.kind, r.name);
         assert!(!r.description.is_empty());
     }
+    // A saved policy is read back under the name of the settings that built it.
+    assert_eq!(
+        typetag_names::<Box<dyn Policy>>(),
+        typetag_names::<Box<dyn PolicySpec>>()
+    );
+    assert_eq!(
+        typetag_names::<Box<dyn DurationPolicy>>(),
+        typetag_names::<Box<dyn DurationSpec>>()
+    );
 }
 
 #[test]

@@ -255,8 +255,20 @@ fn bad_policy_files_and_mismatched_tasks_are_refused() {
     std::fs::write(&corrupt, &text[..text.len() / 2]).unwrap();
     refused(&corrupt, &[], "not a JSON file");
     let future = dir.join("future.json");
-    std::fs::write(&future, text.replacen("\"format\": 1", "\"format\": 99", 1)).unwrap();
-    refused(&future, &[], "format 99; this stps reads format 1");
+    std::fs::write(&future, text.replacen("\"format\": 2", "\"format\": 99", 1)).unwrap();
+    refused(&future, &[], "format 99; this stps reads format 2");
+    // A file of the format before settings and learned state were apart: named as such.
+    let old = dir.join("format1.json");
+    std::fs::write(&old, text.replacen("\"format\": 2", "\"format\": 1", 1)).unwrap();
+    refused(&old, &[], "a saved agent of format 1");
+    // A format that is not a number is named as it is, not as missing.
+    let quoted = dir.join("quoted.json");
+    std::fs::write(
+        &quoted,
+        text.replacen("\"format\": 2", "\"format\": \"2\"", 1),
+    )
+    .unwrap();
+    refused(&quoted, &[], "its `format` is \"2\", not a format number");
     let kernel = dir.join("kernel.json");
     std::fs::write(
         &kernel,

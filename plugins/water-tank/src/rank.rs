@@ -27,8 +27,4 @@ impl ReturnTransform for Rank {
         }
         Ok((w, None))
     }
-
-    fn clone_box(&self) -> Box<dyn ReturnTransform> {
-        Box::new(self.clone())
-    }
 }

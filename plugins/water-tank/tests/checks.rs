@@ -3,7 +3,7 @@
 use gpstps::core::check::{check_duration_policy, check_env, EnvCheckOptions, PolicyCheckOptions};
 use gpstps::core::{ActionSpace, TaskInfo};
 use gpstps::kernels::check::{check_kernel, KernelCheckOptions};
-use water_tank::binned::BinnedDuration;
+use water_tank::binned::BinnedDurationSpec;
 use water_tank::matern32::Matern32Ard;
 use water_tank::tank::WaterTankSpec;
 
@@ -38,6 +38,6 @@ fn the_duration_policy_passes_the_policy_checker() {
         observation_range: Some((vec![0.0], vec![1.0])),
         ..PolicyCheckOptions::default()
     };
-    let report = check_duration_policy(&BinnedDuration::default(), &task, &options);
+    let report = check_duration_policy(&BinnedDurationSpec::default(), &task, &options);
     assert!(report.is_ok(), "{report}");
 }
