@@ -17,6 +17,7 @@ pub mod categorical;
 pub mod continuous;
 pub mod credit;
 pub mod duration;
+mod error;
 pub mod inspect;
 pub mod learner;
 pub mod linalg;
@@ -29,11 +30,12 @@ pub use categorical::GpCategoricalPolicy;
 pub use continuous::GpContinuousPolicy;
 pub use credit::AdvantageLearner;
 pub use duration::GpDurationPolicy;
+pub use error::GpError;
 pub use inspect::evaluate_json;
 pub use learner::VariationalLearner;
 pub use model::GpModel;
 pub use optimise::{fit_sparse_gp, FitOptions, FitOutcome};
-pub use sgp::{BoundGrad, GpError, Posterior, Prediction, SparseGp, WeightedData, Workspace};
+pub use sgp::{BoundGrad, Posterior, Prediction, SparseGp, WeightedData, Workspace};
 
 /// Does nothing; calling it makes sure this crate (and its `typetag`
 /// registrations of policies, kernels and learners) is linked into the binary.

@@ -4,7 +4,7 @@
 //! Everything here runs sequentially (`Par::Seq`): the matrices are small (`M <= 50`) and the
 //! callers are often already parallel over episodes or seeds.
 
-use crate::sgp::GpError;
+use crate::error::GpError;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
 use faer::linalg::triangular_solve::{

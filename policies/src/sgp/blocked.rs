@@ -9,7 +9,7 @@
 //! only on `N` and `M`, never on the number of threads, so the results are bit-identical
 //! whatever the thread count.
 
-use super::GpError;
+use crate::error::GpError;
 use crate::linalg::Cholesky;
 use faer::linalg::matmul::matmul;
 use faer::linalg::matmul::triangular::{matmul as tri_matmul, BlockStructure};

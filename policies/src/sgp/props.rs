@@ -3,9 +3,10 @@
 //! depend on the order of the data, and the bound and its gradient stay finite (or fail with a
 //! clear factorisation error) at extreme but valid hyperparameters.
 
+use super::bound::LN_2PI;
 use super::tests::{naive_logdet, naive_solve, Lcg};
 use super::*;
-use gpstps_kernels::{Matern52Ard, SquaredExponentialArd};
+use gpstps_kernels::{Kernel, Matern52Ard, SquaredExponentialArd};
 use proptest::prelude::*;
 
 /// A random problem: sizes, kernel family and scales, noise and a data seed.

@@ -1,8 +1,11 @@
 //! Tests of the weighted sparse GP against dense O(N^3) computations written independently
 //! (naive Cholesky, no faer), finite differences and the GPflow SGPR formula.
 
+use super::bound::LN_2PI;
 use super::*;
-use gpstps_kernels::{Matern52Ard, SquaredExponentialArd};
+use crate::linalg::{symmetrise, Cholesky};
+use gpstps_kernels::{Kernel, Matern52Ard, SquaredExponentialArd};
+use ndarray::{Array1, Array2};
 
 // ----- deterministic random numbers -----
 
@@ -432,13 +435,10 @@ fn bad_inputs_are_typed_errors() {
     }
     let mut xn = x.clone();
     xn[[2, 1]] = f64::NAN;
-    assert_eq!(
+    assert!(matches!(
         WeightedData::new(xn, y.clone(), Array1::ones(3)),
-        Err(GpError::NonFinite {
-            field: "X".into(),
-            index: 2
-        })
-    );
+        Err(GpError::NonFinite { ref field, index: 2 }) if field == "X"
+    ));
     let mut yn = y.clone();
     yn[0] = f64::INFINITY;
     assert!(matches!(
