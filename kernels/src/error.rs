@@ -4,6 +4,7 @@ use thiserror::Error;
 
 /// Errors raised when building, configuring or evaluating a kernel.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum KernelError {
     /// A hyperparameter (raw or unconstrained) is not a positive finite number.
     #[error("kernel field `{field}` must be positive and finite, got {value}")]

@@ -6,7 +6,8 @@ use ndarray::ArrayView2;
 use thiserror::Error;
 
 /// Errors of the sparse GP, its linear algebra, fitting and inspection.
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum GpError {
     /// A kernel error (bad hyperparameter, shape mismatch inside the kernel).
     #[error("kernel: {0}")]
@@ -59,9 +60,18 @@ pub enum GpError {
     /// The bound evaluated to a non-finite number.
     #[error("the bound is not finite ({0})")]
     NonFiniteBound(f64),
-    /// Malformed input of the JSON inspection backend (parse error, unknown field, ...).
+    /// Malformed input of the JSON inspection backend that JSON parsing lets through (an
+    /// empty list where values are required, ...).
     #[error("invalid input: {0}")]
     InvalidInput(String),
+    /// The JSON inspection backend's input could not be parsed (syntax, unknown or missing
+    /// field, wrong type), or its output could not be converted to JSON.
+    #[error("invalid input: {source}")]
+    Json {
+        /// The parser's error, which names the field and the position.
+        #[source]
+        source: serde_json::Error,
+    },
 }
 
 /// `Ok` when `found == expected`, else [`GpError::ShapeMismatch`] about `what`.

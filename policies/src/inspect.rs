@@ -209,15 +209,16 @@ pub fn evaluate(input: &InspectInput) -> Result<InspectOutput, GpError> {
 /// missing fields, wrong types) and invalid values are [`GpError`]s naming the field.
 pub fn evaluate_json(input: &str) -> Result<serde_json::Value, GpError> {
     let parsed: InspectInput =
-        serde_json::from_str(input).map_err(|e| GpError::InvalidInput(e.to_string()))?;
+        serde_json::from_str(input).map_err(|source| GpError::Json { source })?;
     let out = evaluate(&parsed)?;
-    serde_json::to_value(out).map_err(|e| GpError::InvalidInput(e.to_string()))
+    serde_json::to_value(out).map_err(|source| GpError::Json { source })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::sgp::tests::{dense_bound, Lcg};
+    use gpstps_kernels::KernelError;
 
     fn rows(a: &Array2<f64>) -> Vec<Vec<f64>> {
         a.rows().into_iter().map(|r| r.to_vec()).collect()
@@ -371,5 +372,29 @@ mod tests {
         v["kernel_variance"] = serde_json::json!("one");
         assert!(err(&v).contains("invalid type"), "{}", err(&v));
         assert!(evaluate_json("not json").is_err());
+    }
+
+    #[test]
+    fn wrapped_errors_keep_their_source() {
+        use std::error::Error;
+        let parse = evaluate_json("{\"X\": [[1.0]],").unwrap_err();
+        let source = parse
+            .source()
+            .expect("a parse error keeps the parser's error");
+        let json = source
+            .downcast_ref::<serde_json::Error>()
+            .expect("the source is serde_json's error");
+        assert!(json.is_eof(), "{json}");
+
+        let mut v = serde_json::to_value(sample_input(false)).unwrap();
+        // Positive, so past the input checks, but too small for the kernel.
+        v["lengthscales"][0] = serde_json::json!(1e-200);
+        let kernel = evaluate_json(&v.to_string()).unwrap_err();
+        assert!(
+            matches!(kernel, GpError::Kernel(_)),
+            "a kernel's refusal is a kernel error: {kernel}"
+        );
+        let source = kernel.source().expect("a kernel error keeps its source");
+        assert!(source.downcast_ref::<KernelError>().is_some(), "{source}");
     }
 }
