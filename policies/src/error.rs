@@ -72,6 +72,16 @@ pub enum GpError {
         #[source]
         source: serde_json::Error,
     },
+    /// A computed output of the JSON inspection backend (the bound, a gradient entry, a
+    /// prediction) is not finite, which JSON cannot represent: the inputs are beyond the range
+    /// in which it can be computed.
+    #[error("output `{field}` is not finite ({value}): the inputs are beyond the range in which it can be computed")]
+    NonFiniteOutput {
+        /// Where in the output, e.g. `grad.Z[1][0]` or `predict.var_f[3]`.
+        field: String,
+        /// The value computed.
+        value: f64,
+    },
 }
 
 /// `Ok` when `found == expected`, else [`GpError::ShapeMismatch`] about `what`.

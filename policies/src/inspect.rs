@@ -17,7 +17,9 @@
 //! Output: `bound` (the bound `F` of [`crate::sgp`]), `jitter_used`, `grad` with
 //! `kernel_variance`, `lengthscales` (`D`), `noise_variance`, `mean`, `Z` (`M x D`) — all
 //! derivatives of `F` with respect to the raw values — and, when `Xtest` is given, `predict`
-//! with `mean` and `var_f` (latent variance) at each test row.
+//! with `mean` and `var_f` (latent variance) at each test row. Every output number is finite:
+//! where one is not (inputs near the limits of `f64`), the evaluation fails with
+//! [`GpError::NonFiniteOutput`] naming it.
 
 use crate::sgp::{GpError, SparseGp, WeightedData};
 use gpstps_kernels::{Kernel, SquaredExponentialArd};
@@ -197,12 +199,52 @@ pub fn evaluate(input: &InspectInput) -> Result<InspectOutput, GpError> {
             })
         }
     };
-    Ok(InspectOutput {
+    let out = InspectOutput {
         bound,
         jitter_used: g.jitter_used,
         grad,
         predict,
-    })
+    };
+    check_output_finite(&out)?;
+    Ok(out)
+}
+
+/// Refuses an output holding a non-finite number, naming the first one: JSON cannot represent
+/// it (serde would write `null`), and a script comparing outputs must not take it for a value.
+fn check_output_finite(out: &InspectOutput) -> Result<(), GpError> {
+    fn finite(value: f64, field: impl FnOnce() -> String) -> Result<(), GpError> {
+        if value.is_finite() {
+            Ok(())
+        } else {
+            Err(GpError::NonFiniteOutput {
+                field: field(),
+                value,
+            })
+        }
+    }
+    finite(out.bound, || "bound".into())?;
+    finite(out.jitter_used, || "jitter_used".into())?;
+    let g = &out.grad;
+    finite(g.kernel_variance, || "grad.kernel_variance".into())?;
+    for (i, &v) in g.lengthscales.iter().enumerate() {
+        finite(v, || format!("grad.lengthscales[{i}]"))?;
+    }
+    finite(g.noise_variance, || "grad.noise_variance".into())?;
+    finite(g.mean, || "grad.mean".into())?;
+    for (i, row) in g.z.iter().enumerate() {
+        for (j, &v) in row.iter().enumerate() {
+            finite(v, || format!("grad.Z[{i}][{j}]"))?;
+        }
+    }
+    if let Some(p) = &out.predict {
+        for (i, &v) in p.mean.iter().enumerate() {
+            finite(v, || format!("predict.mean[{i}]"))?;
+        }
+        for (i, &v) in p.var_f.iter().enumerate() {
+            finite(v, || format!("predict.var_f[{i}]"))?;
+        }
+    }
+    Ok(())
 }
 
 /// Parses `input` (JSON), evaluates it and returns the output as JSON. Parse errors (unknown or
@@ -372,6 +414,59 @@ mod tests {
         v["kernel_variance"] = serde_json::json!("one");
         assert!(err(&v).contains("invalid type"), "{}", err(&v));
         assert!(evaluate_json("not json").is_err());
+    }
+
+    #[test]
+    fn pseudo_inputs_at_the_limits_of_f64_give_an_error_naming_the_entry() {
+        // The distances between these pseudo-inputs overflow: the lengthscale and Z gradients
+        // are NaN while the bound stays finite.
+        let mut v = serde_json::to_value(sample_input(true)).unwrap();
+        v["Z"] = serde_json::json!([[1e308, 0.0], [-1e308, 0.0], [0.0, 0.0]]);
+        match evaluate_json(&v.to_string()) {
+            Err(GpError::NonFiniteOutput { field, value }) => {
+                assert_eq!(field, "grad.lengthscales[0]");
+                assert!(!value.is_finite());
+            }
+            other => panic!("a non-finite gradient was not refused: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn each_non_finite_output_entry_is_named() {
+        let out: InspectOutput = serde_json::from_value(
+            evaluate_json(&serde_json::to_string(&sample_input(true)).unwrap()).unwrap(),
+        )
+        .unwrap();
+        assert!(check_output_finite(&out).is_ok());
+        type Entry = fn(&mut InspectOutput) -> &mut f64;
+        let entries: [(&str, Entry); 9] = [
+            ("bound", |o| &mut o.bound),
+            ("jitter_used", |o| &mut o.jitter_used),
+            ("grad.kernel_variance", |o| &mut o.grad.kernel_variance),
+            ("grad.lengthscales[1]", |o| &mut o.grad.lengthscales[1]),
+            ("grad.noise_variance", |o| &mut o.grad.noise_variance),
+            ("grad.mean", |o| &mut o.grad.mean),
+            ("grad.Z[2][1]", |o| &mut o.grad.z[2][1]),
+            ("predict.mean[3]", |o| {
+                &mut o.predict.as_mut().unwrap().mean[3]
+            }),
+            ("predict.var_f[0]", |o| {
+                &mut o.predict.as_mut().unwrap().var_f[0]
+            }),
+        ];
+        for (name, entry) in entries {
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let mut o = out.clone();
+                *entry(&mut o) = bad;
+                match check_output_finite(&o) {
+                    Err(GpError::NonFiniteOutput { field, value }) => {
+                        assert_eq!(field, name);
+                        assert_eq!(value.to_bits(), bad.to_bits());
+                    }
+                    other => panic!("{name} = {bad} accepted: {other:?}"),
+                }
+            }
+        }
     }
 
     #[test]
