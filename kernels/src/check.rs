@@ -6,76 +6,13 @@
 
 use crate::{Kernel, KernelError};
 use ndarray::{Array1, Array2, ShapeBuilder};
-use std::fmt;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-/// One named check of a [`KernelCheckReport`].
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Check {
-    /// What was checked (e.g. `param_vjp`).
-    pub name: String,
-    /// Whether it held.
-    pub passed: bool,
-    /// What was found: the first problems for a failed check, a short summary (or why it did
-    /// not apply) for a passed one.
-    pub detail: String,
-}
+pub use gpstps_core::check::{Check, CheckReport};
 
-/// What [`check_kernel`] found: every check it made, by name, passed or failed.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct KernelCheckReport {
-    /// The kernel checked (its serialised form).
-    pub subject: String,
-    /// The checks, in the order they were made.
-    pub checks: Vec<Check>,
-}
-
-impl KernelCheckReport {
-    /// Whether every check passed.
-    pub fn is_ok(&self) -> bool {
-        self.checks.iter().all(|c| c.passed)
-    }
-
-    /// The failed checks.
-    pub fn failures(&self) -> Vec<&Check> {
-        self.checks.iter().filter(|c| !c.passed).collect()
-    }
-
-    /// The check named `name`, if it was made.
-    pub fn get(&self, name: &str) -> Option<&Check> {
-        self.checks.iter().find(|c| c.name == name)
-    }
-}
-
-impl fmt::Display for KernelCheckReport {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let failed = self.failures().len();
-        if failed == 0 {
-            writeln!(
-                f,
-                "kernel check of {}: all {} checks passed",
-                self.subject,
-                self.checks.len()
-            )?;
-        } else {
-            writeln!(
-                f,
-                "kernel check of {}: {failed} of {} checks failed",
-                self.subject,
-                self.checks.len()
-            )?;
-        }
-        for c in &self.checks {
-            let mark = if c.passed { "ok  " } else { "FAIL" };
-            if c.detail.is_empty() {
-                writeln!(f, "  {mark} {}", c.name)?;
-            } else {
-                writeln!(f, "  {mark} {}: {}", c.name, c.detail)?;
-            }
-        }
-        Ok(())
-    }
-}
+/// What [`check_kernel`] found: the core's report of every check made, by name, passed or
+/// failed, whose subject is the kernel's serialised form.
+pub type KernelCheckReport = CheckReport;
 
 /// Settings of [`check_kernel`]. The defaults suit kernels whose lengthscales are of order 1.
 #[derive(Clone, Debug, PartialEq)]
@@ -129,8 +66,10 @@ impl Default for KernelCheckOptions {
 /// assert!(report.is_ok(), "{report}");
 /// ```
 pub fn check_kernel(kernel: &dyn Kernel, options: &KernelCheckOptions) -> KernelCheckReport {
-    let subject =
-        serde_json::to_string(&kernel.clone_box()).unwrap_or_else(|_| format!("{kernel:?}"));
+    let subject = match serde_json::to_string(&kernel.clone_box()) {
+        Ok(json) => format!("kernel {json}"),
+        Err(_) => format!("kernel {kernel:?}"),
+    };
     let mut report = KernelCheckReport {
         subject,
         checks: Vec::new(),
