@@ -21,6 +21,7 @@ pub mod categorical;
 pub mod continuous;
 pub mod credit;
 pub mod duration;
+mod error;
 pub mod inspect;
 pub mod learner;
 pub mod linalg;
@@ -33,11 +34,12 @@ pub use categorical::{GpCategoricalPolicy, GpCategoricalSpec};
 pub use continuous::{GpContinuousPolicy, GpContinuousSpec};
 pub use credit::{AdvantageLearner, AdvantageSpec};
 pub use duration::{GpDurationPolicy, GpDurationSpec};
+pub use error::GpError;
 pub use inspect::evaluate_json;
 pub use learner::{VariationalLearner, VariationalSpec};
 pub use model::{FittedGp, GpModel, GpSettings};
 pub use optimise::{fit_sparse_gp, FitOptions, FitOutcome};
-pub use sgp::{BoundGrad, GpError, Posterior, Prediction, SparseGp, WeightedData, Workspace};
+pub use sgp::{BoundGrad, Posterior, Prediction, SparseGp, WeightedData, Workspace};
 
 /// Does nothing; calling it makes sure this crate (and its `typetag`
 /// registrations of policies, kernels and learners) is linked into the binary.
