@@ -1,17 +1,18 @@
 //! Command-line interface of `stps`.
 
-use crate::lifecycle::{run_in_folder, RunEnd, RunRequest};
+use crate::inputs::config_as_run;
+use crate::lifecycle::{run_in_folder, select_runs, RunEnd, RunRequest};
+use crate::workers::thread_pool;
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use gpstps_core::engine::EpisodeMode;
-use gpstps_core::experiment::ExperimentConfig;
 use gpstps_core::registry::{self, Kind};
 use gpstps_core::shard::ShardSpec;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// Exit code of a run stopped by Ctrl-C (128 + SIGINT), resumable.
-pub const EXIT_INTERRUPTED: u8 = 130;
+pub use crate::exit_codes::EXIT_INTERRUPTED;
+pub use crate::inputs::{config_stem, env_spec, load_config};
 
 /// Gaussian process self-triggered policy search.
 #[derive(Debug, Parser)]
@@ -259,7 +260,7 @@ pub fn main() -> Result<ExitCode> {
                     Mode::Stochastic => EpisodeMode::Stochastic,
                 },
             };
-            let pool = crate::lifecycle::thread_pool(threads)?;
+            let pool = thread_pool(threads)?;
             let report = pool.install(|| crate::evaluate::eval_saved(&req))?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&report)?);
@@ -371,7 +372,7 @@ pub fn main() -> Result<ExitCode> {
             init_state,
             actions,
             seed,
-        } => rollout(&env, init_state.as_deref(), &actions, seed),
+        } => crate::rollout::rollout(&env, init_state.as_deref(), &actions, seed),
         Command::List { kind } => {
             let kind = match kind.as_deref() {
                 None => None,
@@ -458,126 +459,6 @@ fn inline_settings(value: &toml::Value) -> Option<String> {
     )
 }
 
-/// Build an environment spec from a type name (default settings) or a TOML file.
-pub fn env_spec(env: &str) -> Result<Box<dyn gpstps_core::EnvSpec>> {
-    let path = Path::new(env);
-    if path.extension().is_some_and(|e| e == "toml") {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let value: toml::Value =
-            toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-        let table = value.get("env").cloned().unwrap_or(value);
-        return table
-            .try_into()
-            .map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {e}", path.display()));
-    }
-    serde_json::from_value(serde_json::json!({ "type": env }))
-        .with_context(|| format!("environment `{env}` (see `stps envs`)"))
-}
-
-fn rollout(env: &str, init_state: Option<&[f64]>, actions: &Path, seed: u64) -> Result<ExitCode> {
-    use gpstps_core::{Action, ActionSpace, TickContext};
-    let spec = env_spec(env)?;
-    let mut environment = spec.make().with_context(|| format!("building `{env}`"))?;
-    let text = std::fs::read_to_string(actions)
-        .with_context(|| format!("reading {}", actions.display()))?;
-    let list: Vec<serde_json::Value> = serde_json::from_str(&text)
-        .with_context(|| format!("{}: expected a JSON array of actions", actions.display()))?;
-    let space = environment.action_space();
-    let parse = |i: usize, v: &serde_json::Value| -> Result<Action> {
-        let bad = || {
-            anyhow::anyhow!(
-                "{}: action {i} ({v}) does not fit the action space {space:?}",
-                actions.display()
-            )
-        };
-        match (&space, v) {
-            (ActionSpace::Discrete { n }, serde_json::Value::Number(x)) => {
-                let k = x.as_u64().filter(|k| (*k as usize) < *n).ok_or_else(bad)?;
-                Ok(Action::Discrete(k as usize))
-            }
-            (ActionSpace::Continuous { .. }, serde_json::Value::Number(x)) => {
-                Ok(Action::Continuous(vec![x.as_f64().ok_or_else(bad)?]))
-            }
-            (ActionSpace::Continuous { low, .. }, serde_json::Value::Array(xs))
-                if xs.len() == low.len() =>
-            {
-                Ok(Action::Continuous(
-                    xs.iter()
-                        .map(|x| x.as_f64().ok_or_else(bad))
-                        .collect::<Result<_>>()?,
-                ))
-            }
-            _ => Err(bad()),
-        }
-    };
-    let parsed: Vec<Action> = list
-        .iter()
-        .enumerate()
-        .map(|(i, v)| parse(i, v))
-        .collect::<Result<_>>()?;
-    environment.reset(seed);
-    if let Some(state) = init_state {
-        environment
-            .set_state(state)
-            .with_context(|| format!("setting the state of `{env}`"))?;
-    }
-    // Each action is its own one-tick segment, as a plain (not self-triggered) rollout.
-    for (tick, action) in parsed.iter().enumerate() {
-        let ctx = TickContext {
-            tick,
-            starts_segment: true,
-            remaining: 1,
-            segment_duration: 1,
-        };
-        let step = environment
-            .step(action, &ctx)
-            .with_context(|| format!("tick {tick}"))?;
-        println!(
-            "{}",
-            serde_json::json!({
-                "obs": step.observation,
-                "reward": step.reward,
-                "terminated": step.terminated,
-                "truncated": step.truncated,
-            })
-        );
-        if step.terminated || step.truncated {
-            break;
-        }
-    }
-    Ok(ExitCode::SUCCESS)
-}
-
-/// Read and check a config file.
-pub fn load_config(path: &Path) -> Result<ExperimentConfig> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    ExperimentConfig::from_toml(&text).with_context(|| format!("in {}", path.display()))
-}
-
-/// The config file's stem, used as the default experiment name and results folder.
-pub fn config_stem(path: &Path) -> String {
-    path.file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "experiment".into())
-}
-
-/// Read a config and apply `--seeds`; name it after the file when it has no name.
-fn config_as_run(config: &Path, seeds: Option<usize>) -> Result<ExperimentConfig> {
-    let mut cfg = load_config(config)?;
-    if let Some(s) = seeds {
-        if s == 0 {
-            bail!("--seeds must be at least 1");
-        }
-        cfg.seeds = s;
-    }
-    if cfg.name.is_none() {
-        cfg.name = Some(config_stem(config));
-    }
-    Ok(cfg)
-}
-
 fn run_command(
     config: &Path,
     select: &RunSelection,
@@ -659,7 +540,7 @@ fn slurm_command(
     submit: bool,
 ) -> Result<ExitCode> {
     let cfg = config_as_run(config, select.seeds)?;
-    crate::lifecycle::select_runs(&cfg, &select.methods)?;
+    select_runs(&cfg, &select.methods)?;
     let out = out.unwrap_or_else(|| Path::new("results").join(config_stem(config)));
     let stps = std::env::current_exe().context("finding the stps program")?;
     let scripts = crate::slurm::write_scripts(&crate::slurm::SlurmRequest {

@@ -1,5 +1,6 @@
 //! `stps eval`: evaluate a saved agent, by default exactly as its run evaluated it.
 
+use crate::inputs::env_spec;
 use anyhow::{bail, Context, Result};
 use gpstps_core::config::ExperimentConfig;
 use gpstps_core::engine::EpisodeMode;
@@ -86,10 +87,10 @@ fn setting(saved: &SavedAgent, env: Option<&str>) -> Result<Setting> {
                     eval_episodes: cfg.eval_episodes,
                 })
             } else {
-                Ok(from_origin(crate::cli::env_spec(e)?))
+                Ok(from_origin(env_spec(e)?))
             }
         }
-        Some(name) => Ok(from_origin(crate::cli::env_spec(name)?)),
+        Some(name) => Ok(from_origin(env_spec(name)?)),
     }
 }
 

@@ -61,10 +61,17 @@ pub struct ReadmeDoctests;
 pub mod ablation;
 pub mod cli;
 pub mod evaluate;
+pub mod exit_codes;
+pub mod inputs;
 pub mod lifecycle;
+pub mod progress;
+pub mod provenance;
 pub mod reproduce;
+pub mod rollout;
+pub mod signals;
 pub mod slurm;
 pub mod tradeoff;
+pub mod workers;
 
 /// Make sure every crate whose types a config can name is linked into the
 /// program (an implementation in a crate that is never linked is not

@@ -143,7 +143,7 @@ pub fn reproduce(
                         "interrupted: {} runs are checkpointed and unfinished; resume with:\n  {again}",
                         runs.len()
                     );
-                    return Ok(ExitCode::from(crate::cli::EXIT_INTERRUPTED));
+                    return Ok(ExitCode::from(crate::exit_codes::EXIT_INTERRUPTED));
                 }
                 RunEnd::Finished { results, .. } => {
                     for f in &results.failures {

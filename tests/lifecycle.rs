@@ -467,3 +467,79 @@ fn copy_dir(from: &Path, to: &Path) {
         }
     }
 }
+
+/// Start `stps run --shard SHARD` into `out`, paused at `pause` (see [`spawn_run`]).
+fn spawn_shard(cfg: &Path, out: &Path, shard: &str, pause: &str) -> Child {
+    stps()
+        .arg("run")
+        .arg(cfg)
+        .args(["--out"])
+        .arg(out)
+        .args(["--quiet", "--threads", "1", "--shard", shard])
+        .env("GPSTPS_PAUSE_AT", pause)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Wait until `child` says it paused; it keeps running (paused) afterwards.
+fn wait_until_paused(child: &mut Child) {
+    let stderr = child.stderr.take().unwrap();
+    let mut lines = BufReader::new(stderr).lines();
+    let paused = lines
+        .by_ref()
+        .map_while(Result::ok)
+        .any(|l| l.contains("gpstps: paused at"));
+    assert!(paused, "the shard ended without pausing");
+    // Keep reading, so that the paused process never blocks on a full pipe.
+    std::thread::spawn(move || lines.for_each(drop));
+}
+
+fn temporaries(dir: &Path) -> Vec<PathBuf> {
+    walk(dir)
+        .into_iter()
+        .filter(|p| p.to_string_lossy().contains(".tmp-"))
+        .collect()
+}
+
+#[test]
+fn a_shard_keeps_the_temporary_files_of_a_live_shard_in_a_shared_folder() {
+    let dir = temp_dir("live-shard");
+    let cfg = dir.join("crane.toml");
+    std::fs::write(&cfg, CONFIG.replace("iterations = 6", "iterations = 2")).unwrap();
+    let reference = dir.join("reference");
+    run_to_end(&cfg, &reference, &[]);
+
+    // Shard 1 writes config.toml, then pauses between its manifest's temporary file and
+    // its rename.
+    let shared = dir.join("shared");
+    let mut first = spawn_shard(&cfg, &shared, "1/2", "write:2");
+    wait_until_paused(&mut first);
+    let held = temporaries(&shared);
+    assert_eq!(held.len(), 1, "{held:?}");
+    assert!(
+        held[0].starts_with(shared.join("shards")),
+        "{}",
+        held[0].display()
+    );
+
+    // Shard 2 runs to the end beside it and leaves its temporary file alone.
+    run_to_end(&cfg, &shared, &["--shard", "2/2"]);
+    assert!(held[0].exists(), "shard 2 removed shard 1's temporary file");
+    // Neither an unsharded run nor a merge may write the folder while a shard runs.
+    let err = fails(&mut stps_run(&cfg, &shared));
+    assert!(err.contains("another stps is running"), "{err}");
+    fails(&mut merge(&shared, &[&shared]));
+    assert!(!shared.join("eval.csv").exists(), "a merge wrote results");
+
+    // Killed, shard 1 resumes (removing its own temporary file) and the merge equals the
+    // unsharded run, with no temporary file left.
+    first.kill().unwrap();
+    first.wait().unwrap();
+    run_to_end(&cfg, &shared, &["--shard", "1/2"]);
+    assert!(!held[0].exists(), "shard 1 left its own temporary file");
+    succeeds(&mut merge(&shared, &[&shared]));
+    assert_same_results(&reference, &shared);
+    assert_eq!(temporaries(&shared), Vec::<PathBuf>::new());
+}

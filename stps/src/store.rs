@@ -10,14 +10,23 @@
 //! - `failure.json`: the error of a run that failed ([`RunFailure`]).
 //! - `iter-<i>.json`: one record per iteration (curve point and the learner's report).
 //!
-//! A file is written to a temporary name unique to this host, process and write, then
-//! renamed over the old one: a killed process leaves the old file or the new one, never
-//! half of one, and several processes (shards on a cluster file system) never share a
-//! temporary file. Finished runs and results files are also synced to disk before the
-//! rename; the per-iteration checkpoints and logs are not (syncing them cost 3 ms each
-//! here, more than a crane iteration), so a machine that loses power may lose a run's
-//! last checkpoints: a checkpoint that cannot be read is then reported and that run
-//! starts again from its beginning (with the same results, its streams being derived).
+//! A file is written to a temporary file beside it (`.<name>.tmp-<random>`, created by
+//! `tempfile` and never shared between writes), then renamed over the old one: a killed
+//! process leaves the old file or the new one, never half of one. Finished runs and results
+//! files are also synced to disk, file and folder, around the rename; the per-iteration
+//! checkpoints and logs are not (syncing them cost 3 ms each here, more than a crane
+//! iteration), so a machine that loses power may lose a run's last checkpoints: a checkpoint
+//! that cannot be read is then reported and that run starts again from its beginning (with
+//! the same results, its streams being derived).
+//!
+//! A killed writer leaves its temporary file behind. Nothing here can tell whether the
+//! process that made one is alive (it may run on another host of a cluster file system), so
+//! a temporary file is removed only where no live process can still rename it: by a process
+//! that every writer of the file it stands for excludes. A run's folder is written only by
+//! the process that runs that run, which removes the folder's temporary files before it
+//! resumes the run ([`RunStore::remove_temporaries`]); for the folder's other files, the
+//! program that owns the folder's locks decides ([`remove_temporaries_in`],
+//! [`remove_temporaries_of`]; `stps` does it under its results folder lock).
 
 use crate::error::ExperimentError;
 use crate::learner::{Agent, LearnReport};
@@ -25,26 +34,16 @@ use crate::run::RunStatus;
 use crate::run::{CurvePoint, FitFallback, FitTally, RunFailure, RunId, RunResult};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
+use std::ffi::{OsStr, OsString};
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Format version of `checkpoint.json` and `result.json`.
 pub const RUN_FILE_FORMAT: u32 = 1;
 
-/// The name of this host (from the kernel, else `$HOSTNAME`, else `unknown`).
-pub fn hostname() -> String {
-    fs::read_to_string("/proc/sys/kernel/hostname")
-        .ok()
-        .map(|s| s.trim().to_string())
-        .filter(|s| !s.is_empty())
-        .or_else(|| std::env::var("HOSTNAME").ok())
-        .unwrap_or_else(|| "unknown".into())
-}
-
-/// Write `bytes` to `path` atomically: a temporary file in the same folder (named after
-/// this host, process and write), synced to disk, then renamed over `path`.
+/// Write `bytes` to `path` atomically: a temporary file in the same folder, synced to
+/// disk, renamed over `path`, and the folder synced so that the rename survives a crash.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
     write_atomic_with(path, bytes, true)
 }
@@ -55,60 +54,115 @@ pub fn write_atomic_unsynced(path: &Path, bytes: &[u8]) -> Result<(), Experiment
     write_atomic_with(path, bytes, false)
 }
 
+/// Marks a temporary file of [`write_atomic`]: `.<name>` + this + random characters.
+const TEMPORARY_MARK: &str = ".tmp-";
+
 fn write_atomic_with(path: &Path, bytes: &[u8], sync: bool) -> Result<(), ExperimentError> {
-    static WRITES: AtomicU64 = AtomicU64::new(0);
-    if let Some(dir) = path.parent() {
-        fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
-    }
-    let file_name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(
-        ".{file_name}.tmp-{}-{}-{}",
-        hostname(),
-        std::process::id(),
-        WRITES.fetch_add(1, Ordering::Relaxed)
-    ));
-    let write = || -> std::io::Result<()> {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        if sync {
-            f.sync_data()?;
-        }
-        Ok(())
+    let file_name = path.file_name().ok_or_else(|| {
+        ExperimentError::io(
+            path,
+            std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"),
+        )
+    })?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
     };
-    write().map_err(|e| ExperimentError::io(&tmp, e))?;
+    fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
+    let prefix = temporary_prefix(file_name);
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix);
+    // tempfile's default is 0o600; results are for others to read, as `File::create` makes them.
+    #[cfg(unix)]
+    builder.permissions(<fs::Permissions as std::os::unix::fs::PermissionsExt>::from_mode(0o666));
+    let mut tmp = builder
+        .tempfile_in(dir)
+        .map_err(|e| ExperimentError::io(dir, e))?;
+    let written = tmp.write_all(bytes).and_then(|()| {
+        if sync {
+            tmp.as_file().sync_data()
+        } else {
+            Ok(())
+        }
+    });
+    written.map_err(|e| ExperimentError::io(tmp.path(), e))?;
     crate::failpoint::hit("write");
-    fs::rename(&tmp, path).map_err(|e| ExperimentError::io(path, e))
+    tmp.persist(path)
+        .map_err(|e| ExperimentError::io(path, e.error))?;
+    if sync {
+        sync_folder(dir)?;
+    }
+    Ok(())
 }
 
-/// Remove the temporary files in `dir` (not below it) that a killed writer on this host
-/// left behind: those named after this host whose process is gone. Files of other
-/// hosts (shards writing into a shared folder) and of live processes are kept.
-pub fn remove_stale_temporaries(dir: &Path) -> Result<(), ExperimentError> {
+/// `.<file_name>.tmp-`: what the temporary files of writes to `file_name` start with.
+fn temporary_prefix(file_name: &OsStr) -> OsString {
+    let mut prefix = OsString::from(".");
+    prefix.push(file_name);
+    prefix.push(TEMPORARY_MARK);
+    prefix
+}
+
+/// Sync a folder's entries (a rename in it) to disk. Only Unix can open a folder for that;
+/// elsewhere the rename is left to the file system.
+fn sync_folder(dir: &Path) -> Result<(), ExperimentError> {
+    #[cfg(unix)]
+    fs::File::open(dir)
+        .and_then(|d| d.sync_all())
+        .map_err(|e| ExperimentError::io(dir, e))?;
+    #[cfg(not(unix))]
+    let _ = dir;
+    Ok(())
+}
+
+/// Whether a file name is that of a temporary file of [`write_atomic`].
+pub fn is_temporary(file_name: &OsStr) -> bool {
+    let name = file_name.to_string_lossy();
+    name.starts_with('.') && name.contains(TEMPORARY_MARK)
+}
+
+/// Remove every temporary file of [`write_atomic`] in `dir` (not below it). Only for a
+/// caller that knows no live process can still rename one of them (see the module docs).
+pub fn remove_temporaries_in(dir: &Path) -> Result<(), ExperimentError> {
+    remove_temporaries_where(dir, |name| is_temporary(name))
+}
+
+/// Remove the temporary files of writes to `path` (beside it). Only for a caller that
+/// knows no live process can still rename one of them (see the module docs).
+pub fn remove_temporaries_of(path: &Path) -> Result<(), ExperimentError> {
+    let (Some(dir), Some(file_name)) = (path.parent(), path.file_name()) else {
+        return Ok(());
+    };
+    let prefix = temporary_prefix(file_name);
+    let prefix = prefix.to_string_lossy();
+    remove_temporaries_where(dir, |name| name.to_string_lossy().starts_with(&*prefix))
+}
+
+fn remove_temporaries_where(
+    dir: &Path,
+    matches: impl Fn(&OsStr) -> bool,
+) -> Result<(), ExperimentError> {
     let entries = match fs::read_dir(dir) {
         Ok(e) => e,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
         Err(e) => return Err(ExperimentError::io(dir, e)),
     };
-    let mark = format!(".tmp-{}-", hostname());
-    for entry in entries.flatten() {
-        let name = entry.file_name().to_string_lossy().into_owned();
-        let Some(rest) = name.split_once(&mark).map(|(_, r)| r) else {
-            continue;
-        };
-        let pid = rest.split('-').next().unwrap_or("");
-        let alive = !pid.is_empty() && Path::new("/proc").join(pid).exists();
-        if name.starts_with('.') && !alive {
-            match fs::remove_file(entry.path()) {
-                Ok(()) => {}
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-                Err(e) => return Err(ExperimentError::io(entry.path(), e)),
-            }
+    for entry in entries {
+        let entry = entry.map_err(|e| ExperimentError::io(dir, e))?;
+        if matches(&entry.file_name()) {
+            remove_file(&entry.path())?;
         }
     }
     Ok(())
+}
+
+/// Remove a file; one that is already gone is no error.
+fn remove_file(path: &Path) -> Result<(), ExperimentError> {
+    match fs::remove_file(path) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(ExperimentError::io(path, e)),
+    }
 }
 
 /// Read and parse a JSON file; `None` if it does not exist.
@@ -247,7 +301,7 @@ impl RunStore {
 
     /// Remove the run's checkpoint (one that cannot be read, so that the run starts again).
     pub fn discard_checkpoint(&self, id: &RunId) -> Result<(), ExperimentError> {
-        self.remove(&self.checkpoint_path(id))
+        remove_file(&self.checkpoint_path(id))
     }
 
     /// The finished run, if it finished.
@@ -269,8 +323,8 @@ impl RunStore {
             result: result.clone(),
         };
         write_json(&self.result_path(&id), &stored)?;
-        self.remove(&self.checkpoint_path(&id))?;
-        self.remove(&self.failure_path(&id))
+        remove_file(&self.checkpoint_path(&id))?;
+        remove_file(&self.failure_path(&id))
     }
 
     /// The run's failure, if it failed.
@@ -325,29 +379,10 @@ impl RunStore {
         })
     }
 
-    /// Remove temporary files a killed writer left in the run's folder.
+    /// Remove the temporary files a killed writer left in the run's folder. Only the
+    /// process that runs the run writes there, so the one about to run it calls this.
     pub fn remove_temporaries(&self, id: &RunId) -> Result<(), ExperimentError> {
-        let dir = self.run_dir(id);
-        let entries = match fs::read_dir(&dir) {
-            Ok(e) => e,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
-            Err(e) => return Err(ExperimentError::io(&dir, e)),
-        };
-        for entry in entries.flatten() {
-            let name = entry.file_name().to_string_lossy().into_owned();
-            if name.starts_with('.') && name.contains(".tmp-") {
-                self.remove(&entry.path())?;
-            }
-        }
-        Ok(())
-    }
-
-    fn remove(&self, path: &Path) -> Result<(), ExperimentError> {
-        match fs::remove_file(path) {
-            Ok(()) => Ok(()),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-            Err(e) => Err(ExperimentError::io(path, e)),
-        }
+        remove_temporaries_in(&self.run_dir(id))
     }
 }
 
