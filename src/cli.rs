@@ -88,7 +88,7 @@ enum Command {
         /// Episodes (default: the config's `eval_episodes`).
         #[arg(long)]
         episodes: Option<usize>,
-        /// Seed index (default: the agent's run's).
+        /// Seed index of the evaluation's episodes (default: the agent's run's).
         #[arg(long)]
         seed: Option<usize>,
         /// Greedy (the most probable action and the rounded mean duration) or sampled.
@@ -266,13 +266,14 @@ pub fn main() -> Result<ExitCode> {
                 println!("{}", serde_json::to_string_pretty(&report)?);
             } else {
                 println!(
-                    "{} ({} seed {}), {} on {}, {} episodes",
+                    "{} (learned by {} seed {}), {} on {}, {} episodes of evaluation seed {}",
                     policy.display(),
                     report.method,
-                    report.seed,
+                    report.agent_seed,
                     report.mode,
                     report.env,
-                    report.episodes
+                    report.episodes,
+                    report.seed
                 );
                 println!("mean_return    {}", report.mean_return);
                 println!("std_return     {}", report.std_return);

@@ -19,7 +19,7 @@ pub struct EvalRequest<'a> {
     pub env: Option<&'a str>,
     /// `--episodes` (default: the config's `eval_episodes`).
     pub episodes: Option<usize>,
-    /// `--seed`: the seed index (default: the agent's run's).
+    /// `--seed`: the seed index to evaluate with (default: the agent's run's).
     pub seed: Option<usize>,
     /// `--mode`.
     pub mode: EpisodeMode,
@@ -30,7 +30,10 @@ pub struct EvalRequest<'a> {
 pub struct EvalReport {
     /// The method that learned the agent.
     pub method: String,
-    /// The seed index evaluated.
+    /// The seed index of the run that learned the agent.
+    pub agent_seed: usize,
+    /// The seed index the evaluation's episodes were drawn with (the agent's run's unless
+    /// `--seed` named another).
     pub seed: usize,
     /// `greedy` or `stochastic`.
     pub mode: String,
@@ -131,6 +134,7 @@ pub fn eval_saved(req: &EvalRequest) -> Result<EvalReport> {
         .with_context(|| format!("evaluating {}", req.policy.display()))?;
     Ok(EvalReport {
         method: saved.method.clone(),
+        agent_seed: saved.seed,
         seed,
         mode: match req.mode {
             EpisodeMode::Greedy => "greedy".into(),

@@ -1,14 +1,15 @@
 //! `stps rollout`: replay actions in an environment from a given internal state.
 
 use crate::inputs::env_spec;
-use anyhow::{Context, Result};
-use gpstps_core::{Action, ActionSpace, TickContext};
+use anyhow::{bail, Context, Result};
+use gpstps_core::{Action, ActionSpace, Step, TickContext};
 use std::path::Path;
 use std::process::ExitCode;
 
 /// Build `env`, reset it with `seed`, set its state to `init_state` (when given), apply the
 /// actions of the JSON file `actions` one tick each until the episode ends, and print each
-/// tick as a line of JSON.
+/// tick as a line of JSON. An observation or reward that is not a finite number is an error
+/// naming the tick and the field (JSON has no such numbers).
 pub fn rollout(
     env: &str,
     init_state: Option<&[f64]>,
@@ -71,6 +72,7 @@ pub fn rollout(
         let step = environment
             .step(action, &ctx)
             .with_context(|| format!("tick {tick}"))?;
+        check_finite(&step).with_context(|| format!("`{env}` at tick {tick}"))?;
         println!(
             "{}",
             serde_json::json!({
@@ -85,4 +87,20 @@ pub fn rollout(
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// An error naming the first field of `step` that is not a finite number.
+fn check_finite(step: &Step) -> Result<()> {
+    if let Some((i, x)) = step
+        .observation
+        .iter()
+        .enumerate()
+        .find(|(_, x)| !x.is_finite())
+    {
+        bail!("`obs[{i}]` is {x}, not a finite number");
+    }
+    if !step.reward.is_finite() {
+        bail!("`reward` is {}, not a finite number", step.reward);
+    }
+    Ok(())
 }

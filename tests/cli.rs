@@ -400,3 +400,110 @@ fn readme_config_parses() {
         .expect("README has a TOML config");
     gpstps::core::experiment::ExperimentConfig::from_toml(block).unwrap();
 }
+
+#[test]
+fn eval_names_the_agents_run_and_the_evaluation_seed() {
+    let dir = temp_dir("eval-label");
+    // Untrained uniform agents are all alike, so the agent of seed 2 evaluated with seed 7
+    // must reproduce the row of seed 7, and only the label tells the agent's run apart.
+    let cfg = write(
+        &dir,
+        "random.toml",
+        r#"
+seeds = 8
+iterations = 1
+episodes_per_iteration = 2
+eval_episodes = 20
+tau_max = 6
+
+[env]
+type = "crane"
+setting = 1
+
+[[methods]]
+name = "random"
+action = { type = "uniform_action" }
+duration = { type = "uniform_duration" }
+learner = { type = "none" }
+"#,
+    );
+    let out = dir.join("out");
+    succeeds(&mut stps_run(&cfg, &out));
+    let row = |seed: usize| -> Vec<String> {
+        read(&out.join("eval.csv"))
+            .lines()
+            .map(|l| l.split(',').map(str::to_string).collect::<Vec<_>>())
+            .find(|f| f[0] == "random" && f[1] == seed.to_string() && f[2] == "stochastic")
+            .unwrap_or_else(|| panic!("no eval.csv row for seed {seed}"))
+    };
+    assert_ne!(
+        row(2)[3],
+        row(7)[3],
+        "seeds 2 and 7 draw different episodes"
+    );
+    let agent = out.join("policies/random-seed2.json");
+    let agent = agent.to_str().unwrap();
+    let args = ["eval", agent, "--seed", "7", "--mode", "stochastic"];
+    let json = succeeds(stps().args(args).arg("--json"));
+    let report: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!(report["agent_seed"], 2);
+    assert_eq!(report["seed"], 7);
+    let mean_return: f64 = row(7)[3].parse().unwrap();
+    assert_eq!(
+        report["mean_return"].as_f64().unwrap().to_bits(),
+        mean_return.to_bits()
+    );
+    let text = succeeds(stps().args(args));
+    let label = String::from_utf8_lossy(&text.stdout);
+    let label = label.lines().next().unwrap_or_default();
+    assert!(label.contains("(learned by random seed 2)"), "{label}");
+    assert!(label.ends_with("episodes of evaluation seed 7"), "{label}");
+    assert!(!label.contains("random seed 7"), "{label}");
+}
+
+#[test]
+fn rollout_refuses_values_that_are_not_finite() {
+    let dir = temp_dir("rollout-finite");
+    let discrete = write(&dir, "discrete.json", "[0, 0, 0]");
+    let continuous = write(&dir, "continuous.json", "[0.0, 0.0, 0.0]");
+    // Pendulum's observation is (cos theta, sin theta, the clipped speed), always finite:
+    // only its reward (minus the squared speed) can overflow.
+    for (env, state, actions, field) in [
+        ("CartPole-v1", "1e308,1e308,1e308,1e308", &discrete, "`obs["),
+        (
+            "Pendulum-v1",
+            "1e308,1e308",
+            &continuous,
+            "`reward` is -inf",
+        ),
+        (
+            "MountainCarContinuous-v0",
+            "1e308,1e308",
+            &continuous,
+            "`obs[",
+        ),
+        ("Acrobot-v1", "1e308,1e308,1e308,1e308", &discrete, "`obs["),
+    ] {
+        let output = stps()
+            .args(["rollout", env, "--init-state", state, "--actions"])
+            .arg(actions)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&output.stderr);
+        assert!(!output.status.success(), "{env}: {err}");
+        assert!(
+            err.contains(&format!("`{env}` at tick 0: {field}"))
+                && err.contains("not a finite number"),
+            "{env}: {err}"
+        );
+        assert!(output.stdout.is_empty(), "{env}: no tick printed");
+    }
+    // The same tasks from ordinary states still replay.
+    let output = succeeds(
+        stps()
+            .args(["rollout", "CartPole-v1", "--init-state", "0,0,0.01,0"])
+            .arg("--actions")
+            .arg(&discrete),
+    );
+    assert_eq!(String::from_utf8_lossy(&output.stdout).lines().count(), 3);
+}
