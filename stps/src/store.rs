@@ -124,7 +124,7 @@ pub fn is_temporary(file_name: &OsStr) -> bool {
 /// Remove every temporary file of [`write_atomic`] in `dir` (not below it). Only for a
 /// caller that knows no live process can still rename one of them (see the module docs).
 pub fn remove_temporaries_in(dir: &Path) -> Result<(), ExperimentError> {
-    remove_temporaries_where(dir, |name| is_temporary(name))
+    remove_temporaries_where(dir, is_temporary)
 }
 
 /// Remove the temporary files of writes to `path` (beside it). Only for a caller that
@@ -397,4 +397,65 @@ pub struct IterationRecord {
     pub point: CurvePoint,
     /// What the learner reported.
     pub report: LearnReport,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn an_atomic_write_replaces_the_file_and_leaves_nothing_else() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("sub").join("a.json");
+        write_atomic(&path, b"first").unwrap();
+        write_atomic_unsynced(&path, b"second").unwrap();
+        assert_eq!(fs::read(&path).unwrap(), b"second");
+        assert_eq!(names(&dir.path().join("sub")), ["a.json"]);
+        // As readable by others as a file that `File::create` makes.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let plain = dir.path().join("plain");
+            fs::File::create(&plain).unwrap();
+            let mode = |p: &Path| fs::metadata(p).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode(&path), mode(&plain));
+        }
+    }
+
+    #[test]
+    fn temporaries_are_removed_by_the_file_they_stand_for_or_all_at_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        for name in [
+            "a.json",
+            ".a.json.tmp-x1y2z3",
+            ".ab.json.tmp-x1y2z3",
+            ".b.json.tmp-u7v8w9",
+            ".hidden",
+        ] {
+            fs::write(d.join(name), "").unwrap();
+        }
+        remove_temporaries_of(&d.join("a.json")).unwrap();
+        assert_eq!(
+            names(d),
+            [
+                ".ab.json.tmp-x1y2z3",
+                ".b.json.tmp-u7v8w9",
+                ".hidden",
+                "a.json"
+            ]
+        );
+        remove_temporaries_in(d).unwrap();
+        assert_eq!(names(d), [".hidden", "a.json"]);
+        remove_temporaries_in(&d.join("missing")).unwrap();
+    }
 }
