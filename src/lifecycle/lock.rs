@@ -51,7 +51,7 @@ impl FolderLock {
         match shard {
             None => {
                 try_lock(&folder, &folder_path, false).map_err(|held| {
-                    held.context(format!(
+                    held.explain(format!(
                         "another stps is running in {} (it holds a lock on {}); wait for it or stop it",
                         dir.display(),
                         folder_path.display()
@@ -61,7 +61,7 @@ impl FolderLock {
             }
             Some(spec) => {
                 try_lock(&folder, &folder_path, true).map_err(|held| {
-                    held.context(format!(
+                    held.explain(format!(
                         "another stps is running every run in {} (it holds {}); wait for it or stop it",
                         dir.display(),
                         folder_path.display()
@@ -71,7 +71,7 @@ impl FolderLock {
                 let shard_path = manifest_path(dir, shard).with_extension("lock");
                 let own = open_lock_file(&shard_path)?;
                 try_lock(&own, &shard_path, false).map_err(|held| {
-                    held.context(format!(
+                    held.explain(format!(
                         "another stps is running shard {spec} in {} (it holds {}); wait for it or stop it",
                         dir.display(),
                         shard_path.display()
@@ -153,7 +153,7 @@ enum LockFailure {
 
 impl LockFailure {
     /// The error to report: `held` when another process holds the lock.
-    fn context(self, held: String) -> anyhow::Error {
+    fn explain(self, held: String) -> anyhow::Error {
         match self {
             LockFailure::Held => anyhow::anyhow!(held),
             LockFailure::System(e) => e,
