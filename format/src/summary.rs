@@ -1,9 +1,9 @@
 //! `summary.json`: per method, the spread over seeds of the final returns, decisions and
 //! ticks, the failed runs and the fit fallbacks.
 //!
-//! Read leniently: only each method's `method`, `runs` and `failed` and the summary's `name`
-//! are required, so that hand-made summaries (and those of older versions, which had fewer
-//! fields) still read; absent spreads read as `None`, absent lists as empty.
+//! Read leniently: only the summary's `name` and each method's `method` are required, so that
+//! hand-made summaries (and those of older versions, which had fewer fields) still read;
+//! absent counts and spreads read as `None`, absent lists as empty.
 
 use crate::run::RunFailure;
 use crate::stats::mean_std;
@@ -34,10 +34,12 @@ impl Spread {
 pub struct MethodSummary {
     /// The method.
     pub method: String,
-    /// Successful runs.
-    pub runs: usize,
-    /// Failed runs.
-    pub failed: usize,
+    /// Successful runs (`stps` always writes it; hand-made summaries may leave it out).
+    #[serde(default)]
+    pub runs: Option<usize>,
+    /// Failed runs (`stps` always writes it; hand-made summaries may leave it out).
+    #[serde(default)]
+    pub failed: Option<usize>,
     /// Greedy evaluation's mean return, over seeds.
     #[serde(default)]
     pub greedy: Option<Spread>,
@@ -108,8 +110,9 @@ mod tests {
         assert_eq!(s.methods[0].greedy, None);
         assert!(s.methods[0].greedy_per_seed.is_empty());
         assert_eq!(s.failures[0].iterations_done, 0);
-        assert!(
-            serde_json::from_str::<Summary>(r#"{"name":"x","methods":[{"method":"a"}]}"#).is_err()
-        );
+        let bare: Summary =
+            serde_json::from_str(r#"{"name":"x","methods":[{"method":"a"}]}"#).unwrap();
+        assert_eq!((bare.methods[0].runs, bare.methods[0].failed), (None, None));
+        assert!(serde_json::from_str::<Summary>(r#"{"methods":[]}"#).is_err());
     }
 }
