@@ -7,7 +7,7 @@ use gpstps_core::config::{first_difference, ExperimentConfig};
 use gpstps_core::experiment::{
     CurvePoint, Executor, ExperimentResults, Observer, Observers, RunId, RunStatus,
 };
-use gpstps_core::manifest::{Invocation, Manifest, Selection};
+use gpstps_core::manifest::{Invocation, Manifest, ManifestExt, Selection};
 use gpstps_core::results::{
     open_results_folder, read_folder_config, read_manifest, write_manifest, write_results, Summary,
     CONFIG_FILE, MANIFEST_FILE, SHARDS_DIR,

@@ -96,6 +96,10 @@ impl DurationPolicy for FixedDuration {
         })
     }
 
+    fn fixed_duration(&self) -> Option<u32> {
+        Some(self.duration)
+    }
+
     fn clone_box(&self) -> Box<dyn DurationPolicy> {
         Box::new(self.clone())
     }

@@ -11,6 +11,10 @@ use crate::error::EnvError;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
+/// The set of actions an environment accepts, defined by the results format (a results
+/// folder's task facts hold it); `gpstps_core::env::ActionSpace` names it too.
+pub use gpstps_format::ActionSpace;
+
 /// An action: a discrete choice or a continuous vector.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
@@ -38,6 +42,16 @@ impl Action {
             Action::Continuous(_) => None,
         }
     }
+
+    /// Whether this action belongs to `space` (continuous actions are not bounds-checked:
+    /// environments clip, as Gymnasium's do).
+    pub fn is_in(&self, space: &ActionSpace) -> bool {
+        match (space, self) {
+            (ActionSpace::Discrete { n }, Action::Discrete(i)) => i < n,
+            (ActionSpace::Continuous { low, .. }, Action::Continuous(v)) => v.len() == low.len(),
+            _ => false,
+        }
+    }
 }
 
 impl fmt::Display for Action {
@@ -45,44 +59,6 @@ impl fmt::Display for Action {
         match self {
             Action::Discrete(i) => write!(f, "{i}"),
             Action::Continuous(v) => write!(f, "{v:?}"),
-        }
-    }
-}
-
-/// The set of actions an environment accepts.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case")]
-pub enum ActionSpace {
-    /// `n` discrete strategies, indexed `0..n`.
-    Discrete {
-        /// Number of strategies.
-        n: usize,
-    },
-    /// A box of continuous actions.
-    Continuous {
-        /// Lower bounds, one per dimension.
-        low: Vec<f64>,
-        /// Upper bounds, one per dimension.
-        high: Vec<f64>,
-    },
-}
-
-impl ActionSpace {
-    /// Number of features [`Action::features`] yields for this space.
-    pub fn feature_dim(&self) -> usize {
-        match self {
-            ActionSpace::Discrete { .. } => 1,
-            ActionSpace::Continuous { low, .. } => low.len(),
-        }
-    }
-
-    /// Whether `action` belongs to this space (continuous actions are not
-    /// bounds-checked: environments clip, as Gymnasium's do).
-    pub fn contains(&self, action: &Action) -> bool {
-        match (self, action) {
-            (ActionSpace::Discrete { n }, Action::Discrete(i)) => i < n,
-            (ActionSpace::Continuous { low, .. }, Action::Continuous(v)) => v.len() == low.len(),
-            _ => false,
         }
     }
 }

@@ -7,6 +7,9 @@
 //! are [`run`] and its files [`store`]; a results folder is [`results`], [`manifest`]
 //! and [`saved`] agents; [`shard`] splits the runs over processes.
 //!
+//! The results folder's format (file names, CSV rows, manifest, summary) is the
+//! `gpstps-format` crate, re-exported as [`format`].
+//!
 //! The core knows no concrete kernel, policy or task: those live in the other
 //! crates of the workspace and are named in configs through `typetag`.
 
@@ -34,6 +37,8 @@ pub mod simple;
 pub mod stats;
 pub mod store;
 pub mod weights;
+
+pub use gpstps_format as format;
 
 pub use engine::{run_batch, run_episode, run_episode_from, EpisodeMode};
 pub use env::{default_action_names, Action, ActionSpace, EnvSpec, Environment, Step, TickContext};

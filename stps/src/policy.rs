@@ -160,6 +160,13 @@ pub trait DurationPolicy: Send + Sync + fmt::Debug {
     fn mode(&self, obs: &[f64], action: &Action) -> Result<u32, PolicyError>;
     /// Maximise the return-weighted likelihood of the decisions' durations.
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError>;
+    /// The duration this policy always chooses, if it is a fixed-duration baseline
+    /// (`None`: it chooses each segment's length). Results folders record it as the
+    /// method's role, so that figures and tables know the fixed durations without
+    /// reading method names.
+    fn fixed_duration(&self) -> Option<u32> {
+        None
+    }
     /// A boxed copy.
     fn clone_box(&self) -> Box<dyn DurationPolicy>;
 }

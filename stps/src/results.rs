@@ -1,15 +1,16 @@
-//! The results folder that users and scripts read.
+//! The results folder that users and scripts read, written in the results format
+//! ([`gpstps_format`], docs/results.md).
 //!
 //! Layout of `DIR` (see README.md):
 //! - `config.toml`: the config as run, every default filled in; a folder holds the runs
 //!   of this one config, and refuses another;
-//! - `manifest.json`: who made it and where every run stands ([`Manifest`]);
-//! - `curves.csv`: `method,seed,iteration,episodes,mean_return,mean_decisions,mean_ticks`;
-//! - `eval.csv`: `method,seed,mode,mean_return,std_return,episodes,mean_decisions,std_decisions,mean_ticks`;
-//! - `policy.csv`: `method,seed,state,p_action1,duration_mean,duration_std` (1-D tasks);
+//! - `manifest.json`: who made it, its task, each method's role and where every run stands
+//!   ([`Manifest`]);
+//! - `curves.csv`, `eval.csv`, `policy.csv` (1-D tasks): one row per iteration, evaluation
+//!   and grid state ([`rows::CurveRow`], [`rows::EvalRow`], [`rows::PolicyRow`]);
 //! - `policies/<method>-seed<k>.json`: each learned agent ([`SavedAgent`]);
 //! - `summary.json`, `summary.md`: per method, mean and std over seeds of the final
-//!   returns and decisions, failed runs and fit fallbacks;
+//!   returns and decisions, failed runs and fit fallbacks ([`Summary`]);
 //! - `runs/<method>-seed<k>/`: each run's checkpoint, result and log ([`crate::store`]);
 //! - `shards/<I>-of-<N>.json`: the manifests of shards run into this folder.
 //!
@@ -19,41 +20,56 @@
 
 use crate::config::{first_difference, ExperimentConfig};
 use crate::error::ExperimentError;
-use crate::manifest::Manifest;
-use crate::run::{ExperimentResults, RunFailure, RunResult};
+use crate::manifest::{method_facts, Manifest, MethodFacts};
+use crate::run::{ExperimentResults, RunResult};
 use crate::saved::SavedAgent;
-use crate::stats::mean_std;
-use crate::store::{read_json, write_json};
-use serde::{Deserialize, Serialize};
+use crate::store::write_json;
+use gpstps_format::manifest::{folder_of_manifest, parse_manifest};
+use gpstps_format::{files, rows, FormatError};
 use std::fs;
 use std::path::Path;
 
 pub use crate::store::write_atomic;
-
-/// The config of a results folder.
-pub const CONFIG_FILE: &str = "config.toml";
-/// The manifest of a results folder.
-pub const MANIFEST_FILE: &str = "manifest.json";
-/// Folder of the shard manifests.
-pub const SHARDS_DIR: &str = "shards";
+pub use gpstps_format::files::{CONFIG as CONFIG_FILE, MANIFEST as MANIFEST_FILE, SHARDS_DIR};
+pub use gpstps_format::summary::{MethodSummary, Spread, Summary};
 
 /// Everything `stps` writes into a results folder, which `--restart` removes.
 const OWN_ENTRIES: [&str; 14] = [
-    "config.toml",
-    "manifest.json",
-    "manifest.lock",
-    "curves.csv",
-    "eval.csv",
-    "policy.csv",
-    "summary.json",
-    "summary.md",
-    "report.md",
-    "timings.json",
-    "policies",
-    "runs",
-    "shards",
-    "figures",
+    files::CONFIG,
+    files::MANIFEST,
+    files::MANIFEST_LOCK,
+    files::CURVES,
+    files::EVAL,
+    files::POLICY,
+    files::SUMMARY,
+    files::SUMMARY_MARKDOWN,
+    files::REPORT,
+    files::TIMINGS,
+    files::POLICIES_DIR,
+    files::RUNS_DIR,
+    files::SHARDS_DIR,
+    files::FIGURES_DIR,
 ];
+
+/// An error of the results format as the core reports it: on the file it names.
+fn format_error(e: FormatError) -> ExperimentError {
+    match e {
+        FormatError::Io { path, source } => ExperimentError::io(path, source),
+        FormatError::JsonRead { path, source } => {
+            ExperimentError::format(path, "malformed JSON", Some(Box::new(source)))
+        }
+        FormatError::JsonWrite { path, source } => {
+            ExperimentError::format(path, "cannot be written as JSON", Some(Box::new(source)))
+        }
+        FormatError::CsvWrite { path, source } => {
+            ExperimentError::format(path, "cannot be written as CSV", Some(Box::new(source)))
+        }
+        other => {
+            let path = other.path().to_path_buf();
+            ExperimentError::format(path, "cannot be read", Some(Box::new(other)))
+        }
+    }
+}
 
 /// The config a results folder was made by (its `config.toml`), if it has one.
 pub fn read_folder_config(dir: &Path) -> Result<Option<toml::Value>, ExperimentError> {
@@ -92,7 +108,7 @@ pub fn open_results_folder(
             }),
         },
         None => {
-            if dir.join("curves.csv").exists() || dir.join("runs").exists() {
+            if dir.join(files::CURVES).exists() || dir.join(files::RUNS_DIR).exists() {
                 return Err(ExperimentError::format(
                     dir,
                     "holds results without a config.toml (made by an older stps?); use \
@@ -124,112 +140,46 @@ pub fn discard_results(dir: &Path) -> Result<(), ExperimentError> {
     Ok(())
 }
 
-/// Read a manifest file, if it exists.
+/// Read a manifest file, if it exists, as of format [`crate::manifest::MANIFEST_FORMAT`].
+///
+/// A format-1 manifest (which records no method roles) is read with the roles of the config
+/// of its folder (`config.toml` beside it, or beside the `shards/` folder of a shard
+/// manifest). A newer format is an error naming the file and its format.
 pub fn read_manifest(path: &Path) -> Result<Option<Manifest>, ExperimentError> {
-    let m: Option<Manifest> = read_json(path)?;
-    if let Some(m) = &m {
-        if m.format != crate::manifest::MANIFEST_FORMAT {
-            return Err(ExperimentError::format(
-                path,
-                format!(
-                    "manifest format {}; this stps reads format {}",
-                    m.format,
-                    crate::manifest::MANIFEST_FORMAT
-                ),
-                None,
-            ));
-        }
-    }
-    Ok(m)
+    let text = match fs::read(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(ExperimentError::io(path, e)),
+    };
+    parse_manifest(path, &text)
+        .map_err(format_error)?
+        .with_roles(format1_roles)
+        .map(Some)
+}
+
+/// The roles of the methods of the format-1 manifest `path`, from its folder's config.
+fn format1_roles(path: &Path) -> Result<Vec<MethodFacts>, ExperimentError> {
+    let config = folder_of_manifest(path).join(CONFIG_FILE);
+    let unknown = |why: String, source: Option<Box<dyn std::error::Error + Send + Sync>>| {
+        ExperimentError::format(
+            path,
+            format!(
+                "manifest format 1 records no method roles, which come from {}: {why}; use \
+                 --restart to discard the folder's runs, or another --out",
+                config.display()
+            ),
+            source,
+        )
+    };
+    let text = fs::read_to_string(&config).map_err(|e| unknown(e.to_string(), None))?;
+    let cfg = ExperimentConfig::from_toml(&text)
+        .map_err(|e| unknown("it cannot be read".into(), Some(Box::new(e))))?;
+    Ok(method_facts(&cfg))
 }
 
 /// Write a manifest file.
 pub fn write_manifest(path: &Path, manifest: &Manifest) -> Result<(), ExperimentError> {
     write_json(path, manifest)
-}
-
-fn csv_bytes(
-    header: &[&str],
-    rows: impl Iterator<Item = Vec<String>>,
-) -> Result<Vec<u8>, ExperimentError> {
-    let err =
-        |e: csv::Error| ExperimentError::format("csv", "cannot be written", Some(Box::new(e)));
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(header).map_err(err)?;
-    for r in rows {
-        w.write_record(&r).map_err(err)?;
-    }
-    w.into_inner().map_err(|e| {
-        ExperimentError::format("csv", "cannot be written", Some(Box::new(e.into_error())))
-    })
-}
-
-/// Format a float so that it reads back bit-identically (Rust's shortest round-trip form).
-fn num(v: f64) -> String {
-    format!("{v}")
-}
-
-/// Mean and std over seeds of one quantity (`None` when no run succeeded).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Spread {
-    /// Mean over seeds.
-    pub mean: f64,
-    /// Sample standard deviation over seeds.
-    pub std: f64,
-}
-
-impl Spread {
-    fn of(values: &[f64]) -> Option<Spread> {
-        if values.is_empty() {
-            return None;
-        }
-        let (mean, std) = mean_std(values);
-        Some(Spread { mean, std })
-    }
-}
-
-/// Per-method summary of the final policies and of the runs.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct MethodSummary {
-    /// The method.
-    pub method: String,
-    /// Successful runs.
-    pub runs: usize,
-    /// Failed runs.
-    pub failed: usize,
-    /// Greedy evaluation's mean return, over seeds.
-    pub greedy: Option<Spread>,
-    /// Stochastic evaluation's mean return, over seeds.
-    pub stochastic: Option<Spread>,
-    /// The last iteration's batch mean return, over seeds.
-    pub final_curve: Option<Spread>,
-    /// Greedy evaluation's mean decisions per episode, over seeds.
-    pub greedy_decisions: Option<Spread>,
-    /// Stochastic evaluation's mean decisions per episode, over seeds.
-    pub stochastic_decisions: Option<Spread>,
-    /// Greedy evaluation's mean ticks per episode, over seeds.
-    pub greedy_ticks: Option<Spread>,
-    /// Policy fits that fell back, all runs together.
-    pub fit_fallbacks: usize,
-    /// Seeds whose action or duration policy never fitted.
-    pub never_fitted: Vec<usize>,
-    /// Greedy evaluation mean return per seed, in seed order.
-    pub greedy_per_seed: Vec<f64>,
-    /// Stochastic evaluation mean return per seed, in seed order.
-    pub stochastic_per_seed: Vec<f64>,
-    /// Greedy evaluation mean decisions per episode per seed, in seed order.
-    pub greedy_decisions_per_seed: Vec<f64>,
-}
-
-/// The whole `summary.json`.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Summary {
-    /// Experiment name.
-    pub name: String,
-    /// One entry per method, in config order.
-    pub methods: Vec<MethodSummary>,
-    /// Runs that failed, with their errors.
-    pub failures: Vec<RunFailure>,
 }
 
 /// Summarise the runs per method.
@@ -250,8 +200,8 @@ pub fn summarise(name: &str, results: &ExperimentResults) -> Summary {
             let greedy_decisions = of(&|r| r.eval_greedy.mean_decisions);
             MethodSummary {
                 method: m.clone(),
-                runs: runs.len(),
-                failed: results.failures.iter().filter(|f| &f.method == m).count(),
+                runs: Some(runs.len()),
+                failed: Some(results.failures.iter().filter(|f| &f.method == m).count()),
                 greedy: Spread::of(&greedy),
                 stochastic: Spread::of(&stochastic),
                 final_curve: Spread::of(&last),
@@ -297,20 +247,22 @@ pub fn summary_markdown(summary: &Summary) -> String {
          |---|---|---|---|---|---|---|---|\n",
     );
     for m in &summary.methods {
-        let runs = if m.failed > 0 {
-            format!("{} ({} failed)", m.runs, m.failed)
+        let failed = m.failed.unwrap_or(0);
+        let runs = m.runs.unwrap_or(0);
+        let runs = if failed > 0 {
+            format!("{runs} ({failed} failed)")
         } else {
-            m.runs.to_string()
+            runs.to_string()
         };
         s.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
             m.method,
             runs,
-            cell(&m.greedy, m.failed),
-            cell(&m.stochastic, m.failed),
-            cell(&m.final_curve, m.failed),
-            cell(&m.greedy_decisions, m.failed),
-            cell(&m.greedy_ticks, m.failed),
+            cell(&m.greedy, failed),
+            cell(&m.stochastic, failed),
+            cell(&m.final_curve, failed),
+            cell(&m.greedy_decisions, failed),
+            cell(&m.greedy_ticks, failed),
             m.fit_fallbacks
         ));
     }
@@ -349,101 +301,77 @@ pub fn write_results(
     results: &ExperimentResults,
 ) -> Result<Summary, ExperimentError> {
     fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
-    let curves = csv_bytes(
-        &[
-            "method",
-            "seed",
-            "iteration",
-            "episodes",
-            "mean_return",
-            "mean_decisions",
-            "mean_ticks",
-        ],
+    let seed = |r: &RunResult| r.seed as u64;
+    let path = dir.join(files::CURVES);
+    let curves = rows::csv_bytes(
+        &path,
         results.runs.iter().flat_map(|r| {
-            r.curve.iter().map(move |p| {
-                vec![
-                    r.method.clone(),
-                    r.seed.to_string(),
-                    p.iteration.to_string(),
-                    p.episodes.to_string(),
-                    num(p.mean_return),
-                    num(p.mean_decisions),
-                    num(p.mean_ticks),
-                ]
+            r.curve.iter().map(move |p| rows::CurveRow {
+                method: r.method.clone(),
+                seed: seed(r),
+                iteration: p.iteration as u64,
+                episodes: p.episodes as u64,
+                mean_return: p.mean_return,
+                mean_decisions: Some(p.mean_decisions),
+                mean_ticks: Some(p.mean_ticks),
             })
         }),
-    )?;
-    write_atomic(&dir.join("curves.csv"), &curves)?;
+    )
+    .map_err(format_error)?;
+    write_atomic(&path, &curves)?;
     crate::failpoint::hit("results");
-    let eval = csv_bytes(
-        &[
-            "method",
-            "seed",
-            "mode",
-            "mean_return",
-            "std_return",
-            "episodes",
-            "mean_decisions",
-            "std_decisions",
-            "mean_ticks",
-        ],
+    let path = dir.join(files::EVAL);
+    let eval = rows::csv_bytes(
+        &path,
         results.runs.iter().flat_map(|r| {
             [
-                ("stochastic", &r.eval_stochastic),
-                ("greedy", &r.eval_greedy),
+                (rows::EvalMode::Stochastic, &r.eval_stochastic),
+                (rows::EvalMode::Greedy, &r.eval_greedy),
             ]
-            .map(|(mode, e)| {
-                vec![
-                    r.method.clone(),
-                    r.seed.to_string(),
-                    mode.to_string(),
-                    num(e.mean_return),
-                    num(e.std_return),
-                    e.episodes.to_string(),
-                    num(e.mean_decisions),
-                    num(e.std_decisions),
-                    num(e.mean_ticks),
-                ]
+            .map(|(mode, e)| rows::EvalRow {
+                method: r.method.clone(),
+                seed: seed(r),
+                mode,
+                mean_return: e.mean_return,
+                std_return: Some(e.std_return),
+                episodes: Some(e.episodes as u64),
+                mean_decisions: Some(e.mean_decisions),
+                std_decisions: Some(e.std_decisions),
+                mean_ticks: Some(e.mean_ticks),
             })
         }),
-    )?;
-    write_atomic(&dir.join("eval.csv"), &eval)?;
+    )
+    .map_err(format_error)?;
+    write_atomic(&path, &eval)?;
     if results.runs.iter().any(|r| !r.policy.is_empty()) {
-        let policy = csv_bytes(
-            &[
-                "method",
-                "seed",
-                "state",
-                "p_action1",
-                "duration_mean",
-                "duration_std",
-            ],
+        let path = dir.join(files::POLICY);
+        let policy = rows::csv_bytes(
+            &path,
             results.runs.iter().flat_map(|r| {
-                r.policy.iter().map(move |row| {
-                    vec![
-                        r.method.clone(),
-                        r.seed.to_string(),
-                        num(row.state),
-                        row.p_action1.map(num).unwrap_or_default(),
-                        num(row.duration_mean),
-                        num(row.duration_std),
-                    ]
+                r.policy.iter().map(move |row| rows::PolicyRow {
+                    method: r.method.clone(),
+                    seed: seed(r),
+                    state: row.state,
+                    p_action1: row.p_action1,
+                    duration_mean: Some(row.duration_mean),
+                    duration_std: Some(row.duration_std),
                 })
             }),
-        )?;
-        write_atomic(&dir.join("policy.csv"), &policy)?;
+        )
+        .map_err(format_error)?;
+        write_atomic(&path, &policy)?;
     }
     for r in &results.runs {
         let path = dir
-            .join("policies")
+            .join(files::POLICIES_DIR)
             .join(format!("{}.json", r.id().file_stem()));
         let saved = SavedAgent::new(cfg, &r.method, r.seed, r.agent.clone())?;
         write_json(&path, &saved)?;
     }
     let summary = summarise(name, results);
-    write_json(&dir.join("summary.json"), &summary)?;
+    write_json(&dir.join(files::SUMMARY), &summary)?;
     write_atomic(
-        &dir.join("summary.md"),
+        &dir.join(files::SUMMARY_MARKDOWN),
         summary_markdown(&summary).as_bytes(),
     )?;
     Ok(summary)

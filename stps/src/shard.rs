@@ -26,45 +26,10 @@ use crate::config::ExperimentConfig;
 use crate::error::ExperimentError;
 use crate::rng::derive_seed;
 use crate::run::RunId;
-use serde::{Deserialize, Serialize};
-use std::fmt;
-use std::str::FromStr;
 
-/// Shard `index` of `count` (1-based: `1/3`, `2/3`, `3/3`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-pub struct ShardSpec {
-    /// Which shard, from 1.
-    pub index: usize,
-    /// How many shards.
-    pub count: usize,
-}
-
-impl fmt::Display for ShardSpec {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}/{}", self.index, self.count)
-    }
-}
-
-impl FromStr for ShardSpec {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let bad = || format!("`{s}`: a shard is I/N with 1 <= I <= N, e.g. 2/5");
-        let (i, n) = s.split_once('/').ok_or_else(bad)?;
-        let index: usize = i.trim().parse().map_err(|_| bad())?;
-        let count: usize = n.trim().parse().map_err(|_| bad())?;
-        if count == 0 || index == 0 || index > count {
-            return Err(bad());
-        }
-        Ok(ShardSpec { index, count })
-    }
-}
-
-impl ShardSpec {
-    /// The file name of this shard's manifest: `<I>-of-<N>.json`.
-    pub fn file_name(&self) -> String {
-        format!("{}-of-{}.json", self.index, self.count)
-    }
-}
+/// Defined by the results format (manifests record shards); `gpstps_core::shard::ShardSpec`
+/// names it too.
+pub use gpstps_format::ShardSpec;
 
 /// The expected cost of one run of each method of `cfg` (see the module docs).
 pub fn method_costs(cfg: &ExperimentConfig) -> Result<Vec<f64>, ExperimentError> {
