@@ -6,6 +6,7 @@ use std::path::PathBuf;
 ///
 /// Every variant that concerns a file names it.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum AnalysisError {
     /// A file the operation needs is not there.
     #[error("missing file {}: {what}", path.display())]
@@ -24,23 +25,26 @@ pub enum AnalysisError {
         #[source]
         source: std::io::Error,
     },
-    /// A CSV file could not be parsed (a missing column, a bad number, a ragged row, ...).
+    /// A file of the results format could not be read or written (a malformed CSV or JSON
+    /// file, a manifest of a format this version does not read, ...).
+    #[error(transparent)]
+    Format(#[from] gpstps_format::FormatError),
+    /// A folder's `config.toml` is not TOML.
     #[error("cannot parse {}: {source}", path.display())]
-    Csv {
-        /// The CSV file.
+    ConfigToml {
+        /// The config file.
         path: PathBuf,
-        /// The underlying error (names the record and line).
+        /// The TOML parser's error.
         #[source]
-        source: csv::Error,
+        source: toml::de::Error,
     },
-    /// A JSON file could not be parsed.
-    #[error("cannot parse {}: {source}", path.display())]
-    Json {
-        /// The JSON file.
+    /// A folder's `config.toml` lacks what the methods' roles are read from.
+    #[error("{}: {message}", path.display())]
+    Config {
+        /// The config file.
         path: PathBuf,
-        /// The underlying error.
-        #[source]
-        source: serde_json::Error,
+        /// What is wrong, by field.
+        message: String,
     },
     /// Drawing a figure failed.
     #[error("cannot draw {}: {message}", path.display())]

@@ -1,15 +1,22 @@
 //! Figures and reports from `gpstps` results folders, without re-running anything.
 //!
 //! A results folder (written by `stps run`) holds `curves.csv`, `eval.csv`, `policy.csv`,
-//! `summary.json` and `manifest.json`. [`plot_dir`] draws the learning curves (return and
-//! decisions per episode) of the reference method against each group of methods and the
-//! reference's learned action and duration policies (PNG and SVG, into `DIR/figures/`);
-//! [`report_dir`] writes a one-page Markdown report `DIR/report.md` (final returns and
-//! decisions per episode, paired and Welch t-tests, learned durations, failed runs, figures);
-//! [`report_study`] writes one page covering several settings. [`FigureOptions`] sets the
-//! reference method and the method groups (its default groups like the paper study, `gpstps`
-//! against `gpps-*` and `nn-*`); action names, the duration limit and the states come from the
-//! folder's task ([`task`]) unless the options override them.
+//! `summary.json` and `manifest.json`, read through the results format ([`gpstps_format`]).
+//! [`plot_dir`] draws the learning curves (return and decisions per episode) of the reference
+//! method against each group of methods and the reference's learned action and duration
+//! policies (PNG and SVG, into `DIR/figures/`); [`report_dir`] writes a one-page Markdown
+//! report `DIR/report.md` (final returns and decisions per episode, paired and Welch t-tests,
+//! learned durations, failed runs, figures); [`report_study`] writes one page covering
+//! several settings; [`write_tradeoff`] puts methods trained under several decision costs on
+//! one axis of return against decisions. [`FigureOptions`] sets the reference method and the
+//! method groups (its default groups like the paper study, `gpstps` against `gpps-*` and
+//! `nn-*`); action names, the duration limit and the states come from the folder's task
+//! ([`task`]) unless the options override them, and which methods are fixed durations from
+//! their roles in the manifest ([`manifest`]).
+//!
+//! The modules read in one direction: [`data`] and [`manifest`] read a folder; [`task`],
+//! [`finals`] and [`durations`] compute from it; [`plot`], [`report`] and [`tradeoff`] draw
+//! and write.
 //!
 //! Text is drawn with a shipped font (DejaVu Sans, `assets/`), so no system font library is
 //! needed.
@@ -17,7 +24,10 @@
 #![warn(missing_docs)]
 
 pub mod data;
+pub mod durations;
 pub mod error;
+pub mod finals;
+pub mod manifest;
 pub mod options;
 pub mod plot;
 pub mod report;
@@ -26,10 +36,12 @@ pub mod task;
 pub mod tradeoff;
 
 pub use data::{load_results, EvalMode, Results, RunCounts};
+pub use durations::{learned_durations, LearnedDurations, StateDurations};
 pub use error::AnalysisError;
+pub use finals::{compare_to_reference, final_returns, Comparison, FinalReturns, ReturnStats};
 pub use options::{FigureOptions, MethodGroup};
 pub use plot::{plot_dir, plot_results};
 pub use report::{report_dir, report_study};
 pub use stats::{paired_t_test, welch_t_test, TTest};
-pub use task::{ResolvedTask, TaskInfo};
+pub use task::ResolvedTask;
 pub use tradeoff::{tradeoff_points, write_tradeoff, CostFolder, TradeoffPoint};

@@ -4,7 +4,7 @@
 
 use crate::data::{load_results, CurveRow, Results};
 use crate::error::AnalysisError;
-use crate::options::FigureOptions;
+use crate::options::{FigureOptions, MethodGrouping};
 use crate::stats::mean_std;
 use crate::task::ResolvedTask;
 use plotters::coord::Shift;
@@ -102,8 +102,19 @@ pub(crate) struct Figure {
     pub(crate) band_notes: Vec<(String, RGBColor)>,
     /// Legend entries without a sample, such as methods whose every run failed.
     pub(crate) notes: Vec<String>,
+    /// Text drawn beside points of the chart.
+    pub(crate) annotations: Vec<Annotation>,
     /// Fixed y range, else the data's range padded by 5 %.
     pub(crate) y_range: Option<(f64, f64)>,
+}
+
+/// A text drawn beside a point of a chart (to its upper right).
+#[derive(Clone, Debug)]
+pub(crate) struct Annotation {
+    /// The point, in data coordinates.
+    pub(crate) at: (f64, f64),
+    pub(crate) text: String,
+    pub(crate) color: RGBColor,
 }
 
 /// An axis tick label: integers without decimals, others with at most 3 decimals and no
@@ -261,6 +272,18 @@ impl Figure {
                     .draw_series(LineSeries::new(line.points.iter().copied(), style))
                     .map_err(e)?;
             }
+        }
+
+        let label_font = (FONT, 14).into_font();
+        for a in &self.annotations {
+            let style = label_font
+                .color(&a.color)
+                .pos(Pos::new(HPos::Left, VPos::Bottom));
+            chart
+                .draw_series(std::iter::once(
+                    EmptyElement::at(a.at) + Text::new(a.text.clone(), (5, -4), style),
+                ))
+                .map_err(e)?;
         }
 
         // The legend: a sample (line, and shaded box for lines with a band) and the label;
@@ -458,7 +481,7 @@ fn curve_line(
     let agg = aggregate(
         rows.iter()
             .filter(|r| r.method == method)
-            .filter_map(|r| metric.value(r).map(|v| (r.iteration, r.episodes, v))),
+            .filter_map(|r| metric.value(r).map(|v| (r.iteration, r.episodes as f64, v))),
     );
     if agg.is_empty() {
         return None;
@@ -549,6 +572,7 @@ fn curves_figure(
         lines,
         band_notes: vec![("±1 std over seeds".into(), RGBColor(120, 120, 120))],
         notes,
+        annotations: Vec::new(),
         y_range: None,
     })
 }
@@ -590,6 +614,7 @@ fn action_figure(results: &Results, opts: &FigureOptions, task: &ResolvedTask) -
         lines,
         band_notes: Vec::new(),
         notes: Vec::new(),
+        annotations: Vec::new(),
         y_range: Some((-0.03, 1.03)),
     })
 }
@@ -643,8 +668,23 @@ fn duration_figure(results: &Results, opts: &FigureOptions) -> Option<Figure> {
         lines,
         band_notes: Vec::new(),
         notes: Vec::new(),
+        annotations: Vec::new(),
         y_range: None,
     })
+}
+
+/// What the `curves-all` and `decisions-all` figures show besides the reference: the
+/// methods in no group, which are all of them only when no group has a member.
+pub(crate) fn ungrouped_label(grouping: &MethodGrouping) -> &'static str {
+    if grouping
+        .groups
+        .iter()
+        .any(|(_, members)| !members.is_empty())
+    {
+        "the methods in no group"
+    } else {
+        "all methods"
+    }
 }
 
 /// Draw every figure of an already-loaded results folder into `results.dir/<figures_subdir>/`
@@ -674,9 +714,8 @@ pub fn plot_results(
             }
         }
         if !grouping.ungrouped.is_empty() || figures.len() == first {
-            if let Some(f) =
-                curves_figure(results, opts, metric, "all methods", &grouping.ungrouped)
-            {
+            let what = ungrouped_label(&grouping);
+            if let Some(f) = curves_figure(results, opts, metric, what, &grouping.ungrouped) {
                 figures.push((format!("{prefix}-all"), f));
             }
         }
@@ -696,7 +735,8 @@ pub fn plot_results(
 
 /// Read the results folder `dir` and draw its figures into `dir/figures/` (see
 /// [`FigureOptions`] for the grouping): `curves-<group>.png/svg` per non-empty method group
-/// (the reference against the group), `curves-all.png/svg` for the methods in no group, the
+/// (the reference against the group), `curves-all.png/svg` for the methods in no group
+/// (titled "all methods" only when no group has a member), the
 /// same as `decisions-<group>` and `decisions-all` for the decisions per episode when
 /// `curves.csv` has them, and `action-policy.png/svg` (discrete actions only) and
 /// `duration-policy.png/svg` for the reference method.

@@ -1,393 +1,24 @@
-//! Markdown reports: final returns and decisions per episode, t-tests of the reference method
-//! against every other method, the reference's learned durations, failed runs, and the
-//! figures. Every task-specific word (action names, the duration limit) comes from the results
-//! folder's task, never from one task's vocabulary.
+//! The Markdown reports: final returns and decisions per episode, t-tests of the reference
+//! method against every other method, the reference's learned durations, failed runs, and
+//! the figures. Every task-specific word (action names, the duration limit) comes from the
+//! results folder's task, never from one task's vocabulary. The numbers come from
+//! [`crate::finals`] and [`crate::durations`].
 
-use crate::data::{load_results, EvalMode, EvalRow, PolicyRow, Results, RunCounts};
+use crate::data::{load_results, Results};
+use crate::durations::{learned_durations, LearnedDurations, StateDurations};
 use crate::error::AnalysisError;
+use crate::finals::{compare_to_reference, final_returns, Comparison, FinalReturns};
 use crate::options::FigureOptions;
 use crate::plot::plot_results;
-use crate::stats::{mean_std, paired_t_test, welch_t_test, TTest};
-use crate::task::{ActionSpace, ResolvedTask, TaskInfo};
+use crate::stats::TTest;
+use crate::task::ResolvedTask;
+use gpstps_format::{files, ActionSpace, TaskFacts};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Component, Path, PathBuf};
 
 /// File name of the report written into a results folder or a study root.
-pub const REPORT_FILE: &str = "report.md";
-
-/// Mean and std over seeds of one method's per-seed evaluation values (mean returns, mean
-/// decisions or mean ticks per episode).
-#[derive(Clone, Debug, PartialEq)]
-pub struct ReturnStats {
-    /// Number of seeds with a (finite) value.
-    pub n: usize,
-    /// Mean over seeds (NaN when `n == 0`).
-    pub mean: f64,
-    /// Sample std over seeds (0 for one seed, NaN for none).
-    pub std: f64,
-}
-
-impl ReturnStats {
-    fn of(values: &[f64]) -> Self {
-        let (mean, std) = mean_std(values);
-        ReturnStats {
-            n: values.len(),
-            mean,
-            std,
-        }
-    }
-
-    /// `mean ± std` with 3 decimals, or `n/a` without data.
-    pub fn display(&self) -> String {
-        self.display_with(3)
-    }
-
-    /// `mean ± std` with `decimals` decimals, or `n/a` without data.
-    pub fn display_with(&self, decimals: usize) -> String {
-        if self.n == 0 {
-            "n/a".into()
-        } else {
-            format!("{:.decimals$} ± {:.decimals$}", self.mean, self.std)
-        }
-    }
-}
-
-/// Final returns, decisions and ticks per episode of one method, and its run counts.
-#[derive(Clone, Debug, PartialEq)]
-pub struct FinalReturns {
-    /// The method.
-    pub method: String,
-    /// Greedy evaluation's mean return, over seeds.
-    pub greedy: ReturnStats,
-    /// Stochastic evaluation's mean return, over seeds.
-    pub stochastic: ReturnStats,
-    /// Greedy evaluation's mean decisions per episode, over seeds.
-    pub greedy_decisions: ReturnStats,
-    /// Stochastic evaluation's mean decisions per episode, over seeds.
-    pub stochastic_decisions: ReturnStats,
-    /// Greedy evaluation's mean ticks per episode, over seeds.
-    pub greedy_ticks: ReturnStats,
-    /// Stochastic evaluation's mean ticks per episode, over seeds.
-    pub stochastic_ticks: ReturnStats,
-    /// Successful and failed runs (from `summary.json`).
-    pub runs: RunCounts,
-}
-
-impl FinalReturns {
-    /// Seeds with an evaluation (greedy or stochastic).
-    pub fn seeds(&self) -> usize {
-        self.greedy.n.max(self.stochastic.n)
-    }
-
-    /// Whether runs of the method failed and none succeeded.
-    pub fn all_failed(&self) -> bool {
-        self.runs.all_failed(self.seeds())
-    }
-
-    /// Whether any evaluation has decisions or ticks.
-    pub fn has_decisions(&self) -> bool {
-        [
-            &self.greedy_decisions,
-            &self.stochastic_decisions,
-            &self.greedy_ticks,
-            &self.stochastic_ticks,
-        ]
-        .iter()
-        .any(|s| s.n > 0)
-    }
-
-    /// The seeds cell: the count, with the failed runs when there are some (`8 (2 failed)`).
-    pub fn seeds_cell(&self) -> String {
-        if self.runs.failed > 0 {
-            format!("{} ({} failed)", self.seeds(), self.runs.failed)
-        } else {
-            self.seeds().to_string()
-        }
-    }
-
-    /// The value cells: greedy and stochastic return, then (with `decisions`) greedy and
-    /// stochastic decisions and greedy ticks. A method whose runs all failed reads
-    /// `failed (N runs)` in the return cells and `failed` in the others instead of numbers.
-    pub fn value_cells(&self, decisions: bool) -> Vec<String> {
-        if self.all_failed() {
-            let runs = if self.runs.failed == 1 { "run" } else { "runs" };
-            let mut cells = vec![format!("failed ({} {runs})", self.runs.failed); 2];
-            if decisions {
-                cells.extend(std::iter::repeat_n("failed".to_string(), 3));
-            }
-            return cells;
-        }
-        let mut cells = vec![self.greedy.display(), self.stochastic.display()];
-        if decisions {
-            cells.push(self.greedy_decisions.display_with(2));
-            cells.push(self.stochastic_decisions.display_with(2));
-            cells.push(self.greedy_ticks.display_with(1));
-        }
-        cells
-    }
-}
-
-fn stats_of(
-    results: &Results,
-    method: &str,
-    mode: EvalMode,
-    value: impl Fn(&EvalRow) -> Option<f64>,
-) -> ReturnStats {
-    let v: Vec<f64> = results
-        .eval_values_by_seed(method, mode, value)
-        .into_values()
-        .collect();
-    ReturnStats::of(&v)
-}
-
-/// Final returns, decisions and ticks of every method of `results` (in method order; methods
-/// without evaluation rows get `n = 0`).
-pub fn final_returns(results: &Results) -> Vec<FinalReturns> {
-    results
-        .methods
-        .iter()
-        .map(|m| {
-            let g: Vec<f64> = results
-                .eval_by_seed(m, EvalMode::Greedy)
-                .into_values()
-                .collect();
-            let s: Vec<f64> = results
-                .eval_by_seed(m, EvalMode::Stochastic)
-                .into_values()
-                .collect();
-            FinalReturns {
-                method: m.clone(),
-                greedy: ReturnStats::of(&g),
-                stochastic: ReturnStats::of(&s),
-                greedy_decisions: stats_of(results, m, EvalMode::Greedy, |r| r.mean_decisions),
-                stochastic_decisions: stats_of(results, m, EvalMode::Stochastic, |r| {
-                    r.mean_decisions
-                }),
-                greedy_ticks: stats_of(results, m, EvalMode::Greedy, |r| r.mean_ticks),
-                stochastic_ticks: stats_of(results, m, EvalMode::Stochastic, |r| r.mean_ticks),
-                runs: results.run_counts(m),
-            }
-        })
-        .collect()
-}
-
-/// The reference method tested against one other method.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Comparison {
-    /// The other method.
-    pub method: String,
-    /// Seeds both methods have a value for (the pairs of the paired test).
-    pub pairs: usize,
-    /// Paired t-test of reference minus other over the common seeds (`None`: fewer than 2 pairs).
-    pub paired: Option<TTest>,
-    /// Welch's t-test of reference against other on all their seeds (`None`: fewer than 2
-    /// values on a side).
-    pub welch: Option<TTest>,
-    /// Whether every run of the other method failed (its verdict says so).
-    pub other_failed: bool,
-    /// Whether every run of the reference failed (the verdict says so).
-    pub reference_failed: bool,
-}
-
-impl Comparison {
-    /// Mean difference reference − other: the paired one when there are pairs, else Welch's.
-    pub fn mean_diff(&self) -> Option<f64> {
-        self.paired
-            .as_ref()
-            .or(self.welch.as_ref())
-            .map(|t| t.mean_diff)
-    }
-
-    /// Which method is better (higher return), worded with the paired test (else Welch's) at
-    /// level `alpha`: `**ref**` / `**other**` when significant, `ref (n.s.)` when not, `tie`
-    /// for a zero difference, `n/a` without a test (`n/a (... failed)` when that is because
-    /// every run of a side failed).
-    pub fn verdict(&self, reference: &str, alpha: f64) -> String {
-        let Some(test) = self.paired.as_ref().or(self.welch.as_ref()) else {
-            return match (self.reference_failed, self.other_failed) {
-                (true, true) => "n/a (both failed)".into(),
-                (true, false) => format!("n/a ({reference} failed)"),
-                (false, true) => format!("n/a ({} failed)", self.method),
-                (false, false) => "n/a".into(),
-            };
-        };
-        if test.mean_diff == 0.0 || test.mean_diff.is_nan() {
-            return "tie".into();
-        }
-        let winner = if test.mean_diff > 0.0 {
-            reference
-        } else {
-            self.method.as_str()
-        };
-        if test.p_value < alpha {
-            format!("**{winner}** (p < {alpha})")
-        } else {
-            format!("{winner} (n.s.)")
-        }
-    }
-}
-
-/// Test the reference method against every other method of `results` on the per-seed
-/// evaluation mean returns of `opts.test_mode` (pairs by seed for the paired test).
-pub fn compare_to_reference(results: &Results, opts: &FigureOptions) -> Vec<Comparison> {
-    let reference = results.eval_by_seed(&opts.reference, opts.test_mode);
-    let ref_values: Vec<f64> = reference.values().copied().collect();
-    let reference_failed = results
-        .run_counts(&opts.reference)
-        .all_failed(ref_values.len());
-    results
-        .methods
-        .iter()
-        .filter(|m| **m != opts.reference)
-        .map(|m| {
-            let other = results.eval_by_seed(m, opts.test_mode);
-            let (a, b): (Vec<f64>, Vec<f64>) = reference
-                .iter()
-                .filter_map(|(seed, r)| other.get(seed).map(|o| (*r, *o)))
-                .unzip();
-            let other_values: Vec<f64> = other.values().copied().collect();
-            Comparison {
-                method: m.clone(),
-                pairs: a.len(),
-                paired: paired_t_test(&a, &b),
-                welch: welch_t_test(&ref_values, &other_values),
-                other_failed: results.run_counts(m).all_failed(other_values.len()),
-                reference_failed,
-            }
-        })
-        .collect()
-}
-
-/// The reference method's learned durations at a few states.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LearnedDurations {
-    /// The method.
-    pub method: String,
-    /// One entry per requested state.
-    pub states: Vec<StateDurations>,
-    /// Durations are rounded and clipped to `1..=tau_max`.
-    pub tau_max: u32,
-    /// Label of the action-probability row (`None`: continuous actions, no such row).
-    pub action_label: Option<String>,
-    /// The state asked for the per-seed durations (`None`: no state known).
-    pub per_seed_state: Option<f64>,
-    /// Per seed, the rounded duration at the grid state nearest to `per_seed_state`.
-    pub per_seed: Vec<(u64, Option<u32>)>,
-    /// The grid state used for the per-seed durations (`None` without data).
-    pub per_seed_state_used: Option<f64>,
-}
-
-/// Learned durations at one state, over seeds.
-#[derive(Clone, Debug, PartialEq)]
-pub struct StateDurations {
-    /// The state asked for.
-    pub requested: f64,
-    /// The grid state used (nearest to `requested`; `None` when no seed has a row near it).
-    pub used: Option<f64>,
-    /// Seeds contributing.
-    pub n: usize,
-    /// Mean over seeds of the rounded (and clipped) duration mean.
-    pub rounded_mean: f64,
-    /// Mean and std over seeds of the duration mean before rounding.
-    pub raw: (f64, f64),
-    /// Mean over seeds of the probability of action index 1 there (NaN when the policy has
-    /// none).
-    pub p_action1: f64,
-}
-
-/// The row nearest to `s` among `rows` (sorted by state), if it lies within half a grid step
-/// (or within 0.5 for a single row).
-fn nearest(rows: &[PolicyRow], s: f64) -> Option<&PolicyRow> {
-    let best = rows
-        .iter()
-        .filter(|r| r.state.is_finite())
-        .min_by(|a, b| (a.state - s).abs().total_cmp(&(b.state - s).abs()))?;
-    let step = if rows.len() >= 2 {
-        let (lo, hi) = (rows[0].state, rows[rows.len() - 1].state);
-        (hi - lo).abs() / (rows.len() - 1) as f64
-    } else {
-        1.0
-    };
-    ((best.state - s).abs() <= 0.5 * step + 1e-9).then_some(best)
-}
-
-/// The reference method's learned durations at the report states and, per seed, at the
-/// per-seed state (both from [`ResolvedTask`]: the options, else the task, else the data;
-/// `None` when `policy.csv` has no duration of the reference).
-pub fn learned_durations(results: &Results, opts: &FigureOptions) -> Option<LearnedDurations> {
-    let task = ResolvedTask::new(results, opts);
-    let by_seed: BTreeMap<u64, Vec<PolicyRow>> = results
-        .policy_by_seed(&opts.reference)
-        .into_iter()
-        .map(|(seed, rows)| {
-            let rows: Vec<_> = rows
-                .into_iter()
-                .filter(|r| r.duration_mean.is_some_and(f64::is_finite))
-                .collect();
-            (seed, rows)
-        })
-        .filter(|(_, rows)| !rows.is_empty())
-        .collect();
-    if by_seed.is_empty() {
-        return None;
-    }
-    let states = task
-        .report_states
-        .iter()
-        .map(|&s| {
-            let hits: Vec<&PolicyRow> = by_seed
-                .values()
-                .filter_map(|rows| nearest(rows, s))
-                .collect();
-            let raw: Vec<f64> = hits.iter().filter_map(|r| r.duration_mean).collect();
-            let rounded: Vec<f64> = raw
-                .iter()
-                .map(|&d| f64::from(task.round_duration(d)))
-                .collect();
-            let p: Vec<f64> = hits
-                .iter()
-                .filter_map(|r| r.p_action1)
-                .filter(|p| p.is_finite())
-                .collect();
-            StateDurations {
-                requested: s,
-                used: hits.first().map(|r| r.state),
-                n: raw.len(),
-                rounded_mean: mean_std(&rounded).0,
-                raw: mean_std(&raw),
-                p_action1: mean_std(&p).0,
-            }
-        })
-        .collect();
-    let mut per_seed_state_used = None;
-    let per_seed = match task.duration_state {
-        Some(state) => by_seed
-            .iter()
-            .map(|(seed, rows)| {
-                let hit = nearest(rows, state);
-                if per_seed_state_used.is_none() {
-                    per_seed_state_used = hit.map(|r| r.state);
-                }
-                (
-                    *seed,
-                    hit.and_then(|r| r.duration_mean)
-                        .map(|d| task.round_duration(d)),
-                )
-            })
-            .collect(),
-        None => Vec::new(),
-    };
-    Some(LearnedDurations {
-        method: opts.reference.clone(),
-        states,
-        tau_max: task.tau_max,
-        action_label: task.action_label,
-        per_seed_state: task.duration_state,
-        per_seed,
-        per_seed_state_used,
-    })
-}
+pub const REPORT_FILE: &str = files::REPORT;
 
 /// A number in a short form: `n/a` for NaN, `inf` for infinities.
 fn num(v: f64, decimals: usize) -> String {
@@ -530,7 +161,8 @@ fn figure_pngs(results: &Results, opts: &FigureOptions) -> Result<Vec<PathBuf>, 
     Ok(pngs)
 }
 
-fn figure_alt(setting: &str, png: &Path, opts: &FigureOptions) -> String {
+fn figure_alt(setting: &str, png: &Path, results: &Results, opts: &FigureOptions) -> String {
+    let ungrouped = crate::plot::ungrouped_label(&opts.group_methods(&results.methods));
     let stem = png
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -543,11 +175,8 @@ fn figure_alt(setting: &str, png: &Path, opts: &FigureOptions) -> String {
             .unwrap_or_else(|| slug.to_string())
     };
     let what = match stem.as_str() {
-        "curves-all" => format!("learning curves, {} and all other methods", opts.reference),
-        "decisions-all" => format!(
-            "decisions per episode, {} and all other methods",
-            opts.reference
-        ),
+        "curves-all" => format!("learning curves, {} vs {ungrouped}", opts.reference),
+        "decisions-all" => format!("decisions per episode, {} vs {ungrouped}", opts.reference),
         "action-policy" => format!("action policy of {}", opts.reference),
         "duration-policy" => format!("duration policy of {}", opts.reference),
         s => {
@@ -608,9 +237,8 @@ fn failures_section(out: &mut String, setting: Option<&str>, results: &Results) 
         .map(|f| {
             let error: String = f.error.chars().take(120).collect();
             let after = match f.iterations_done {
-                Some(1) => " after 1 iteration".to_string(),
-                Some(n) => format!(" after {n} iterations"),
-                None => String::new(),
+                1 => " after 1 iteration".to_string(),
+                n => format!(" after {n} iterations"),
             };
             format!(
                 "{} seed {}{after} ({})",
@@ -752,14 +380,12 @@ fn measures_text(decisions: bool) -> &'static str {
     }
 }
 
-/// One line about the task (`None` for a folder without a task section).
-fn task_text(task: &TaskInfo, tau_max: u32) -> Option<String> {
-    if *task == TaskInfo::default() {
-        return None;
-    }
+/// One line about the task (`None` for a folder without a manifest).
+fn task_text(task: Option<&TaskFacts>, tau_max: u32) -> Option<String> {
+    let task = task?;
     let mut parts = Vec::new();
-    if let Some(env) = task.env.as_deref().filter(|e| !e.trim().is_empty()) {
-        parts.push(env.trim().to_string());
+    if !task.env.trim().is_empty() {
+        parts.push(task.env.trim().to_string());
     }
     let names = |n: usize| {
         (0..n)
@@ -768,10 +394,10 @@ fn task_text(task: &TaskInfo, tau_max: u32) -> Option<String> {
             .join(", ")
     };
     match &task.action_space {
-        Some(ActionSpace::Discrete { n }) => {
+        ActionSpace::Discrete { n } => {
             parts.push(format!("{n} discrete actions ({})", names(*n)));
         }
-        Some(ActionSpace::Continuous { low, high }) => {
+        ActionSpace::Continuous { low, high } => {
             let bounds: Vec<String> = low
                 .iter()
                 .zip(high)
@@ -789,10 +415,6 @@ fn task_text(task: &TaskInfo, tau_max: u32) -> Option<String> {
                 bounds.join(" × ")
             ));
         }
-        None if !task.action_names.is_empty() => {
-            parts.push(format!("actions {}", names(task.action_names.len())));
-        }
-        None => {}
     }
     parts.push(format!("durations 1..{tau_max} steps"));
     Some(parts.join("; "))
@@ -879,7 +501,7 @@ pub fn report_dir(dir: &Path, opts: &FigureOptions) -> Result<PathBuf, AnalysisE
         opts.reference,
         measures_text(decisions)
     );
-    if let Some(t) = task_text(&results.task, task.tau_max) {
+    if let Some(t) = task_text(results.task(), task.tau_max) {
         let _ = writeln!(out, "\nTask: {t}.");
     }
     failures_section(&mut out, None, &results);
@@ -938,7 +560,7 @@ pub fn report_dir(dir: &Path, opts: &FigureOptions) -> Result<PathBuf, AnalysisE
             out,
             "{}\n",
             image_link(
-                &figure_alt(&results.name, png, opts),
+                &figure_alt(&results.name, png, &results, opts),
                 &relative_link(png, dir)
             )
         );
@@ -1012,7 +634,7 @@ pub fn report_study(
         .iter()
         .filter_map(|(name, r, _)| {
             let tau_max = ResolvedTask::new(r, opts).tau_max;
-            task_text(&r.task, tau_max).map(|t| format!("- {name}: {t}."))
+            task_text(r.task(), tau_max).map(|t| format!("- {name}: {t}."))
         })
         .collect();
     if !tasks.is_empty() {
@@ -1082,7 +704,7 @@ pub fn report_study(
     }
 
     out.push_str("## Figures\n");
-    for (name, _, pngs) in &loaded {
+    for (name, r, pngs) in &loaded {
         let _ = writeln!(out, "\n### {name}\n");
         if pngs.is_empty() {
             out.push_str("No figures.\n");
@@ -1091,7 +713,7 @@ pub fn report_study(
             let _ = writeln!(
                 out,
                 "{}\n",
-                image_link(&figure_alt(name, png, opts), &relative_link(png, root))
+                image_link(&figure_alt(name, png, r, opts), &relative_link(png, root))
             );
         }
     }

@@ -1,37 +1,10 @@
-//! Descriptive statistics and two-sample t-tests (paired and Welch), with two-sided p-values
-//! from the Student t distribution of `statrs`.
+//! Two-sample t-tests (paired and Welch), with two-sided p-values from the Student t
+//! distribution of `statrs`; the mean and standard deviation are the results format's
+//! ([`mean_std`], an empty slice gives `(0, 0)`).
 
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
-/// Mean of `values` (NaN for an empty slice).
-pub fn mean(values: &[f64]) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    values.iter().sum::<f64>() / values.len() as f64
-}
-
-/// Sample variance with `n - 1` in the denominator (0 for a single value, NaN for none).
-pub fn sample_variance(values: &[f64]) -> f64 {
-    match values.len() {
-        0 => f64::NAN,
-        1 => 0.0,
-        n => {
-            let m = mean(values);
-            values.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n as f64 - 1.0)
-        }
-    }
-}
-
-/// Sample standard deviation with `n - 1` in the denominator (0 for a single value, NaN for none).
-pub fn sample_std(values: &[f64]) -> f64 {
-    sample_variance(values).sqrt()
-}
-
-/// Mean and sample standard deviation (see [`mean`] and [`sample_std`]).
-pub fn mean_std(values: &[f64]) -> (f64, f64) {
-    (mean(values), sample_std(values))
-}
+pub use gpstps_format::stats::{mean_std, mean_variance};
 
 /// The outcome of a two-sample t-test of `a` against `b`.
 #[derive(Clone, Debug, PartialEq)]
@@ -113,9 +86,9 @@ pub fn welch_t_test(a: &[f64], b: &[f64]) -> Option<TTest> {
     if na < 2 || nb < 2 {
         return None;
     }
-    let (ma, mb) = (mean(a), mean(b));
-    let qa = sample_variance(a) / na as f64;
-    let qb = sample_variance(b) / nb as f64;
+    let ((ma, va), (mb, vb)) = (mean_variance(a), mean_variance(b));
+    let qa = va / na as f64;
+    let qb = vb / nb as f64;
     let se2 = qa + qb;
     let diff = ma - mb;
     let t = t_ratio(diff, se2.sqrt());
@@ -137,16 +110,6 @@ pub fn welch_t_test(a: &[f64], b: &[f64]) -> Option<TTest> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn descriptive() {
-        assert!(mean(&[]).is_nan());
-        assert_eq!(sample_std(&[3.0]), 0.0);
-        let (m, s) = mean_std(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]);
-        assert!((m - 5.0).abs() < 1e-12);
-        // Sum of squares 32, n - 1 = 7.
-        assert!((s - (32.0f64 / 7.0).sqrt()).abs() < 1e-12);
-    }
 
     #[test]
     fn degenerate_cases() {

@@ -1,21 +1,10 @@
-//! What a results folder says about its task (`manifest.json`'s `task` section), and the
-//! labels, duration limit and states that figures and reports use once [`FigureOptions`] are
-//! applied on top.
-//!
-//! The section is read leniently: a folder without `manifest.json` (older folders, hand-made
-//! ones) or a manifest without `task`, or with a field of an unexpected shape, gives neutral
-//! defaults for what is missing. Only a `manifest.json` that is not JSON at all is an error
-//! (naming the file), as for `summary.json`: such a file is damaged, and saying so is better
-//! than silently drawing neutral labels.
+//! The labels, duration limit and states that figures and reports use: the folder's task
+//! ([`TaskFacts`], from its manifest) with [`FigureOptions`] applied on top, and neutral
+//! values from the data for a folder without a manifest.
 
 use crate::data::Results;
-use crate::error::AnalysisError;
 use crate::options::FigureOptions;
-use serde_json::Value;
-use std::path::Path;
-
-/// File name of the manifest in a results folder.
-pub const MANIFEST_FILE: &str = "manifest.json";
+use gpstps_format::{ActionSpace, TaskFacts};
 
 /// Duration limit used only when neither the options, the task nor the data give one.
 pub const FALLBACK_TAU_MAX: u32 = 6;
@@ -23,122 +12,30 @@ pub const FALLBACK_TAU_MAX: u32 = 6;
 /// About this many states are listed in a report's learned-durations table by default.
 pub const REPORT_STATE_COUNT: usize = 7;
 
-/// The action space of a task.
-#[derive(Clone, Debug, PartialEq)]
-pub enum ActionSpace {
-    /// `n` discrete actions, indexed `0..n`.
-    Discrete {
-        /// Number of actions.
-        n: usize,
-    },
-    /// A box of continuous actions.
-    Continuous {
-        /// Lower bounds, one per dimension.
-        low: Vec<f64>,
-        /// Upper bounds, one per dimension.
-        high: Vec<f64>,
-    },
+/// Whether the task's actions are continuous (`false` without a task).
+pub fn is_continuous(task: Option<&TaskFacts>) -> bool {
+    task.is_some_and(|t| matches!(t.action_space, ActionSpace::Continuous { .. }))
 }
 
-/// `manifest.json`'s `task` section; every field is `None` (or empty) when absent or not of
-/// the expected shape.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct TaskInfo {
-    /// One-line description of the environment.
-    pub env: Option<String>,
-    /// Length of the observation vector.
-    pub observation_dim: Option<usize>,
-    /// The action space.
-    pub action_space: Option<ActionSpace>,
-    /// One name per discrete action (or per continuous dimension).
-    pub action_names: Vec<String>,
-    /// Longest duration a policy may choose.
-    pub tau_max: Option<u32>,
-    /// Lower and upper observation bounds worth plotting over.
-    pub observation_range: Option<(Vec<f64>, Vec<f64>)>,
-    /// The states of `policy.csv` (1-D tasks).
-    pub policy_grid: Option<Vec<f64>>,
-}
-
-fn f64_vec(v: &Value) -> Option<Vec<f64>> {
-    v.as_array()?.iter().map(Value::as_f64).collect()
-}
-
-fn action_space(v: &Value) -> Option<ActionSpace> {
-    match v.get("type")?.as_str()? {
-        "discrete" => Some(ActionSpace::Discrete {
-            n: usize::try_from(v.get("n")?.as_u64()?).ok()?,
-        }),
-        "continuous" => Some(ActionSpace::Continuous {
-            low: f64_vec(v.get("low")?)?,
-            high: f64_vec(v.get("high")?)?,
-        }),
-        _ => None,
+/// Name of action `i`: the task's own name, else the neutral `action i`.
+pub fn action_name(task: Option<&TaskFacts>, i: usize) -> String {
+    match task {
+        Some(t) => t.action_name(i),
+        None => format!("action {i}"),
     }
 }
 
-impl TaskInfo {
-    /// Read the fields of a `task` JSON object, ignoring those of an unexpected shape.
-    pub fn from_json(task: &Value) -> Self {
-        let range = task.get("observation_range").and_then(|r| {
-            let r = r.as_array()?;
-            match r.as_slice() {
-                [lo, hi] => Some((f64_vec(lo)?, f64_vec(hi)?)),
-                _ => None,
-            }
-        });
-        TaskInfo {
-            env: task.get("env").and_then(Value::as_str).map(String::from),
-            observation_dim: task
-                .get("observation_dim")
-                .and_then(Value::as_u64)
-                .and_then(|d| usize::try_from(d).ok()),
-            action_space: task.get("action_space").and_then(action_space),
-            action_names: task
-                .get("action_names")
-                .and_then(Value::as_array)
-                .map(|names| {
-                    names
-                        .iter()
-                        .map(|n| n.as_str().map(String::from).unwrap_or_default())
-                        .collect()
-                })
-                .unwrap_or_default(),
-            tau_max: task
-                .get("tau_max")
-                .and_then(Value::as_u64)
-                .and_then(|t| u32::try_from(t).ok())
-                .filter(|&t| t >= 1),
-            observation_range: range,
-            policy_grid: task.get("policy_grid").and_then(f64_vec),
+/// The 1-D state interval to list durations over: the policy grid's span, else the
+/// observation range of a 1-D task (finite, non-empty spans only).
+pub fn state_span(task: &TaskFacts) -> Option<(f64, f64)> {
+    let grid = task.policy_grid.as_deref().and_then(span);
+    grid.or_else(|| {
+        let (lo, hi) = task.observation_range.as_ref()?;
+        match (lo.as_slice(), hi.as_slice()) {
+            ([lo], [hi]) if lo.is_finite() && hi.is_finite() && lo <= hi => Some((*lo, *hi)),
+            _ => None,
         }
-    }
-
-    /// Whether the task's actions are continuous (as far as the manifest says).
-    pub fn is_continuous(&self) -> bool {
-        matches!(self.action_space, Some(ActionSpace::Continuous { .. }))
-    }
-
-    /// Name of action `i`: the task's own name, else the neutral `action i`.
-    pub fn action_name(&self, i: usize) -> String {
-        match self.action_names.get(i) {
-            Some(n) if !n.trim().is_empty() => n.clone(),
-            _ => format!("action {i}"),
-        }
-    }
-
-    /// The 1-D state interval to list durations over: the policy grid's span, else the
-    /// observation range of a 1-D task (finite, non-empty spans only).
-    pub fn state_span(&self) -> Option<(f64, f64)> {
-        let grid = self.policy_grid.as_deref().and_then(span);
-        grid.or_else(|| {
-            let (lo, hi) = self.observation_range.as_ref()?;
-            match (lo.as_slice(), hi.as_slice()) {
-                ([lo], [hi]) if lo.is_finite() && hi.is_finite() && lo <= hi => Some((*lo, *hi)),
-                _ => None,
-            }
-        })
-    }
+    })
 }
 
 /// The smallest and largest finite value of `values`.
@@ -146,26 +43,6 @@ fn span(values: &[f64]) -> Option<(f64, f64)> {
     let mut it = values.iter().copied().filter(|v| v.is_finite());
     let first = it.next()?;
     Some(it.fold((first, first), |(lo, hi), v| (lo.min(v), hi.max(v))))
-}
-
-/// Read `manifest.json`'s `task` section from `dir` (`TaskInfo::default()` when the file or
-/// the section is absent). A file that is not JSON is an error naming it.
-pub fn read_task(dir: &Path) -> Result<TaskInfo, AnalysisError> {
-    let path = dir.join(MANIFEST_FILE);
-    let bytes = match std::fs::read(&path) {
-        Ok(b) => b,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(TaskInfo::default()),
-        Err(e) => return Err(AnalysisError::io(&path, e)),
-    };
-    let value: Value = serde_json::from_slice(&bytes).map_err(|source| AnalysisError::Json {
-        path: path.clone(),
-        source,
-    })?;
-    Ok(value
-        .get("task")
-        .filter(|t| t.is_object())
-        .map(TaskInfo::from_json)
-        .unwrap_or_default())
 }
 
 /// About `count` evenly spaced tidy states in `[lo, hi]`: the multiples of a step of the form
@@ -261,24 +138,24 @@ pub struct ResolvedTask {
 impl ResolvedTask {
     /// Resolve `opts` against `results` (see the fields of [`FigureOptions`]).
     pub fn new(results: &Results, opts: &FigureOptions) -> Self {
-        let task = &results.task;
-        let action_label = if task.is_continuous() {
+        let task = results.task();
+        let action_label = if is_continuous(task) {
             None
         } else {
             Some(
                 opts.action_label
                     .clone()
-                    .unwrap_or_else(|| format!("P({})", task.action_name(1))),
+                    .unwrap_or_else(|| format!("P({})", action_name(task, 1))),
             )
         };
         let tau_max = opts
             .tau_max
-            .or(task.tau_max)
+            .or(task.map(|t| t.tau_max).filter(|&t| t >= 1))
             .or_else(|| data_tau_max(results))
             .unwrap_or(FALLBACK_TAU_MAX)
             .max(1);
         let report_states = opts.report_states.clone().unwrap_or_else(|| {
-            let grid: Vec<f64> = match &task.policy_grid {
+            let grid: Vec<f64> = match task.and_then(|t| t.policy_grid.as_ref()) {
                 Some(g) => g.clone(),
                 None => results
                     .policy_by_seed(&opts.reference)
@@ -287,7 +164,7 @@ impl ResolvedTask {
                     .map(|r| r.state)
                     .collect(),
             };
-            task.state_span()
+            task.and_then(state_span)
                 .or_else(|| span(&grid))
                 .map(|(lo, hi)| tidy_states_on(lo, hi, REPORT_STATE_COUNT, &grid))
                 .unwrap_or_default()
@@ -362,28 +239,6 @@ mod tests {
         assert_eq!(tidy_states_on(0.0, 1.0, 7, &[0.0, 1.0]), vec![0.0, 1.0]);
         // No step fits the grid: any step.
         assert_eq!(tidy_states_on(0.0, 1.0, 7, &[0.05, 0.95]).len(), 6);
-    }
-
-    #[test]
-    fn task_json_is_read_leniently() {
-        let v: Value = serde_json::from_str(
-            r#"{"env":"e","observation_dim":1,"action_space":{"type":"discrete","n":4},
-                "action_names":["north","east",3],"tau_max":"six",
-                "observation_range":[[0.0],[24.0]],"policy_grid":null}"#,
-        )
-        .unwrap();
-        let t = TaskInfo::from_json(&v);
-        assert_eq!(t.action_space, Some(ActionSpace::Discrete { n: 4 }));
-        assert_eq!(t.action_name(1), "east");
-        assert_eq!(t.action_name(2), "action 2");
-        assert_eq!(t.tau_max, None);
-        assert_eq!(t.state_span(), Some((0.0, 24.0)));
-        assert_eq!(t.policy_grid, None);
-        let c: Value = serde_json::from_str(
-            r#"{"action_space":{"type":"continuous","low":[-2.0],"high":[2.0]}}"#,
-        )
-        .unwrap();
-        assert!(TaskInfo::from_json(&c).is_continuous());
     }
 
     #[test]

@@ -4,6 +4,7 @@ mod common;
 
 use gpstps_analysis::data::{load_results, read_curves, read_policy, EvalMode};
 use gpstps_analysis::AnalysisError;
+use gpstps_format::{FormatError, MethodRole};
 
 #[test]
 fn small_folder_parses() {
@@ -34,7 +35,7 @@ fn small_folder_parses() {
     assert_eq!(r.name, "small");
     let curves = r.curves.as_ref().unwrap();
     assert_eq!(curves.len(), 4);
-    assert_eq!(curves[3].episodes, 10.0);
+    assert_eq!(curves[3].episodes, 10, "10.0 reads as the count 10");
     assert_eq!(curves[3].mean_return, -0.01);
     // Older files without the decisions columns parse, with no decisions.
     assert_eq!(
@@ -44,8 +45,9 @@ fn small_folder_parses() {
     let eval = r.eval.as_ref().unwrap();
     assert_eq!(eval[2].std_return, None);
     assert_eq!(eval[0].mean_decisions, None);
-    // No manifest.json: a task without any facts.
-    assert_eq!(r.task, gpstps_analysis::TaskInfo::default());
+    // No manifest.json: no task, no roles.
+    assert_eq!(r.task(), None);
+    assert!(r.roles.is_empty());
     assert_eq!(r.eval_by_seed("a", EvalMode::Greedy).get(&0), Some(&1.5));
     assert_eq!(
         r.eval_by_seed("a", EvalMode::Stochastic).get(&0),
@@ -100,8 +102,8 @@ fn decisions_columns_and_run_counts_parse() {
     // The NaN decisions of seed 1 are left out.
     let d = r.eval_values_by_seed("a", EvalMode::Greedy, |row| row.mean_decisions);
     assert_eq!(d.into_iter().collect::<Vec<_>>(), vec![(0, 2.2)]);
-    assert_eq!(r.failures[0].iterations_done, Some(4));
-    assert_eq!(r.failures[1].iterations_done, None);
+    assert_eq!(r.failures[0].iterations_done, 4);
+    assert_eq!(r.failures[1].iterations_done, 0, "not given: 0");
     // A method only known from its failures is listed too.
     assert_eq!(r.methods, vec!["a", "b", "c"]);
     let counts = r.run_counts("b");
@@ -114,7 +116,7 @@ fn decisions_columns_and_run_counts_parse() {
 }
 
 #[test]
-fn manifest_task_is_read() {
+fn manifest_task_and_roles_are_read() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     std::fs::write(
@@ -122,26 +124,74 @@ fn manifest_task_is_read() {
         "method,seed,iteration,episodes,mean_return\n",
     )
     .unwrap();
+    let methods = vec![("gpstps".to_string(), 1.0), ("gpps-d3".to_string(), 0.0)];
     std::fs::write(
         dir.join("manifest.json"),
-        format!("{{\"format\":1,\"task\":{}}}", common::crane_task()),
+        common::manifest_json("x", &common::crane_task(), &methods),
     )
     .unwrap();
     let r = load_results(dir).unwrap();
-    assert_eq!(r.task.action_name(1), "scatter");
-    assert_eq!(r.task.tau_max, Some(6));
-    assert_eq!(r.task.policy_grid.as_ref().map(Vec::len), Some(81));
-    assert_eq!(r.task.state_span(), Some((0.0, 8.0)));
-    // A manifest without a task section: neutral.
-    std::fs::write(dir.join("manifest.json"), r#"{"format":1,"runs":[]}"#).unwrap();
-    let r = load_results(dir).unwrap();
-    assert_eq!(r.task, gpstps_analysis::TaskInfo::default());
-    assert_eq!(r.task.action_name(1), "action 1");
-    // A manifest that is not JSON: an error naming it.
-    std::fs::write(dir.join("manifest.json"), "{\"task\": [").unwrap();
-    let err = load_results(dir).unwrap_err();
-    assert!(matches!(err, AnalysisError::Json { .. }));
-    assert!(err.to_string().contains("manifest.json"), "{err}");
+    let task = r.task().unwrap();
+    assert_eq!(task.action_name(1), "scatter");
+    assert_eq!(task.tau_max, 6);
+    assert_eq!(task.policy_grid.as_ref().map(Vec::len), Some(81));
+    assert_eq!(gpstps_analysis::task::state_span(task), Some((0.0, 8.0)));
+    assert_eq!(
+        r.role("gpps-d3"),
+        Some(MethodRole::FixedDuration { duration: 3 })
+    );
+    assert_eq!(r.role("gpstps"), Some(MethodRole::SelfTriggered));
+    // A manifest that is not JSON, or lacks a field: an error naming it.
+    for damaged in ["{\"task\": [", "{\"format\": 2, \"task\": {}}"] {
+        std::fs::write(dir.join("manifest.json"), damaged).unwrap();
+        let err = load_results(dir).unwrap_err();
+        assert!(
+            matches!(err, AnalysisError::Format(FormatError::JsonRead { .. })),
+            "{err}"
+        );
+        assert!(err.to_string().contains("manifest.json"), "{err}");
+    }
+    // A newer format: refused by its number.
+    std::fs::write(dir.join("manifest.json"), "{\"format\": 3}").unwrap();
+    let err = load_results(dir).unwrap_err().to_string();
+    assert!(
+        err.contains("manifest.json") && err.contains("format 3"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_format_1_folder_reads_with_roles_from_its_config() {
+    let fixture =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/format1-crane");
+    let r = load_results(&fixture).unwrap();
+    assert_eq!(r.methods, vec!["gpstps", "gpps-d1", "gpps-d3"]);
+    assert_eq!(
+        r.manifest.as_ref().unwrap().format,
+        gpstps_format::MANIFEST_FORMAT
+    );
+    assert_eq!(r.role("gpstps"), Some(MethodRole::SelfTriggered));
+    assert_eq!(
+        r.role("gpps-d1"),
+        Some(MethodRole::FixedDuration { duration: 1 })
+    );
+    assert_eq!(
+        r.role("gpps-d3"),
+        Some(MethodRole::FixedDuration { duration: 3 })
+    );
+    assert_eq!(r.task().unwrap().action_names, vec!["grasp", "scatter"]);
+    assert_eq!(r.seeds(), vec![0, 1]);
+    assert_eq!(r.eval.as_ref().unwrap().len(), 3 * 2 * 2);
+    // Without its config, a format-1 manifest's roles are unknown: refused, naming both.
+    let tmp = tempfile::tempdir().unwrap();
+    for f in ["manifest.json", "eval.csv"] {
+        std::fs::copy(fixture.join(f), tmp.path().join(f)).unwrap();
+    }
+    let err = load_results(tmp.path()).unwrap_err().to_string();
+    assert!(
+        err.contains("config.toml") && err.contains("format 1") && err.contains("manifest.json"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -180,8 +230,8 @@ fn summary_failures_are_read() {
     assert_eq!(r.methods, vec!["z", "y"]);
     assert_eq!(r.failures.len(), 1);
     assert_eq!(
-        (r.failures[0].seed.as_str(), r.failures[0].error.as_str()),
-        ("3", "diverged")
+        (r.failures[0].seed, r.failures[0].error.as_str()),
+        (3, "diverged")
     );
 }
 
@@ -203,7 +253,10 @@ fn errors_name_the_file() {
     )
     .unwrap();
     let err = load_results(dir).unwrap_err();
-    assert!(matches!(err, AnalysisError::Csv { .. }));
+    assert!(matches!(
+        err,
+        AnalysisError::Format(FormatError::CsvRead { .. })
+    ));
     assert!(err.to_string().contains("curves.csv"), "{err}");
     // A missing column.
     std::fs::write(dir.join("policy.csv"), "method,seed,p_action1\na,0,0.5\n").unwrap();

@@ -148,3 +148,32 @@ fn single_method_and_missing_files() {
     let err = plot_dir(&dir, &FigureOptions::default()).unwrap_err();
     assert!(err.to_string().contains("curves.csv"), "{err}");
 }
+
+#[test]
+fn curves_all_is_titled_for_the_methods_it_shows() {
+    let (_keep, root) = common::figure_root();
+    let dir = root.join("titles");
+    let methods = [("gpstps", 1.0), ("gpps-d1", 0.2), ("gpstps-advantage", 0.8)];
+    common::write_synthetic(&dir, &methods, 2, 4, 1.0);
+    plot_dir(&dir, &FigureOptions::default()).unwrap();
+    // `curves-all` shows the reference and the method in no group (not gpps-d1, which is in
+    // the fixed-duration group): its title must not claim all methods.
+    for figure in ["curves-all", "decisions-all"] {
+        let svg = std::fs::read_to_string(dir.join(format!("figures/{figure}.svg"))).unwrap();
+        assert!(svg.contains("gpstps-advantage"), "{figure}");
+        assert!(!svg.contains("gpps-d1"), "{figure}");
+        assert!(!svg.contains("all methods"), "{figure}: {svg}");
+        assert!(
+            svg.contains("gpstps vs the methods in no group"),
+            "{figure}"
+        );
+    }
+    // Without groups it is all of them, and says so.
+    let opts = FigureOptions {
+        groups: Vec::new(),
+        ..FigureOptions::default()
+    };
+    plot_dir(&dir, &opts).unwrap();
+    let svg = std::fs::read_to_string(dir.join("figures/curves-all.svg")).unwrap();
+    assert!(svg.contains("gpps-d1") && svg.contains("gpstps vs all methods"));
+}

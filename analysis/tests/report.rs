@@ -2,8 +2,9 @@
 
 mod common;
 
-use gpstps_analysis::report::{compare_to_reference, final_returns, format_p, learned_durations};
+use gpstps_analysis::report::format_p;
 use gpstps_analysis::stats::{paired_t_test, welch_t_test};
+use gpstps_analysis::{compare_to_reference, final_returns, learned_durations};
 use gpstps_analysis::{load_results, report_dir, report_study, FigureOptions};
 use std::path::Path;
 

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{Synthetic, CRANE_WORDS};
-use gpstps_analysis::report::{final_returns, learned_durations};
+use gpstps_analysis::{final_returns, learned_durations};
 use gpstps_analysis::{load_results, plot_dir, report_dir, report_study, FigureOptions};
 use std::path::{Path, PathBuf};
 

@@ -216,10 +216,27 @@ pub fn write_synthetic_with(dir: &Path, spec: &Synthetic) {
     if let Some(task) = &spec.task {
         std::fs::write(
             dir.join("manifest.json"),
-            format!("{{\"format\":1,\"name\":\"{name}\",\"task\":{task},\"complete\":true}}"),
+            manifest_json(&name, task, &spec.methods),
         )
         .unwrap();
     }
+}
+
+/// A complete manifest of the current format for `methods` (a method named `gpps-d<d>` is a
+/// fixed duration d, as `fixed_durations` names them) with the task section `task` (JSON).
+pub fn manifest_json(name: &str, task: &str, methods: &[(String, f64)]) -> String {
+    let facts: Vec<String> = methods
+        .iter()
+        .map(|(m, _)| match m.strip_prefix("gpps-d") {
+            Some(d) => format!(r#"{{"name":"{m}","role":"fixed_duration","duration":{d}}}"#),
+            None => format!(r#"{{"name":"{m}","role":"self_triggered"}}"#),
+        })
+        .collect();
+    format!(
+        r#"{{"format":2,"gpstps_version":"test","name":"{name}","task":{task},
+            "methods":[{}],"selection":{{}},"complete":true,"invocations":[],"runs":[]}}"#,
+        facts.join(",")
+    )
 }
 
 /// The crane's task section, as `stps run` writes it (grid 0..8 by 0.1).
