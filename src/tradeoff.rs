@@ -1,19 +1,22 @@
 //! `stps tradeoff`: the return-versus-decisions study of a config.
 //!
 //! The config is run as it is (every method, decision cost 0) into `OUT/cost-0/`, and its
-//! self-triggered methods (every method not named `gpps-d<d>`) again under each positive
-//! decision cost `c` (the config's environment wrapped in `decision_cost`) into
-//! `OUT/cost-<c>/`. Each folder is an ordinary results folder, so an interrupted study resumes
-//! where it stopped. Then `OUT/tradeoff.{csv,md,png,svg}` put every method at every cost on
-//! one axis of task return against decisions per episode (docs/tasks.md, "Decisions as a
-//! cost").
+//! self-triggered methods (every method whose duration policy is not a fixed duration)
+//! again under each positive decision cost `c` (the config's environment wrapped in
+//! `decision_cost`) into `OUT/cost-<c>/`. Each folder is an ordinary results folder, so an
+//! interrupted study resumes where it stopped. When `OUT/cost-0/` holds nothing yet and the
+//! folder `stps run CONFIG` writes (`results/<name>`) holds a complete run of exactly this
+//! config, that folder is the cost-0 point instead of a second run of the same config. Then
+//! `OUT/tradeoff.{csv,md,png,svg}` put every method at every cost on one axis of task return
+//! against decisions per episode (docs/tasks.md, "Decisions as a cost").
 
 use crate::lifecycle::{run_in_folder, RunEnd, RunRequest};
 use anyhow::{bail, Context, Result};
-use gpstps_analysis::tradeoff::{
-    is_fixed_duration_method, tradeoff_points, write_tradeoff, CostFolder,
-};
-use gpstps_core::experiment::ExperimentConfig;
+use gpstps_analysis::tradeoff::{tradeoff_points, write_tradeoff, CostFolder};
+use gpstps_core::config::first_difference;
+use gpstps_core::experiment::{ExperimentConfig, RunStatus};
+use gpstps_core::manifest::Selection;
+use gpstps_core::results::{read_folder_config, read_manifest, CONFIG_FILE, MANIFEST_FILE};
 use std::path::{Path, PathBuf};
 
 /// What `stps tradeoff` is asked to do.
@@ -60,14 +63,23 @@ pub fn priced_config(cfg: &ExperimentConfig, cost: f64) -> Result<ExperimentConf
     table.insert("env".into(), toml::Value::Table(priced));
     // The fixed durations are measured at cost 0 only.
     table.remove("fixed_durations");
+    let fixed: Vec<&str> = cfg
+        .methods
+        .iter()
+        .filter(|m| m.duration.fixed_duration().is_some())
+        .map(|m| m.name.as_str())
+        .collect();
     if let Some(toml::Value::Array(methods)) = table.get_mut("methods") {
         methods.retain(|m| {
             m.get("name")
                 .and_then(|n| n.as_str())
-                .is_some_and(|n| !is_fixed_duration_method(n))
+                .is_some_and(|n| !fixed.contains(&n))
         });
         if methods.is_empty() {
-            bail!("the config has no self-triggered method (every method is a gpps-d<d>)");
+            bail!(
+                "the config has no self-triggered method (every method's duration policy is a \
+                 fixed duration)"
+            );
         }
     }
     if let Some(name) = table.get_mut("name") {
@@ -99,6 +111,18 @@ pub fn run_tradeoff(req: &TradeoffRequest) -> Result<TradeoffEnd> {
             &priced
         };
         let dir = cost_folder(&req.dir, cost);
+        if cost == 0.0 && !req.restart && !dir.join(CONFIG_FILE).exists() {
+            if let Some(done) = complete_run_folder(cfg)? {
+                if !req.quiet {
+                    eprintln!(
+                        "decision cost 0: {} (a complete run of this config, reused)",
+                        done.display()
+                    );
+                }
+                folders.push(CostFolder { cost, dir: done });
+                continue;
+            }
+        }
         if !req.quiet {
             eprintln!("decision cost {cost}: {}", dir.display());
         }
@@ -123,4 +147,29 @@ pub fn run_tradeoff(req: &TradeoffRequest) -> Result<TradeoffEnd> {
     Ok(TradeoffEnd::Finished(write_tradeoff(
         &req.dir, &title, &points,
     )?))
+}
+
+/// The folder `stps run CONFIG` writes for `cfg` (`results/<name>`: the config file's stem
+/// unless the config names itself, relative to the working folder as both commands' default
+/// folders are), if it holds a complete run of every method of exactly this config: its
+/// config equal to `cfg`, its manifest complete and every run done.
+pub fn complete_run_folder(cfg: &ExperimentConfig) -> Result<Option<PathBuf>> {
+    let Some(name) = cfg.name.as_deref() else {
+        return Ok(None);
+    };
+    let dir = Path::new("results").join(name);
+    let Some(there) = read_folder_config(&dir)? else {
+        return Ok(None);
+    };
+    if first_difference(&there, &cfg.to_toml_value()?).is_some() {
+        return Ok(None);
+    }
+    let Some(manifest) = read_manifest(&dir.join(MANIFEST_FILE))? else {
+        return Ok(None);
+    };
+    let complete = manifest.complete
+        && manifest.selection == Selection::default()
+        && manifest.runs.len() == cfg.runs().len()
+        && manifest.runs.iter().all(|r| r.status == RunStatus::Done);
+    Ok(complete.then_some(dir))
 }
