@@ -13,6 +13,7 @@
 use crate::lifecycle::{finalize, run_in_folder, RunEnd, RunRequest};
 use anyhow::{Context, Result};
 use gpstps_core::experiment::ExperimentConfig;
+use gpstps_core::format::files;
 use gpstps_core::results::write_atomic;
 use serde::Serialize;
 use std::path::Path;
@@ -185,7 +186,7 @@ pub fn reproduce(
         "total_seconds": started.elapsed().as_secs_f64(),
         "settings": timings,
     }))?;
-    write_atomic(&out.join("timings.json"), &json)?;
+    write_atomic(&out.join(files::TIMINGS), &json)?;
     if !quiet {
         println!(
             "\nreport: {}\ntotal {:.1} s",

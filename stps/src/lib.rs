@@ -8,7 +8,7 @@
 //! and [`saved`] agents; [`shard`] splits the runs over processes.
 //!
 //! The results folder's format (file names, CSV rows, manifest, summary) is the
-//! `gpstps-format` crate, re-exported as [`format`].
+//! `gpstps-format` crate, re-exported as [`format`](mod@format).
 //!
 //! The core knows no concrete kernel, policy or task: those live in the other
 //! crates of the workspace and are named in configs through `typetag`.
