@@ -64,6 +64,35 @@ fn format_error(e: FormatError) -> ExperimentError {
         FormatError::CsvWrite { path, source } => {
             ExperimentError::format(path, "cannot be written as CSV", Some(Box::new(source)))
         }
+        FormatError::CsvRead { path, source } => {
+            ExperimentError::format(path, "malformed CSV", Some(Box::new(source)))
+        }
+        FormatError::NewerFormat {
+            path,
+            found,
+            oldest,
+            newest,
+        } => ExperimentError::format(
+            path,
+            format!(
+                "manifest format {found} is newer than this stps reads (formats {oldest} to \
+                 {newest}); use the stps that wrote it, or a newer one"
+            ),
+            None,
+        ),
+        FormatError::UnknownFormat {
+            path,
+            found,
+            oldest,
+            newest,
+        } => ExperimentError::format(
+            path,
+            format!(
+                "manifest format {found} is not a gpstps format (this stps reads formats \
+                 {oldest} to {newest})"
+            ),
+            None,
+        ),
         other => {
             let path = other.path().to_path_buf();
             ExperimentError::format(path, "cannot be read", Some(Box::new(other)))
