@@ -6,7 +6,7 @@ use crate::provenance::{git_commit, invocation, now};
 use anyhow::{bail, Result};
 use gpstps_core::config::ExperimentConfig;
 use gpstps_core::experiment::{ExperimentResults, RunId};
-use gpstps_core::manifest::{Manifest, Selection};
+use gpstps_core::manifest::{Manifest, ManifestExt, Selection};
 use gpstps_core::results::{read_manifest, write_manifest, write_results, Summary, MANIFEST_FILE};
 use gpstps_core::store::RunStore;
 use std::path::Path;

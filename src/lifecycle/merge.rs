@@ -7,7 +7,7 @@ use crate::provenance::{git_commit, invocation, now};
 use anyhow::{bail, Context, Result};
 use gpstps_core::config::{first_difference, ExperimentConfig};
 use gpstps_core::experiment::RunId;
-use gpstps_core::manifest::{Manifest, Selection};
+use gpstps_core::manifest::{Manifest, ManifestExt, Selection};
 use gpstps_core::results::{
     open_results_folder, read_folder_config, read_manifest, write_manifest, write_results, Summary,
     CONFIG_FILE, MANIFEST_FILE, SHARDS_DIR,

@@ -9,7 +9,7 @@ use crate::workers::thread_pool;
 use anyhow::{bail, Result};
 use gpstps_core::config::ExperimentConfig;
 use gpstps_core::experiment::{Executor, ExperimentResults, Observer, Observers, RunId, RunStatus};
-use gpstps_core::manifest::{Manifest, Selection};
+use gpstps_core::manifest::{Manifest, ManifestExt, Selection};
 use gpstps_core::results::{
     open_results_folder, read_manifest, write_manifest, write_results, Summary,
 };
