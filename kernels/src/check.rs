@@ -66,7 +66,7 @@ impl Default for KernelCheckOptions {
 /// assert!(report.is_ok(), "{report}");
 /// ```
 pub fn check_kernel(kernel: &dyn Kernel, options: &KernelCheckOptions) -> KernelCheckReport {
-    let subject = match serde_json::to_string(&kernel.clone_box()) {
+    let subject = match serde_json::to_string(&dyn_clone::clone_box(kernel)) {
         Ok(json) => format!("kernel {json}"),
         Err(_) => format!("kernel {kernel:?}"),
     };
@@ -285,7 +285,7 @@ impl<'a> Ctx<'a> {
     }
 
     fn set_params(&self) -> Outcome {
-        let mut k = self.k.clone_box();
+        let mut k = dyn_clone::clone_box(self.k);
         let theta = k.params();
         let mut p = Vec::new();
         if let Err(e) = k.set_params(&theta) {
@@ -478,7 +478,7 @@ impl<'a> Ctx<'a> {
         h: f64,
         f: impl Fn(&dyn Kernel) -> Result<f64, KernelError>,
     ) -> Result<f64, Vec<String>> {
-        let mut kp = self.k.clone_box();
+        let mut kp = dyn_clone::clone_box(self.k);
         let mut t = self.k.params();
         t[i] += h;
         ok("set_params", kp.set_params(&t))?;
@@ -663,7 +663,7 @@ impl<'a> Ctx<'a> {
     }
 
     fn resize(&self) -> Outcome {
-        let mut k = self.k.clone_box();
+        let mut k = dyn_clone::clone_box(self.k);
         let before = k.params();
         if let Err(e) = k.resize(self.d) {
             return Err(vec![format!(
@@ -681,9 +681,9 @@ impl<'a> Ctx<'a> {
 
     fn serde_round_trip(&self) -> Outcome {
         let mut p = Vec::new();
-        let original = self.k.clone_box();
+        let original = dyn_clone::clone_box(self.k);
         if original.params() != self.k.params() {
-            p.push("clone_box changed the parameters".into());
+            p.push("a clone has other parameters".into());
         }
         let mut stepped = original.clone();
         let theta: Vec<f64> = original.params().iter().map(|t| t + 0.1).collect();

@@ -46,7 +46,7 @@ pub mod __private {
 /// (weights). All methods check shapes and return [`KernelError::DimensionMismatch`] rather
 /// than panicking.
 #[typetag::serde(tag = "type")]
-pub trait Kernel: Send + Sync + Debug {
+pub trait Kernel: Send + Sync + Debug + dyn_clone::DynClone {
     /// Input dimension `D` (the number of lengthscales).
     fn input_dim(&self) -> usize;
     /// Number of unconstrained hyperparameters.
@@ -121,15 +121,9 @@ pub trait Kernel: Send + Sync + Debug {
         let _ = values;
         Ok((self.param_vjp(x1, x2, dk)?, self.input_vjp(x1, x2, dk)?))
     }
-    /// Boxed clone (makes `Box<dyn Kernel>` cloneable).
-    fn clone_box(&self) -> Box<dyn Kernel>;
 }
 
-impl Clone for Box<dyn Kernel> {
-    fn clone(&self) -> Self {
-        self.clone_box()
-    }
-}
+dyn_clone::clone_trait_object!(Kernel);
 
 #[cfg(test)]
 pub(crate) mod testutil {

@@ -37,7 +37,7 @@ fn vector(v: ArrayView1<f64>) -> Value {
 
 /// What one kernel computes on the fixed inputs, in the fixture's layout.
 fn entry(k: &dyn Kernel) -> Value {
-    let text = serde_json::to_string(&k.clone_box()).unwrap();
+    let text = serde_json::to_string(k).unwrap();
     let form: Value = serde_json::from_str(&text).unwrap();
     let x1 = points(7, 2, 1);
     let mut x2 = points(9, 2, 2);

@@ -195,9 +195,6 @@ macro_rules! impl_stationary_kernel {
                 ) -> ::core::result::Result<(::std::vec::Vec<f64>, Array2<f64>), $crate::KernelError> {
                     self.core.fused_vjp::<$profile>(x1, x2, values, dk)
                 }
-                fn clone_box(&self) -> ::std::boxed::Box<dyn $crate::Kernel> {
-                    ::std::boxed::Box::new(::core::clone::Clone::clone(self))
-                }
             }
         };
     };

@@ -168,7 +168,7 @@ impl Posterior {
     }
 
     /// The kernel.
-    pub fn kernel(&self) -> &dyn Kernel {
+    pub fn kernel(&self) -> &(dyn Kernel + 'static) {
         self.kernel.as_ref()
     }
 

@@ -102,7 +102,7 @@ impl SparseGp {
     }
 
     /// The kernel.
-    pub fn kernel(&self) -> &dyn Kernel {
+    pub fn kernel(&self) -> &(dyn Kernel + 'static) {
         self.kernel.as_ref()
     }
 

@@ -746,7 +746,7 @@ fn blocked_passes_equal_the_unblocked_computation() {
             // Lengthscales that keep K_mm well conditioned at this density of pseudo-inputs,
             // so that rounding differences stay near machine precision.
             let ell = 1.5 / (m as f64).powf(1.0 / d as f64);
-            let mut kernel = gp.kernel().clone_box();
+            let mut kernel = dyn_clone::clone_box(gp.kernel());
             let mut params = kernel.params();
             for t in params.iter_mut().skip(1) {
                 *t = ell.ln();
