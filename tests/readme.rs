@@ -6,7 +6,7 @@ use gpstps::core::check::{check_env, EnvCheckOptions, StartKind};
 /// README.md's example, verbatim (its `main` is not called here).
 #[allow(dead_code)]
 mod walk {
-    include!("readme_walk.rs");
+    include!("readme/walk.rs");
 }
 
 #[test]
@@ -21,11 +21,11 @@ fn the_readme_example_is_this_file() {
         .map(|i| start + i + "```rust,no_run\n".len())
         .expect("the code block");
     let block_end = block_start + readme[block_start..].find("```").expect("its end");
-    let file = include_str!("readme_walk.rs");
+    let file = include_str!("readme/walk.rs");
     assert_eq!(
         &readme[block_start..block_end],
         file,
-        "README.md's example differs from tests/readme_walk.rs: copy one to the other"
+        "README.md's example differs from tests/readme/walk.rs: copy one to the other"
     );
 }
 

@@ -63,7 +63,11 @@ impl EnvSpec for WalkSpec {
                 message: "must be a positive number".into(),
             });
         }
-        Ok(Box::new(Walk { goal: self.goal, position: 0.0, ended: false }))
+        Ok(Box::new(Walk {
+            goal: self.goal,
+            position: 0.0,
+            ended: false,
+        }))
     }
     fn describe(&self) -> String {
         format!("walk to {}", self.goal)
