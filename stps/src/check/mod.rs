@@ -12,15 +12,17 @@
 //! the panic hook.
 
 mod action;
+mod agent;
 mod duration;
 mod env;
 mod policy;
 mod report;
 
 pub use action::check_action_policy;
+pub use agent::check_policies;
 pub use duration::check_duration_policy;
 pub use env::{check_env, EnvCheckOptions, ObservationLimit, StartKind, ENV_CHECKS};
-pub use policy::{check_policies, synthetic_decisions, PolicyCheckOptions};
+pub use policy::{synthetic_decisions, PolicyCheckOptions};
 pub use report::{Check, CheckReport};
 
 /// The report of [`check_env`].
