@@ -227,9 +227,10 @@ pub enum EngineError {
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum ExperimentError {
-    /// The config could not be read or is invalid.
+    /// The config could not be read or is invalid (the error is shown, not chained: it is the
+    /// whole message).
     #[error("config: {0}")]
-    Config(#[from] ConfigError),
+    Config(ConfigError),
     /// A policy refused the task or its configuration.
     #[error("method `{method}`, {part} policy: {source}")]
     Policy {
@@ -315,6 +316,12 @@ pub enum ExperimentError {
     /// The run was interrupted (Ctrl-C) at a safe point; it can be resumed.
     #[error("interrupted")]
     Interrupted,
+}
+
+impl From<ConfigError> for ExperimentError {
+    fn from(e: ConfigError) -> Self {
+        ExperimentError::Config(e)
+    }
 }
 
 impl PolicyError {
