@@ -10,12 +10,13 @@
 
 use crate::diagnose;
 use crate::env::EnvSpec;
+use crate::episode::{Decision, Episode, Tick};
 use crate::error::{ConfigError, EnvError, ExperimentError, LearnError, PolicyError};
 use crate::learner::{Agent, Learner, LearnerSpec};
 use crate::path::FieldPath;
 use crate::policy::{DurationSpec, PolicySpec, TaskInfo};
 use crate::registry;
-use crate::run::RunId;
+use crate::run::{CurvePoint, RunId, RunResult};
 use serde::{Deserialize, Serialize};
 
 /// One method of an experiment: the settings of a pair of policies and of the learner that
@@ -124,6 +125,7 @@ impl ExperimentConfig {
         }
         cfg.expand_fixed_durations()
             .and_then(|()| cfg.validate())
+            .and_then(|()| cfg.check_toml_integers())
             .map_err(|e| cfg.locate_invalid(text, e))?;
         Ok(cfg)
     }
@@ -173,6 +175,7 @@ impl ExperimentConfig {
     /// The config as run, every default filled in and `fixed_durations` expanded: what a
     /// results folder keeps as `config.toml`. Parsing it gives the same config back.
     pub fn to_toml(&self) -> Result<String, ExperimentError> {
+        self.check_toml_integers()?;
         toml::to_string(self).map_err(|e| {
             ConfigError::whole(format!("the config cannot be written as TOML: {e}")).into()
         })
@@ -180,9 +183,30 @@ impl ExperimentConfig {
 
     /// The canonical form as a TOML value (see [`ExperimentConfig::to_toml`]).
     pub fn to_toml_value(&self) -> Result<toml::Value, ExperimentError> {
+        self.check_toml_integers()?;
         toml::Value::try_from(self).map_err(|e| {
             ConfigError::whole(format!("the config cannot be written as TOML: {e}")).into()
         })
+    }
+
+    /// Refuse an integer setting above `i64::MAX`, which a config may be parsed with but
+    /// TOML cannot hold (so neither can the results folder's `config.toml`), naming its
+    /// field.
+    fn check_toml_integers(&self) -> Result<(), ExperimentError> {
+        let value = serde_json::to_value(self)
+            .map_err(|e| ConfigError::whole(format!("the config cannot be written out: {e}")))?;
+        match first_integer_above_i64(&value, FieldPath::default()) {
+            Some((path, n)) => Err(ConfigError::at(
+                path,
+                format!(
+                    "{n} is above {}, the largest integer TOML holds (a results folder keeps \
+                     its config as TOML)",
+                    i64::MAX
+                ),
+            )
+            .into()),
+            None => Ok(()),
+        }
     }
 
     /// Turn `fixed_durations` into methods `gpps-d<d>` (copies of the first method
@@ -249,8 +273,16 @@ impl ExperimentConfig {
                 "must be between 1 and episodes_per_iteration",
             );
         }
+        if self.eval_episodes == 0 {
+            return bad("eval_episodes", "must be at least 1");
+        }
         if self.seeds == 0 {
             return bad("seeds", "must be at least 1");
+        }
+        if let Some(name) = &self.name {
+            if let Err(why) = check_experiment_name(name) {
+                return bad("name", why);
+            }
         }
         if self.max_ticks == 0 {
             return bad("max_ticks", "must be at least 1");
@@ -341,6 +373,58 @@ impl ExperimentConfig {
         crate::rng::run_seed(self.base_seed, seed_index as u64)
     }
 
+    /// The number of (method, seed) runs, counted without listing them.
+    pub fn run_count(&self) -> u128 {
+        (self.methods.len() as u128).saturating_mul(self.seeds as u128)
+    }
+
+    /// What `runs` runs of this config ask of the machine ([`ExperimentConfig::run_count`]
+    /// for all of them). The memory is a lower bound: what the runs' results hold until
+    /// they are written (each run's id and result, its learning curve of one point per
+    /// iteration, the returns and decisions of its two evaluations of `eval_episodes`), and
+    /// one training batch of `episodes_per_iteration` episodes, each of at least one tick
+    /// and one decision (a learner gets a whole batch at once). The checkpoints count
+    /// their curves only, each point at the length of its JSON with every number 0.
+    pub fn workload(&self, runs: u128) -> Workload {
+        let per_run_episodes = (self.iterations as u128)
+            .saturating_mul(self.episodes_per_iteration as u128)
+            .saturating_add((self.eval_episodes as u128).saturating_mul(2));
+        let per_run_memory = ((size_of::<RunId>() + size_of::<RunResult>()) as u128)
+            .saturating_add(
+                (self.iterations as u128).saturating_mul(size_of::<CurvePoint>() as u128),
+            )
+            .saturating_add(
+                (self.eval_episodes as u128)
+                    .saturating_mul(2 * (size_of::<f64>() + size_of::<usize>()) as u128),
+            );
+        let episode = size_of::<Episode>() + size_of::<Tick>() + size_of::<Decision>();
+        let zero = CurvePoint {
+            iteration: 0,
+            episodes: 0,
+            mean_return: 0.0,
+            mean_decisions: 0.0,
+            mean_ticks: 0.0,
+        };
+        let point_bytes = serde_json::to_vec(&zero).map_or(0, |v| v.len()) as u128;
+        let iterations = self.iterations as u128;
+        // Checkpoint k holds k points, k = 1..=iterations.
+        let points_written = if iterations % 2 == 0 {
+            (iterations / 2).saturating_mul(iterations.saturating_add(1))
+        } else {
+            iterations.saturating_mul(iterations.saturating_add(1) / 2)
+        };
+        Workload {
+            runs,
+            episodes: runs.saturating_mul(per_run_episodes),
+            memory: runs.saturating_mul(per_run_memory).saturating_add(
+                (self.episodes_per_iteration as u128).saturating_mul(episode as u128),
+            ),
+            checkpoint_bytes: runs
+                .saturating_mul(points_written)
+                .saturating_mul(point_bytes),
+        }
+    }
+
     /// Every (method, seed) run, by method (config order) then seed.
     pub fn runs(&self) -> Vec<RunId> {
         self.methods
@@ -373,6 +457,83 @@ impl ExperimentConfig {
         };
         let step = (g.max - g.min) / (g.points - 1) as f64;
         Some((0..g.points).map(|i| g.min + step * i as f64).collect())
+    }
+}
+
+/// What a command's runs ask of the machine, counted from the schedule alone before any of
+/// them starts, so that a run that cannot finish is refused before it allocates or writes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Workload {
+    /// (method, seed) runs.
+    pub runs: u128,
+    /// Episodes simulated: training batches and final evaluations.
+    pub episodes: u128,
+    /// A lower bound on the bytes held at once.
+    pub memory: u128,
+    /// A lower bound on the bytes of checkpoints written: a run's checkpoint after each
+    /// iteration holds its learning curve so far, so they grow with the square of the
+    /// iterations.
+    pub checkpoint_bytes: u128,
+}
+
+impl Workload {
+    /// What an evaluation of `episodes` episodes ([`crate::experiment::evaluate`]) asks:
+    /// it holds each episode's return, decisions and ticks, and the decisions as floats
+    /// for their statistics.
+    pub fn evaluation(episodes: usize) -> Self {
+        Workload {
+            runs: 1,
+            episodes: episodes as u128,
+            memory: (episodes as u128)
+                .saturating_mul((3 * size_of::<f64>() + size_of::<usize>()) as u128),
+            checkpoint_bytes: 0,
+        }
+    }
+
+    /// This workload, then `next` after it (the memory of the larger, as the first is
+    /// freed before the next starts).
+    pub fn then(self, next: Workload) -> Self {
+        Workload {
+            runs: self.runs.saturating_add(next.runs),
+            episodes: self.episodes.saturating_add(next.episodes),
+            memory: self.memory.max(next.memory),
+            checkpoint_bytes: self.checkpoint_bytes.saturating_add(next.checkpoint_bytes),
+        }
+    }
+}
+
+/// Why `name` cannot name an experiment, whose default results folder is
+/// `results/<name>`: it must be one ordinary folder name (not empty, `.` or `..`, without
+/// `/`, `\` or control characters).
+pub fn check_experiment_name(name: &str) -> Result<(), &'static str> {
+    if name.is_empty() || name == "." || name == ".." {
+        return Err("must be a folder name (not empty, `.` or `..`)");
+    }
+    if name.contains(['/', '\\']) {
+        return Err("must be one folder name, without `/` or `\\`");
+    }
+    if name.chars().any(char::is_control) {
+        return Err("must not hold control characters (a newline, a tab, ...)");
+    }
+    Ok(())
+}
+
+/// The first integer above `i64::MAX` in `value` (below `path`), with its path.
+fn first_integer_above_i64(value: &serde_json::Value, path: FieldPath) -> Option<(FieldPath, u64)> {
+    use serde_json::Value;
+    match value {
+        Value::Number(n) => n
+            .as_u64()
+            .filter(|&n| i64::try_from(n).is_err())
+            .map(|n| (path, n)),
+        Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .find_map(|(i, v)| first_integer_above_i64(v, path.index(i))),
+        Value::Object(fields) => fields
+            .iter()
+            .find_map(|(k, v)| first_integer_above_i64(v, path.join(k))),
+        _ => None,
     }
 }
 
