@@ -217,6 +217,10 @@ pub struct BatchSpec {
     pub episodes_per_start: usize,
 }
 
+/// Episodes of a batch run together (in parallel) before the next ones start, so that
+/// memory grows with the episodes run rather than being claimed for the whole count at once.
+pub const BATCH_CHUNK: usize = 1024;
+
 /// Run a batch of episodes in parallel (rayon).
 ///
 /// Episode `i` uses its own stream derived from `(seed, iteration, i, purpose)`
@@ -230,40 +234,69 @@ pub fn run_batch(
     agent: &Agent,
     batch: &BatchSpec,
 ) -> Result<Vec<Episode>, EngineError> {
-    (0..batch.episodes)
-        .into_par_iter()
-        .map(|i| {
-            let mut env = spec.make().map_err(|source| EngineError::Env {
-                episode: i,
-                tick: 0,
-                source,
-            })?;
-            let mut rng = stream_rng(batch.seed, &[batch.iteration, i as u64, batch.purpose]);
-            // Drawn in both cases so that the policies' stream is the same.
-            let own_start = own_reset_seed(&mut rng);
-            let reset_seed = if batch.episodes_per_start > 1 {
-                let group = (i / batch.episodes_per_start) as u64;
-                derive_seed(
-                    batch.seed,
-                    &[batch.iteration, group, batch.purpose, purpose::ENV],
-                )
-            } else {
-                own_start
-            };
-            run_episode_from(
-                env.as_mut(),
-                agent,
-                batch.tau_max,
-                batch.max_ticks,
-                batch.mode,
-                reset_seed,
-                &mut rng,
-                i,
-            )
-        })
-        // Every outcome first, then the first error in index order: a parallel collect
-        // into a Result would return whichever failing episode finished first.
-        .collect::<Vec<_>>()
-        .into_iter()
-        .collect()
+    let mut episodes = Vec::new();
+    run_batch_chunks(spec, agent, batch, |chunk| episodes.extend(chunk))?;
+    Ok(episodes)
+}
+
+/// [`run_batch`], handing the episodes to `take` in index order, [`BATCH_CHUNK`] at a
+/// time, instead of keeping them all: the same episodes, and the same first error (after
+/// which no later chunk runs).
+pub fn run_batch_chunks(
+    spec: &dyn EnvSpec,
+    agent: &Agent,
+    batch: &BatchSpec,
+    mut take: impl FnMut(Vec<Episode>),
+) -> Result<(), EngineError> {
+    let mut start = 0;
+    while start < batch.episodes {
+        let end = start + BATCH_CHUNK.min(batch.episodes - start);
+        let chunk = (start..end)
+            .into_par_iter()
+            .map(|i| batch_episode(spec, agent, batch, i))
+            // Every outcome first, then the first error in index order: a parallel collect
+            // into a Result would return whichever failing episode finished first.
+            .collect::<Vec<_>>()
+            .into_iter()
+            .collect::<Result<Vec<_>, _>>()?;
+        take(chunk);
+        start = end;
+    }
+    Ok(())
+}
+
+/// Episode `i` of a batch, from its own stream.
+fn batch_episode(
+    spec: &dyn EnvSpec,
+    agent: &Agent,
+    batch: &BatchSpec,
+    i: usize,
+) -> Result<Episode, EngineError> {
+    let mut env = spec.make().map_err(|source| EngineError::Env {
+        episode: i,
+        tick: 0,
+        source,
+    })?;
+    let mut rng = stream_rng(batch.seed, &[batch.iteration, i as u64, batch.purpose]);
+    // Drawn in both cases so that the policies' stream is the same.
+    let own_start = own_reset_seed(&mut rng);
+    let reset_seed = if batch.episodes_per_start > 1 {
+        let group = (i / batch.episodes_per_start) as u64;
+        derive_seed(
+            batch.seed,
+            &[batch.iteration, group, batch.purpose, purpose::ENV],
+        )
+    } else {
+        own_start
+    };
+    run_episode_from(
+        env.as_mut(),
+        agent,
+        batch.tau_max,
+        batch.max_ticks,
+        batch.mode,
+        reset_seed,
+        &mut rng,
+        i,
+    )
 }

@@ -8,11 +8,12 @@
 //! run from its last checkpoint and skips finished ones: the results equal those of an
 //! uninterrupted run. A stop flag (Ctrl-C) ends every run at its next checkpoint.
 
-use crate::engine::{run_batch, BatchSpec, EpisodeMode};
+use crate::engine::{run_batch, run_batch_chunks, BatchSpec, EpisodeMode};
 use crate::env::EnvSpec;
 use crate::learner::{Agent, LearnReport};
 use crate::policy::TaskInfo;
 use crate::rng::purpose;
+use crate::stats::mean_std;
 use crate::store::{Checkpoint, RunStore, RUN_FILE_FORMAT};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -311,7 +312,7 @@ impl<'a> Executor<'a> {
             agent: cfg.build_agent(method, task)?,
             learner: cfg.build_learner(method, task)?,
             iterations_done: 0,
-            curve: Vec::with_capacity(cfg.iterations),
+            curve: Vec::new(),
             last_report: None,
             fits: FitTally::default(),
             fallbacks: Vec::new(),
@@ -348,7 +349,7 @@ impl<'a> Executor<'a> {
         crate::failpoint::hit("iteration");
         let point = CurvePoint::of(
             iteration,
-            (iteration + 1) * cfg.episodes_per_iteration,
+            (iteration + 1).saturating_mul(cfg.episodes_per_iteration),
             &batch,
         );
         let report = state
@@ -481,6 +482,8 @@ impl EvalSpec {
 
 /// Evaluate `agent` on fresh episodes of `env`: those of a run's final evaluation when
 /// `spec` is [`EvalSpec::of_run`] (so `stps eval` reproduces a run's `eval.csv` row).
+/// Episodes are kept only until their return, decisions and ticks are read, so memory
+/// grows by those three numbers an episode ([`crate::config::Workload::evaluation`]).
 pub fn evaluate(
     env: &dyn EnvSpec,
     agent: &Agent,
@@ -500,7 +503,35 @@ pub fn evaluate(
         mode: spec.mode,
         episodes_per_start: 1,
     };
-    run_batch(env, agent, &batch).map(|episodes| Evaluation::of(&episodes))
+    let mut returns = Vec::new();
+    let mut decisions = Vec::new();
+    let mut ticks = Vec::new();
+    run_batch_chunks(env, agent, &batch, |chunk| {
+        for e in chunk {
+            returns.push(e.episode_return);
+            decisions.push(e.decisions.len());
+            ticks.push(e.len() as f64);
+        }
+    })?;
+    // The statistics of `Evaluation::of`, computed in the same order from the same numbers.
+    let (_, std_return) = mean_std(&returns);
+    let as_f64: Vec<f64> = decisions.iter().map(|&d| d as f64).collect();
+    let (mean_decisions, std_decisions) = mean_std(&as_f64);
+    let mean_return = if returns.is_empty() {
+        0.0
+    } else {
+        returns.iter().sum::<f64>() / returns.len() as f64
+    };
+    Ok(Evaluation {
+        mean_return,
+        std_return,
+        episodes: returns.len(),
+        mean_decisions,
+        std_decisions,
+        mean_ticks: mean_std(&ticks).0,
+        returns,
+        decisions,
+    })
 }
 
 /// The agent's policies on a grid of 1-D states.
