@@ -44,6 +44,20 @@ pub struct AgentOrigin {
     pub eval_episodes: usize,
 }
 
+impl AgentOrigin {
+    /// Check the counts an evaluation takes from the origin, as a config's are checked;
+    /// the error names the field.
+    pub fn check(&self) -> Result<(), String> {
+        if self.eval_episodes == 0 {
+            return Err("`origin.eval_episodes` is 0; it must be at least 1".into());
+        }
+        if self.max_ticks == 0 {
+            return Err("`origin.max_ticks` is 0; it must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
 /// A saved agent file.
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -136,8 +150,14 @@ impl SavedAgent {
                 return Err(ExperimentError::format(path, message, None));
             }
         }
-        serde_json::from_str(text)
-            .map_err(|e| ExperimentError::format(path, "malformed saved agent", Some(Box::new(e))))
+        let saved: SavedAgent = serde_json::from_str(text).map_err(|e| {
+            ExperimentError::format(path, "malformed saved agent", Some(Box::new(e)))
+        })?;
+        saved
+            .origin
+            .check()
+            .map_err(|message| ExperimentError::format(path, format!("its {message}"), None))?;
+        Ok(saved)
     }
 
     /// Check that `task` is the task the agent was built for.
