@@ -1,11 +1,15 @@
 //! Command-line interface of `stps`.
 
-use crate::inputs::config_as_run;
+use crate::inputs::{config_as_run, default_folder};
 use crate::lifecycle::{run_in_folder, select_runs, RunEnd, RunRequest};
-use crate::workers::thread_pool;
+use crate::slurm::shell_quote;
+use crate::workers::WorkloadCheck;
+use crate::workers::{check_memory, check_workload, machine_memory, thread_pool, worker_threads};
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
+use gpstps_core::config::{ExperimentConfig, Workload};
 use gpstps_core::engine::EpisodeMode;
+use gpstps_core::experiment::RunId;
 use gpstps_core::registry::{self, Kind};
 use gpstps_core::shard::ShardSpec;
 use std::path::{Path, PathBuf};
@@ -100,6 +104,9 @@ enum Command {
         /// Worker threads (default: all cores). Results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
+        /// Evaluate even when the episodes would take longer than 24 hours.
+        #[arg(long)]
+        yes: bool,
     },
     /// Run the paper's whole simulation study (both crane settings: GPSTPS, GPPS with fixed
     /// durations 1..6, NN-STPS with H = 10, 100, 300; 10 seeds) and write figures and a report.
@@ -129,7 +136,12 @@ enum Command {
         /// The experiment config (TOML).
         config: PathBuf,
         /// Decision costs besides 0, comma-separated (e.g. `0.1,0.5,1`).
-        #[arg(long, value_delimiter = ',', required = true)]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            required = true,
+            allow_hyphen_values = true
+        )]
         costs: Vec<f64>,
         /// Study folder (default: results/<config file stem>-tradeoff/); one results folder
         /// per cost inside, and tradeoff.{csv,md,png,svg}.
@@ -147,6 +159,9 @@ enum Command {
         /// No progress bars.
         #[arg(long)]
         quiet: bool,
+        /// Run even when the runs would take longer than 24 hours.
+        #[arg(long)]
+        yes: bool,
     },
     /// Redraw the figures of a results folder (or of each setting folder under it).
     Plot {
@@ -201,9 +216,13 @@ struct RunSelection {
     #[arg(long = "method", value_name = "NAME")]
     methods: Vec<String>,
     /// Worker threads (default: all cores; for `stps slurm`, 1 per shard). Results do
-    /// not depend on it.
+    /// not depend on it; more than 4 per core are cut to 4 per core.
     #[arg(long)]
     threads: Option<usize>,
+    /// Run even when the runs would take longer than 24 hours (at the fastest episode
+    /// measured); runs that need more memory than the machine has are refused whatever.
+    #[arg(long)]
+    yes: bool,
 }
 
 /// How `stps eval` decides.
@@ -249,6 +268,7 @@ pub fn main() -> Result<ExitCode> {
             mode,
             json,
             threads,
+            yes,
         } => {
             let req = crate::evaluate::EvalRequest {
                 policy: &policy,
@@ -259,6 +279,7 @@ pub fn main() -> Result<ExitCode> {
                     Mode::Greedy => EpisodeMode::Greedy,
                     Mode::Stochastic => EpisodeMode::Stochastic,
                 },
+                yes,
             };
             let pool = thread_pool(threads)?;
             let report = pool.install(|| crate::evaluate::eval_saved(&req))?;
@@ -291,11 +312,13 @@ pub fn main() -> Result<ExitCode> {
             threads,
             restart,
             quiet,
+            yes,
         } => {
             let cfg = config_as_run(&config, seeds)?;
-            let dir = out.unwrap_or_else(|| {
-                Path::new("results").join(format!("{}-tradeoff", config_stem(&config)))
-            });
+            let dir = match out {
+                Some(dir) => dir,
+                None => default_folder(&config, "-tradeoff")?,
+            };
             let req = crate::tradeoff::TradeoffRequest {
                 cfg: &cfg,
                 costs,
@@ -303,6 +326,7 @@ pub fn main() -> Result<ExitCode> {
                 threads,
                 quiet,
                 restart,
+                yes,
             };
             match crate::tradeoff::run_tradeoff(&req)? {
                 crate::tradeoff::TradeoffEnd::Finished(files) => {
@@ -314,13 +338,16 @@ pub fn main() -> Result<ExitCode> {
                     Ok(ExitCode::SUCCESS)
                 }
                 crate::tradeoff::TradeoffEnd::Interrupted(folder) => {
-                    let mut again = format!("stps tradeoff {}", config.display());
+                    let mut again = format!("stps tradeoff {}", quoted(&config));
                     let costs: Vec<String> = req.costs.iter().map(|c| c.to_string()).collect();
                     again.push_str(&format!(" --costs {}", costs.join(",")));
                     if let Some(s) = seeds {
                         again.push_str(&format!(" --seeds {s}"));
                     }
-                    again.push_str(&format!(" --out {}", dir.display()));
+                    if yes {
+                        again.push_str(" --yes");
+                    }
+                    again.push_str(&format!(" --out {}", quoted(&dir)));
                     eprintln!(
                         "interrupted in {}: the runs are checkpointed; resume with:\n  {again}",
                         folder.display()
@@ -469,7 +496,11 @@ fn run_command(
     quiet: bool,
 ) -> Result<ExitCode> {
     let cfg = config_as_run(config, select.seeds)?;
-    let dir = out.unwrap_or_else(|| Path::new("results").join(config_stem(config)));
+    let dir = match out {
+        Some(dir) => dir,
+        None => default_folder(config, "")?,
+    };
+    check_runs(config, &cfg, select, shard)?;
     let req = RunRequest {
         cfg: &cfg,
         dir: dir.clone(),
@@ -489,17 +520,20 @@ fn run_command(
             Ok(ExitCode::SUCCESS)
         }
         RunEnd::Interrupted(runs) => {
-            let mut again = format!("stps run {}", config.display());
+            let mut again = format!("stps run {}", quoted(config));
             if let Some(s) = select.seeds {
                 again.push_str(&format!(" --seeds {s}"));
             }
             for m in &select.methods {
-                again.push_str(&format!(" --method {m}"));
+                again.push_str(&format!(" --method {}", shell_quote(m)));
             }
             if let Some(s) = shard {
                 again.push_str(&format!(" --shard {s}"));
             }
-            again.push_str(&format!(" --out {}", dir.display()));
+            if select.yes {
+                again.push_str(" --yes");
+            }
+            again.push_str(&format!(" --out {}", quoted(&dir)));
             eprintln!(
                 "interrupted: {} runs are checkpointed and unfinished; resume with:\n  {again}",
                 runs.len()
@@ -541,8 +575,36 @@ fn slurm_command(
     submit: bool,
 ) -> Result<ExitCode> {
     let cfg = config_as_run(config, select.seeds)?;
-    select_runs(&cfg, &select.methods)?;
-    let out = out.unwrap_or_else(|| Path::new("results").join(config_stem(config)));
+    let out = match out {
+        Some(dir) => dir,
+        None => default_folder(config, "")?,
+    };
+    if shards == 0 {
+        bail!("--shards must be at least 1");
+    }
+    let threads = select.threads.unwrap_or(1);
+    if threads == 0 {
+        bail!("--threads must be at least 1");
+    }
+    let runs = listed_runs(config, &cfg, &select.methods, Some(shards))?;
+    // The largest shard's time on its node (its memory is checked there, when it starts).
+    let shard_of = gpstps_core::shard::assign(&cfg, &runs, shards)?;
+    let largest = (1..=shards)
+        .map(|i| shard_of.iter().filter(|&&s| s == i).count())
+        .max()
+        .unwrap_or(0);
+    drop((runs, shard_of));
+    crate::workers::check_time(
+        &cfg.workload(largest as u128),
+        &WorkloadCheck {
+            what: format!(
+                "{}, {} in the largest shard",
+                config.display(),
+                runs_phrase(largest as u128)
+            ),
+            ..runs_check(config, largest as u128, threads, select.yes)
+        },
+    )?;
     let stps = std::env::current_exe().context("finding the stps program")?;
     let scripts = crate::slurm::write_scripts(&crate::slurm::SlurmRequest {
         cfg: &cfg,
@@ -552,6 +614,7 @@ fn slurm_command(
         threads: select.threads,
         sbatch_args,
         stps,
+        yes: select.yes,
     })?;
     println!("wrote {}", scripts.run.display());
     println!("wrote {}", scripts.merge.display());
@@ -563,11 +626,117 @@ fn slurm_command(
             scripts.dir.join("logs").display()
         );
     } else {
-        println!(
-            "submit with: jid=$(sbatch --parsable {}) && sbatch --dependency=afterok:$jid {}",
-            scripts.run.display(),
-            scripts.merge.display()
-        );
+        println!("submit with: {}", crate::slurm::submit_command(&scripts));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `path` quoted for a shell, for the command lines `stps` prints to paste.
+fn quoted(path: &Path) -> String {
+    shell_quote(&path.display().to_string())
+}
+
+/// "1 run", "20 runs".
+fn runs_phrase(n: u128) -> String {
+    if n == 1 {
+        "1 run".into()
+    } else {
+        format!("{n} runs")
+    }
+}
+
+/// How `runs` runs of a config are checked before they start (see [`check_workload`]).
+fn runs_check(config: &Path, runs: u128, threads: usize, yes: bool) -> WorkloadCheck {
+    WorkloadCheck {
+        what: format!("{}, {}", config.display(), runs_phrase(runs)),
+        memory_of: "the runs' results, held until they are written, with a learning-curve \
+                    point per iteration and the returns of both evaluations, and one training \
+                    batch of episodes_per_iteration episodes",
+        counts: "seeds, iterations, episodes_per_iteration or eval_episodes",
+        threads,
+        yes,
+    }
+}
+
+/// The runs `methods` selects (every run when empty), counted without listing them.
+fn selected_count(cfg: &ExperimentConfig, methods: &[String]) -> u128 {
+    let chosen = cfg
+        .methods
+        .iter()
+        .filter(|m| methods.is_empty() || methods.contains(&m.name))
+        .count();
+    (chosen as u128).saturating_mul(cfg.seeds as u128)
+}
+
+/// More shards than runs would leave a shard with nothing to run (and `stps merge`
+/// waiting for its folder).
+fn check_shard_count(shards: usize, runs: u128) -> Result<()> {
+    if shards as u128 > runs {
+        bail!(
+            "{shards} shards for {}: each shard needs a run of its own, so there can be at \
+             most {runs}",
+            runs_phrase(runs)
+        );
+    }
+    Ok(())
+}
+
+/// The runs `methods` selects, listed once the list (and, for `shards`, the index and the
+/// order of every run by which they are dealt) is known to fit in memory.
+fn listed_runs(
+    config: &Path,
+    cfg: &ExperimentConfig,
+    methods: &[String],
+    shards: Option<usize>,
+) -> Result<Vec<RunId>> {
+    let selected = selected_count(cfg, methods);
+    if let Some(n) = shards {
+        check_shard_count(n, selected)?;
+    }
+    check_memory(
+        &run_list(cfg, shards.is_some()),
+        &WorkloadCheck {
+            what: format!("{}, {}", config.display(), runs_phrase(cfg.run_count())),
+            memory_of: "a list of every (method, seed) run",
+            counts: "seeds",
+            threads: 1,
+            yes: false,
+        },
+        machine_memory(),
+    )?;
+    select_runs(cfg, methods)
+}
+
+/// What listing every run of `cfg` holds (with a shard index and an order for each run
+/// when they are dealt to shards).
+fn run_list(cfg: &ExperimentConfig, sharded: bool) -> Workload {
+    let each = size_of::<RunId>() + if sharded { 2 * size_of::<usize>() } else { 0 };
+    Workload {
+        runs: cfg.run_count(),
+        memory: cfg.run_count().saturating_mul(each as u128),
+        ..Workload::default()
+    }
+}
+
+/// Refuse the runs of `stps run` before anything is written when they cannot finish on
+/// this machine, or would take longer than the limit without `--yes` (see
+/// [`check_workload`]).
+fn check_runs(
+    config: &Path,
+    cfg: &ExperimentConfig,
+    select: &RunSelection,
+    shard: Option<ShardSpec>,
+) -> Result<()> {
+    let threads = worker_threads(select.threads)?;
+    let (runs, listed) = match shard {
+        None => (selected_count(cfg, &select.methods), run_list(cfg, false)),
+        Some(s) => {
+            let all = listed_runs(config, cfg, &select.methods, Some(s.count))?;
+            let mine = gpstps_core::shard::select(cfg, &all, s)?;
+            (mine.len() as u128, run_list(cfg, true))
+        }
+    };
+    let mut workload = cfg.workload(runs);
+    workload.memory = workload.memory.saturating_add(listed.memory);
+    check_workload(&workload, &runs_check(config, runs, threads, select.yes))
 }

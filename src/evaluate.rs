@@ -1,8 +1,9 @@
 //! `stps eval`: evaluate a saved agent, by default exactly as its run evaluated it.
 
 use crate::inputs::env_spec;
+use crate::workers::{check_workload, WorkloadCheck};
 use anyhow::{bail, Context, Result};
-use gpstps_core::config::ExperimentConfig;
+use gpstps_core::config::{ExperimentConfig, Workload};
 use gpstps_core::engine::EpisodeMode;
 use gpstps_core::experiment::{evaluate, EvalSpec, Evaluation};
 use gpstps_core::rng::run_seed;
@@ -23,6 +24,8 @@ pub struct EvalRequest<'a> {
     pub seed: Option<usize>,
     /// `--mode`.
     pub mode: EpisodeMode,
+    /// `--yes`: evaluate even when the episodes would take longer than the time limit.
+    pub yes: bool,
 }
 
 /// The result of `stps eval`.
@@ -60,6 +63,8 @@ struct Setting {
     max_ticks: usize,
     base_seed: u64,
     eval_episodes: usize,
+    /// The schedule came from an experiment config (not the agent's origin).
+    from_config: bool,
 }
 
 fn setting(saved: &SavedAgent, env: Option<&str>) -> Result<Setting> {
@@ -70,6 +75,7 @@ fn setting(saved: &SavedAgent, env: Option<&str>) -> Result<Setting> {
         max_ticks: origin.max_ticks,
         base_seed: origin.base_seed,
         eval_episodes: origin.eval_episodes,
+        from_config: false,
     };
     match env {
         None => {
@@ -88,6 +94,7 @@ fn setting(saved: &SavedAgent, env: Option<&str>) -> Result<Setting> {
                     max_ticks: cfg.max_ticks,
                     base_seed: cfg.base_seed,
                     eval_episodes: cfg.eval_episodes,
+                    from_config: true,
                 })
             } else {
                 Ok(from_origin(env_spec(e)?))
@@ -97,7 +104,8 @@ fn setting(saved: &SavedAgent, env: Option<&str>) -> Result<Setting> {
     }
 }
 
-/// Evaluate a saved agent; see [`EvalRequest`].
+/// Evaluate a saved agent; see [`EvalRequest`]. Runs on the current rayon pool, whose
+/// threads the time estimate counts.
 pub fn eval_saved(req: &EvalRequest) -> Result<EvalReport> {
     let text = std::fs::read_to_string(req.policy)
         .with_context(|| format!("reading {}", req.policy.display()))?;
@@ -107,6 +115,21 @@ pub fn eval_saved(req: &EvalRequest) -> Result<EvalReport> {
     if episodes == 0 {
         bail!("--episodes must be at least 1");
     }
+    let source = match req.episodes {
+        Some(_) => "--episodes",
+        None if s.from_config => "the config's eval_episodes",
+        None => "the agent's origin.eval_episodes",
+    };
+    check_workload(
+        &Workload::evaluation(episodes),
+        &WorkloadCheck {
+            what: format!("{} ({source}: {episodes})", req.policy.display()),
+            memory_of: "the return, decisions and ticks of every episode",
+            counts: "--episodes",
+            threads: rayon::current_num_threads(),
+            yes: req.yes,
+        },
+    )?;
     let seed = req.seed.unwrap_or(saved.seed);
     let env = s.env.make().context("building the environment")?;
     let run_seed = run_seed(s.base_seed, seed as u64);

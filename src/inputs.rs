@@ -1,8 +1,9 @@
 //! Reading what a command names: experiment configs and environments.
 
 use anyhow::{bail, Context, Result};
+use gpstps_core::config::check_experiment_name;
 use gpstps_core::experiment::ExperimentConfig;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Build an environment spec from a type name (default settings) or a TOML file (its
 /// `[env]` table, or its top level).
@@ -36,7 +37,24 @@ pub fn config_stem(path: &Path) -> String {
         .unwrap_or_else(|| "experiment".into())
 }
 
-/// Read a config and apply `--seeds`; name it after the file when it has no name.
+/// The default results folder of a config file: `results/<stem><suffix>`. A stem that
+/// cannot name a folder (that of `..toml` is `.`, which would be `results/` itself) is an
+/// error asking for `--out`.
+pub fn default_folder(config: &Path, suffix: &str) -> Result<PathBuf> {
+    let stem = config_stem(config);
+    if check_experiment_name(&stem).is_err() {
+        bail!(
+            "{}: the file's name cannot name its results folder (`results/{}`); pass --out \
+             DIR, or rename the file",
+            config.display(),
+            stem.escape_debug()
+        );
+    }
+    Ok(Path::new("results").join(format!("{stem}{suffix}")))
+}
+
+/// Read a config and apply `--seeds`; name it after the file when it has no name (and
+/// `experiment` when the file's stem cannot name a folder).
 pub fn config_as_run(config: &Path, seeds: Option<usize>) -> Result<ExperimentConfig> {
     let mut cfg = load_config(config)?;
     if let Some(s) = seeds {
@@ -46,7 +64,12 @@ pub fn config_as_run(config: &Path, seeds: Option<usize>) -> Result<ExperimentCo
         cfg.seeds = s;
     }
     if cfg.name.is_none() {
-        cfg.name = Some(config_stem(config));
+        let stem = config_stem(config);
+        cfg.name = Some(if check_experiment_name(&stem).is_ok() {
+            stem
+        } else {
+            "experiment".into()
+        });
     }
     Ok(cfg)
 }

@@ -24,6 +24,8 @@ pub struct SlurmRequest<'a> {
     pub sbatch_args: Vec<String>,
     /// The `stps` program the jobs run.
     pub stps: PathBuf,
+    /// `--yes` for every shard (runs longer than the time limit go ahead).
+    pub yes: bool,
 }
 
 /// The files `stps slurm` writes.
@@ -37,8 +39,8 @@ pub struct SlurmScripts {
     pub merge: PathBuf,
 }
 
-/// Quote `s` for a POSIX shell.
-fn quote(s: &str) -> String {
+/// `s` quoted for a POSIX shell, as one word that expands to nothing else.
+pub fn shell_quote(s: &str) -> String {
     if !s.is_empty()
         && s.chars()
             .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c))
@@ -64,7 +66,81 @@ pub fn shard_dir(out: &Path, i: usize) -> PathBuf {
     out.join("slurm").join(format!("shard-{i}"))
 }
 
-/// Write `OUT/slurm/config.toml`, `run.sbatch` (the array) and `merge.sbatch`.
+/// Why `arg` cannot be an extra `#SBATCH` line: it must be one long option, `--name` or
+/// `--name=value`, with a name of lowercase letters, digits and `-` and a value without
+/// spaces or control characters. A newline would end the comment line that sbatch reads
+/// and start a shell line of the script.
+pub fn check_sbatch_arg(arg: &str) -> Result<()> {
+    let shown = arg.escape_debug();
+    let (name, value) = match arg.strip_prefix("--") {
+        Some(rest) => match rest.split_once('=') {
+            Some((name, value)) => (name, Some(value)),
+            None => (rest, None),
+        },
+        None => bail!(
+            "--sbatch-arg `{shown}`: not an sbatch option; give one long option, `--name` or \
+             `--name=value` (e.g. `--sbatch-arg=--partition=long`)"
+        ),
+    };
+    let good_name = name.starts_with(|c: char| c.is_ascii_lowercase())
+        && name
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-');
+    if !good_name {
+        bail!(
+            "--sbatch-arg `{shown}`: `{}` is not an sbatch option name (lowercase letters, \
+             digits and `-`); give one option, `--name` or `--name=value`",
+            name.escape_debug()
+        );
+    }
+    if let Some(value) = value {
+        if value.is_empty() {
+            bail!("--sbatch-arg `{shown}`: the value after `=` is empty");
+        }
+        if value.chars().any(|c| c.is_control() || c.is_whitespace()) {
+            bail!(
+                "--sbatch-arg `{shown}`: the value holds a space or a control character (a \
+                 newline would start a shell line in the scripts); give one option per \
+                 --sbatch-arg"
+            );
+        }
+    }
+    Ok(())
+}
+
+/// A path the scripts name on an `#SBATCH` line, where no quoting keeps a newline (or
+/// any control character) from ending the line.
+fn check_script_path(what: &str, path: &Path) -> Result<()> {
+    let text = path.display().to_string();
+    if text.chars().any(char::is_control) {
+        bail!(
+            "{what} `{}` holds a control character (a newline, a tab, ...), which a Slurm \
+             script cannot hold on its #SBATCH lines",
+            text.escape_debug()
+        );
+    }
+    Ok(())
+}
+
+/// A Slurm job name from the experiment's name: letters, digits, `-`, `_` and `.`; every
+/// other character is written `-`.
+fn job_name(name: &str) -> String {
+    let name: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    format!("stps-{name}")
+}
+
+/// Write `OUT/slurm/config.toml`, `run.sbatch` (the array) and `merge.sbatch`. Every
+/// `#SBATCH` argument and path is checked first: nothing but the generated lines reaches
+/// the scripts' shell.
 pub fn write_scripts(req: &SlurmRequest) -> Result<SlurmScripts> {
     if req.shards == 0 {
         bail!("--shards must be at least 1");
@@ -72,15 +148,20 @@ pub fn write_scripts(req: &SlurmRequest) -> Result<SlurmScripts> {
     if req.threads == Some(0) {
         bail!("--threads must be at least 1");
     }
+    for arg in &req.sbatch_args {
+        check_sbatch_arg(arg)?;
+    }
     let out = absolute(&req.out)?;
+    check_script_path("--out", &out)?;
+    check_script_path("the stps program", &req.stps)?;
     let dir = out.join("slurm");
     std::fs::create_dir_all(dir.join("logs"))
         .with_context(|| format!("creating {}", dir.join("logs").display()))?;
     let config = dir.join("config.toml");
     write_atomic(&config, req.cfg.to_toml()?.as_bytes())?;
-    let stps = quote(&req.stps.display().to_string());
+    let stps = shell_quote(&req.stps.display().to_string());
     let name = req.cfg.name.clone().unwrap_or_else(|| "experiment".into());
-    let job = quote(&format!("stps-{name}").replace(' ', "-"));
+    let job = job_name(&name);
     let threads = req.threads.unwrap_or(1);
     let extra: String = req
         .sbatch_args
@@ -90,10 +171,10 @@ pub fn write_scripts(req: &SlurmRequest) -> Result<SlurmScripts> {
     let methods: String = req
         .methods
         .iter()
-        .map(|m| format!(" --method {}", quote(m)))
+        .map(|m| format!(" --method {}", shell_quote(m)))
         .collect();
     let n = req.shards;
-    let logs = quote(&dir.join("logs").display().to_string());
+    let logs = shell_quote(&dir.join("logs").display().to_string());
     let run = format!(
         "#!/bin/bash\n\
          # Generated by `stps slurm`: shard ${{SLURM_ARRAY_TASK_ID}} of {n} of the sweep.\n\
@@ -107,12 +188,13 @@ pub fn write_scripts(req: &SlurmRequest) -> Result<SlurmScripts> {
          {extra}\
          set -euo pipefail\n\
          i=\"${{SLURM_ARRAY_TASK_ID:?run this script with sbatch}}\"\n\
-         exec {stps} run {config}{methods} --shard \"$i/{n}\" --out {shards}/shard-\"$i\" --threads {threads} --quiet\n",
-        config = quote(&config.display().to_string()),
-        shards = quote(&dir.display().to_string()),
+         exec {stps} run {config}{methods} --shard \"$i/{n}\" --out {shards}/shard-\"$i\" --threads {threads}{yes} --quiet\n",
+        yes = if req.yes { " --yes" } else { "" },
+        config = shell_quote(&config.display().to_string()),
+        shards = shell_quote(&dir.display().to_string()),
     );
     let shard_dirs: Vec<String> = (1..=n)
-        .map(|i| quote(&shard_dir(&out, i).display().to_string()))
+        .map(|i| shell_quote(&shard_dir(&out, i).display().to_string()))
         .collect();
     let merge = format!(
         "#!/bin/bash\n\
@@ -123,7 +205,7 @@ pub fn write_scripts(req: &SlurmRequest) -> Result<SlurmScripts> {
          {extra}\
          set -euo pipefail\n\
          exec {stps} merge {out} {shards}\n",
-        out = quote(&out.display().to_string()),
+        out = shell_quote(&out.display().to_string()),
         shards = shard_dirs.join(" "),
     );
     let run_path = dir.join("run.sbatch");
@@ -135,6 +217,16 @@ pub fn write_scripts(req: &SlurmRequest) -> Result<SlurmScripts> {
         run: run_path,
         merge: merge_path,
     })
+}
+
+/// The command line that submits the scripts as [`submit`] does, quoted so that pasting
+/// it runs nothing but `sbatch`.
+pub fn submit_command(scripts: &SlurmScripts) -> String {
+    format!(
+        "jid=$(sbatch --parsable {}) && sbatch --dependency=afterok:\"$jid\" {}",
+        shell_quote(&scripts.run.display().to_string()),
+        shell_quote(&scripts.merge.display().to_string())
+    )
 }
 
 /// Submit the array, then the merge job to start after every task of it succeeded.

@@ -11,9 +11,10 @@
 //! against decisions per episode (docs/tasks.md, "Decisions as a cost").
 
 use crate::lifecycle::{run_in_folder, RunEnd, RunRequest};
+use crate::workers::{check_workload, worker_threads, WorkloadCheck};
 use anyhow::{bail, Context, Result};
 use gpstps_analysis::tradeoff::{tradeoff_points, write_tradeoff, CostFolder};
-use gpstps_core::config::first_difference;
+use gpstps_core::config::{first_difference, Workload};
 use gpstps_core::experiment::{ExperimentConfig, RunStatus};
 use gpstps_core::manifest::Selection;
 use gpstps_core::results::{read_folder_config, read_manifest, CONFIG_FILE, MANIFEST_FILE};
@@ -23,7 +24,7 @@ use std::path::{Path, PathBuf};
 pub struct TradeoffRequest<'a> {
     /// The config as run (`--seeds` applied, its name set).
     pub cfg: &'a ExperimentConfig,
-    /// Decision costs besides 0 (each finite and > 0).
+    /// Decision costs besides 0 (each finite and > 0; see [`check_costs`]).
     pub costs: Vec<f64>,
     /// The study folder.
     pub dir: PathBuf,
@@ -33,6 +34,8 @@ pub struct TradeoffRequest<'a> {
     pub quiet: bool,
     /// Discard earlier runs.
     pub restart: bool,
+    /// `--yes`: run even when the study would take longer than the time limit.
+    pub yes: bool,
 }
 
 /// How a study ended.
@@ -45,7 +48,45 @@ pub enum TradeoffEnd {
 
 /// A cost's folder name: `cost-0.5`, `cost-2`.
 pub fn cost_folder(dir: &Path, cost: f64) -> PathBuf {
-    dir.join(format!("cost-{cost}"))
+    dir.join(cost_folder_name(cost))
+}
+
+fn cost_folder_name(cost: f64) -> String {
+    format!("cost-{cost}")
+}
+
+/// The longest file name the common file systems allow (ext4, XFS, Btrfs, APFS, NTFS):
+/// 255 bytes.
+pub const MAX_FILE_NAME: usize = 255;
+
+/// Check `--costs` before anything runs: each finite and positive (cost 0, the config as
+/// it is, is always run), and naming a folder that can exist (`cost-<c>`, written in
+/// full decimal: 1e300 takes 301 digits).
+pub fn check_costs(costs: &[f64]) -> Result<()> {
+    let always = "cost 0, the config as it is, is always run";
+    for &c in costs {
+        if c.is_nan() {
+            bail!("--costs: NaN is not a number ({always})");
+        }
+        if c.is_infinite() {
+            bail!("--costs: {c} is not finite; give finite positive costs ({always})");
+        }
+        if c <= 0.0 {
+            bail!("--costs: {c} is not a positive number ({always})");
+        }
+        let name = cost_folder_name(c);
+        if name.len() > MAX_FILE_NAME {
+            bail!(
+                "--costs: {c:e} would be the folder `{}...` of {} bytes, longer than the {} \
+                 bytes a file name may have (the cost is written in full decimal); give a cost \
+                 with fewer digits",
+                &name[..20],
+                name.len(),
+                MAX_FILE_NAME
+            );
+        }
+    }
+    Ok(())
 }
 
 /// `cfg` with its environment wrapped in `decision_cost` at `cost` and only its
@@ -92,24 +133,47 @@ pub fn priced_config(cfg: &ExperimentConfig, cost: f64) -> Result<ExperimentConf
 
 /// Run (or resume) the study and write its table and figure.
 pub fn run_tradeoff(req: &TradeoffRequest) -> Result<TradeoffEnd> {
-    if let Some(c) = req.costs.iter().find(|c| !(c.is_finite() && **c > 0.0)) {
-        bail!("--costs: {c} is not a positive number (cost 0, the config as it is, is always run)");
-    }
+    check_costs(&req.costs)?;
     let mut costs = vec![0.0];
     for &c in &req.costs {
         if !costs.contains(&c) {
             costs.push(c);
         }
     }
+    let configs: Vec<Option<ExperimentConfig>> = costs
+        .iter()
+        .map(|&cost| {
+            (cost != 0.0)
+                .then(|| priced_config(req.cfg, cost))
+                .transpose()
+        })
+        .collect::<Result<_>>()?;
+    let workload = configs
+        .iter()
+        .map(|c| c.as_ref().unwrap_or(req.cfg))
+        .map(|c| c.workload(c.run_count()))
+        .fold(Workload::default(), Workload::then);
+    check_workload(
+        &workload,
+        &WorkloadCheck {
+            what: format!(
+                "the study of {} at {} costs, {} runs",
+                req.cfg.name.as_deref().unwrap_or("the config"),
+                costs.len(),
+                workload.runs
+            ),
+            memory_of: "one cost's results, held until they are written, with a learning-curve \
+                        point per iteration and the returns of both evaluations, and one \
+                        training batch of episodes_per_iteration episodes",
+            counts: "--seeds, the config's iterations, episodes_per_iteration or \
+                     eval_episodes, or --costs",
+            threads: worker_threads(req.threads)?,
+            yes: req.yes,
+        },
+    )?;
     let mut folders = Vec::new();
-    for &cost in &costs {
-        let priced;
-        let cfg = if cost == 0.0 {
-            req.cfg
-        } else {
-            priced = priced_config(req.cfg, cost)?;
-            &priced
-        };
+    for (&cost, priced) in costs.iter().zip(&configs) {
+        let cfg = priced.as_ref().unwrap_or(req.cfg);
         let dir = cost_folder(&req.dir, cost);
         if cost == 0.0 && !req.restart && !dir.join(CONFIG_FILE).exists() {
             if let Some(done) = complete_run_folder(cfg)? {
