@@ -195,3 +195,230 @@ fn slurm_array_of_shards_merges_into_the_unsharded_results() {
         started.elapsed().as_secs_f64()
     );
 }
+
+// The scripts and the submit line, without a cluster: text that reaches a shell is refused
+// unless it is one `#SBATCH` option, and paths are quoted so that they run nothing.
+
+/// A config of 2 runs for the script tests (which write scripts, never run them).
+const TWO_RUNS: &str = r#"
+seeds = 2
+iterations = 1
+episodes_per_iteration = 2
+eval_episodes = 2
+tau_max = 3
+
+[env]
+type = "counter"
+truncate_after = 5
+
+[[methods]]
+name = "random"
+action = { type = "uniform_action" }
+duration = { type = "uniform_duration" }
+learner = { type = "none" }
+"#;
+
+fn scripts_dir(name: &str) -> (PathBuf, PathBuf) {
+    let dir = common::temp_dir_in("slurm-scripts", name);
+    let cfg = dir.join("two.toml");
+    std::fs::write(&cfg, TWO_RUNS).unwrap();
+    (dir, cfg)
+}
+
+fn slurm(cfg: &Path, out: &Path) -> Command {
+    let mut cmd = stps();
+    cmd.arg("slurm").arg(cfg).arg("--out").arg(out);
+    cmd
+}
+
+/// The lines of a script that its shell runs (every line but the comments and `#SBATCH`).
+fn shell_lines(script: &str) -> Vec<&str> {
+    script.lines().filter(|l| !l.starts_with('#')).collect()
+}
+
+/// The words the shell passes to `stps` on the `exec` line of `script` (run by bash with
+/// `printf` in place of the program, in `cwd`, as array task `task`).
+fn exec_words(script: &str, cwd: &Path, task: usize) -> Vec<String> {
+    let exec = shell_lines(script)
+        .into_iter()
+        .find(|l| l.starts_with("exec "))
+        .expect("an exec line");
+    let program = env!("CARGO_BIN_EXE_stps");
+    let args = exec
+        .strip_prefix(&format!("exec {program} "))
+        .unwrap_or_else(|| panic!("the exec line does not run {program}: {exec}"));
+    let o = Command::new("bash")
+        .arg("-c")
+        .arg(format!("i={task}; printf '%s\\0' {args}"))
+        .current_dir(cwd)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    o.stdout
+        .split(|&b| b == 0)
+        .filter(|w| !w.is_empty())
+        .map(|w| String::from_utf8(w.to_vec()).unwrap())
+        .collect()
+}
+
+#[test]
+fn an_sbatch_arg_that_is_not_one_option_is_refused_and_nothing_is_written() {
+    let (dir, cfg) = scripts_dir("args");
+    let out = dir.join("out");
+    for bad in [
+        "--time=1:00\necho INJECTED",
+        "--time=1:00\recho INJECTED",
+        "--time=1:00 --mem=1G",
+        "--time 1:00",
+        "-p long",
+        "partition=long",
+        "--",
+        "--=x",
+        "--time=",
+        "--Time=1:00",
+        "--time=1:00\u{b}",
+    ] {
+        let err = common::fails(
+            slurm(&cfg, &out)
+                .args(["--shards", "2"])
+                .arg(format!("--sbatch-arg={bad}")),
+        );
+        assert!(err.contains("--sbatch-arg `"), "{bad:?}: {err}");
+        assert!(
+            !out.exists(),
+            "{bad:?}: a refused call wrote {}",
+            out.display()
+        );
+    }
+    let good = [
+        "--time=1:00",
+        "--partition=long",
+        "--exclusive",
+        "--mail-type=END,FAIL",
+    ];
+    let mut cmd = slurm(&cfg, &out);
+    cmd.args(["--shards", "2"]);
+    for g in good {
+        cmd.arg(format!("--sbatch-arg={g}"));
+    }
+    succeeds(&mut cmd);
+    for script in ["run.sbatch", "merge.sbatch"] {
+        let text = std::fs::read_to_string(out.join("slurm").join(script)).unwrap();
+        for g in good {
+            assert!(
+                text.contains(&format!("\n#SBATCH {g}\n")),
+                "{script}: {text}"
+            );
+        }
+    }
+}
+
+#[test]
+fn more_shards_than_runs_are_refused() {
+    let (dir, cfg) = scripts_dir("shards");
+    let out = dir.join("out");
+    for shards in ["3", "1000000", "18446744073709551615"] {
+        let err = common::fails(slurm(&cfg, &out).args(["--shards", shards]));
+        assert!(
+            err.contains(&format!("{shards} shards for 2 runs")),
+            "{shards}: {err}"
+        );
+    }
+    assert!(!out.exists());
+    succeeds(slurm(&cfg, &out).args(["--shards", "2"]));
+    let script = std::fs::read_to_string(out.join("slurm/run.sbatch")).unwrap();
+    assert!(script.contains("#SBATCH --array=1-2\n"), "{script}");
+}
+
+#[test]
+fn paths_with_shell_text_are_quoted_in_the_scripts_and_the_submit_line() {
+    let (dir, cfg) = scripts_dir("quoting");
+    let out = dir.join("out/we'ird $(touch pwned) `touch pwned2` dir");
+    let text = sh(
+        slurm(&cfg, &out).args(["--shards", "2"]),
+        "stps slurm with a quoted --out",
+    );
+    let slurm_dir = out.join("slurm");
+    let run = std::fs::read_to_string(slurm_dir.join("run.sbatch")).unwrap();
+    let merge = std::fs::read_to_string(slurm_dir.join("merge.sbatch")).unwrap();
+
+    // Each script runs its generated lines only, and the words they pass are the paths.
+    assert_eq!(shell_lines(&run).len(), 3, "{run}");
+    assert_eq!(shell_lines(&merge).len(), 2, "{merge}");
+    let words = exec_words(&run, &dir, 2);
+    let shard_dir = slurm_dir.join("shard-2");
+    let config = slurm_dir.join("config.toml");
+    let expected = [
+        "run",
+        config.to_str().unwrap(),
+        "--shard",
+        "2/2",
+        "--out",
+        shard_dir.to_str().unwrap(),
+        "--threads",
+        "1",
+        "--quiet",
+    ];
+    assert_eq!(words, expected);
+    let words = exec_words(&merge, &dir, 1);
+    assert_eq!(words[0], "merge");
+    assert_eq!(words[1], out.to_str().unwrap());
+    assert_eq!(words.len(), 4);
+
+    // The submit line, pasted into a shell with a stand-in sbatch, submits those scripts.
+    let line = text
+        .lines()
+        .find_map(|l| l.strip_prefix("submit with: "))
+        .unwrap_or_else(|| panic!("no submit line in: {text}"));
+    let bin = dir.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let fake = bin.join("sbatch");
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\nprintf '%s\\n' \"$@\" >> \"$SBATCH_LOG\"\necho 42\n",
+    )
+    .unwrap();
+    sh(
+        Command::new("chmod").arg("+x").arg(&fake),
+        "chmod the stand-in sbatch",
+    );
+    let log = dir.join("sbatch.log");
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap());
+    sh(
+        Command::new("bash")
+            .arg("-c")
+            .arg(line)
+            .current_dir(&dir)
+            .env("PATH", path)
+            .env("SBATCH_LOG", &log),
+        "the pasted submit line",
+    );
+    let calls = std::fs::read_to_string(&log).unwrap();
+    let expected = format!(
+        "--parsable\n{}\n--dependency=afterok:42\n{}\n",
+        slurm_dir.join("run.sbatch").display(),
+        slurm_dir.join("merge.sbatch").display()
+    );
+    assert_eq!(calls, expected);
+    for name in ["pwned", "pwned2"] {
+        assert!(
+            !dir.join(name).exists(),
+            "the quoting let `touch {name}` run"
+        );
+    }
+}
+
+#[test]
+fn names_and_paths_that_would_break_an_sbatch_line_are_refused_or_replaced() {
+    let (dir, cfg) = scripts_dir("names");
+    // A newline in --out would end an #SBATCH line.
+    let err = common::fails(slurm(&cfg, &dir.join("a\necho INJECTED")).args(["--shards", "1"]));
+    assert!(err.contains("control character"), "{err}");
+    // The job name keeps letters, digits, `-`, `_` and `.` of the experiment's name.
+    let named = dir.join("named.toml");
+    std::fs::write(&named, format!("name = \"a b;$(x)\"\n{TWO_RUNS}")).unwrap();
+    let out = dir.join("out");
+    succeeds(slurm(&named, &out).args(["--shards", "1"]));
+    let run = std::fs::read_to_string(out.join("slurm/run.sbatch")).unwrap();
+    assert!(run.contains("#SBATCH --job-name=stps-a-b---x-\n"), "{run}");
+}
