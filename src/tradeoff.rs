@@ -59,6 +59,16 @@ fn cost_folder_name(cost: f64) -> String {
 /// 255 bytes.
 pub const MAX_FILE_NAME: usize = 255;
 
+/// `x` as Rust writes it, or in exponent form when that is long (1e-300 is 300 digits).
+fn short_number(x: f64) -> String {
+    let plain = x.to_string();
+    if plain.len() > 24 {
+        format!("{x:e}")
+    } else {
+        plain
+    }
+}
+
 /// Check `--costs` before anything runs: each finite and positive (cost 0, the config as
 /// it is, is always run), and naming a folder that can exist (`cost-<c>`, written in
 /// full decimal: 1e300 takes 301 digits).
@@ -72,7 +82,10 @@ pub fn check_costs(costs: &[f64]) -> Result<()> {
             bail!("--costs: {c} is not finite; give finite positive costs ({always})");
         }
         if c <= 0.0 {
-            bail!("--costs: {c} is not a positive number ({always})");
+            bail!(
+                "--costs: {} is not a positive number ({always})",
+                short_number(c)
+            );
         }
         let name = cost_folder_name(c);
         if name.len() > MAX_FILE_NAME {

@@ -4,7 +4,7 @@
 //! far above the cores are cut, and a config value TOML cannot hold is refused naming it.
 
 mod common;
-use common::{fails, read, stps, stps_run, succeeds};
+use common::{read, stps, stps_run, succeeds};
 
 use gpstps::core::engine::{run_batch, run_batch_chunks, BatchSpec, EpisodeMode, BATCH_CHUNK};
 use gpstps::core::experiment::{evaluate, EvalSpec, Evaluation, ExperimentConfig};

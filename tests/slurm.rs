@@ -422,3 +422,141 @@ fn names_and_paths_that_would_break_an_sbatch_line_are_refused_or_replaced() {
     let run = std::fs::read_to_string(out.join("slurm/run.sbatch")).unwrap();
     assert!(run.contains("#SBATCH --job-name=stps-a-b---x-\n"), "{run}");
 }
+
+/// Text a hostile or careless argument holds: option text, shell metacharacters, and
+/// (when `control`) whitespace and control characters. No NUL: an argument cannot hold one.
+fn hostile_text(control: bool) -> impl proptest::strategy::Strategy<Value = String> {
+    use proptest::prelude::*;
+    let mut pieces = vec![
+        "a",
+        "z",
+        "0",
+        "9",
+        ":",
+        "=",
+        ",",
+        "-",
+        "--",
+        ";",
+        "|",
+        "&",
+        "$",
+        "$(touch pwned)",
+        "`touch pwned`",
+        "(",
+        ")",
+        "'",
+        "\"",
+        "\\",
+        "#",
+        "*",
+        "é",
+        "~",
+        "!",
+        "{",
+        "}",
+        "<",
+        ">",
+    ];
+    if control {
+        pieces.extend([" ", "\n", "\r", "\t", "\u{b}", "\u{1b}"]);
+    }
+    prop::collection::vec(prop::sample::select(pieces), 1..6).prop_map(|p| p.concat())
+}
+
+/// An `--sbatch-arg`: mostly one option with a value of shell metacharacters, sometimes
+/// anything.
+fn sbatch_arg() -> impl proptest::strategy::Strategy<Value = String> {
+    use proptest::prelude::*;
+    let name = prop::sample::select(vec!["time", "partition", "mail-type", "x", "mem-per-cpu"]);
+    prop_oneof![
+        3 => (name.clone(), hostile_text(false)).prop_map(|(n, v)| format!("--{n}={v}")),
+        1 => name.prop_map(|n| format!("--{n}")),
+        2 => (
+            prop::sample::select(vec!["--time=", "-p ", "", "--", "--Time="]),
+            hostile_text(true)
+        )
+            .prop_map(|(p, v)| format!("{p}{v}")),
+    ]
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::test_runner::Config {
+        cases: 24,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x6770_7374_7073),
+        failure_persistence: None,
+        ..proptest::test_runner::Config::default()
+    })]
+
+    /// Random `--sbatch-arg`s, `--out` folders, experiment names, shard and thread counts:
+    /// `stps slurm` exits cleanly, and the scripts it writes hold the generated shell lines
+    /// only, with the words the generated command line means.
+    #[test]
+    fn slurm_scripts_hold_only_the_generated_shell_lines(
+        args in proptest::collection::vec(sbatch_arg(), 0..3),
+        out_name in proptest::prop_oneof![4 => hostile_text(false), 1 => hostile_text(true)],
+        name in proptest::option::of(proptest::prop_oneof![3 => hostile_text(false), 1 => hostile_text(true)]),
+        shards in proptest::prop_oneof![
+            4 => proptest::sample::select(vec!["1", "2"]),
+            1 => proptest::sample::select(vec!["0", "3", "1000000", "18446744073709551615", "-1", "x"]),
+        ],
+        threads in proptest::option::of(proptest::sample::select(vec!["1", "3", "0", "100000"])),
+    ) {
+        use proptest::prelude::*;
+        let dir = common::temp_dir_in("slurm-fuzz", "case");
+        let cfg = dir.join("two.toml");
+        let header = match &name {
+            Some(n) => format!("name = {}\n", toml::Value::String(n.clone())),
+            None => String::new(),
+        };
+        std::fs::write(&cfg, format!("{header}{TWO_RUNS}")).unwrap();
+        let out = dir.join(format!("o{}", out_name.replace('/', "-")));
+        let mut cmd = slurm(&cfg, &out);
+        cmd.arg(format!("--shards={shards}")).current_dir(&dir);
+        for a in &args {
+            cmd.arg(format!("--sbatch-arg={a}"));
+        }
+        if let Some(t) = threads {
+            cmd.arg(format!("--threads={t}"));
+        }
+        let o = cmd.output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        prop_assert!(matches!(o.status.code(), Some(0..=2)), "{cmd:?}: {:?} {err}", o.status);
+        prop_assert!(!err.contains("panicked"), "{err}");
+        let slurm_dir = out.join("slurm");
+        if !o.status.success() {
+            prop_assert!(!slurm_dir.exists(), "a refused call wrote {}: {err}", slurm_dir.display());
+            return Ok(());
+        }
+        let run = std::fs::read_to_string(slurm_dir.join("run.sbatch")).unwrap();
+        let merge = std::fs::read_to_string(slurm_dir.join("merge.sbatch")).unwrap();
+        for (script, lines) in [(&run, 3), (&merge, 2)] {
+            prop_assert_eq!(shell_lines(script).len(), lines, "{}", script);
+            for a in &args {
+                prop_assert!(script.contains(&format!("\n#SBATCH {a}\n")), "{a:?} missing: {script}");
+            }
+        }
+        let n: usize = shards.parse().unwrap();
+        let threads = threads.unwrap_or("1");
+        let words = exec_words(&run, &dir, n);
+        let config = slurm_dir.join("config.toml");
+        let shard_dir = slurm_dir.join(format!("shard-{n}"));
+        let shard = format!("{n}/{n}");
+        let expected = [
+            "run",
+            config.to_str().unwrap(),
+            "--shard",
+            &shard,
+            "--out",
+            shard_dir.to_str().unwrap(),
+            "--threads",
+            threads,
+            "--quiet",
+        ];
+        prop_assert_eq!(words, expected);
+        let words = exec_words(&merge, &dir, 1);
+        prop_assert_eq!(&words[1], out.to_str().unwrap());
+        prop_assert_eq!(words.len(), 2 + n);
+        prop_assert!(!dir.join("pwned").exists(), "a script ran `touch pwned`");
+    }
+}

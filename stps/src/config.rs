@@ -408,7 +408,7 @@ impl ExperimentConfig {
         let point_bytes = serde_json::to_vec(&zero).map_or(0, |v| v.len()) as u128;
         let iterations = self.iterations as u128;
         // Checkpoint k holds k points, k = 1..=iterations.
-        let points_written = if iterations % 2 == 0 {
+        let points_written = if iterations.is_multiple_of(2) {
             (iterations / 2).saturating_mul(iterations.saturating_add(1))
         } else {
             iterations.saturating_mul(iterations.saturating_add(1) / 2)
