@@ -24,6 +24,25 @@ pub enum FormatError {
         #[source]
         source: csv::Error,
     },
+    /// A CSV file holds a number that is not finite (NaN or an infinity): results are finite
+    /// numbers, so such a file is damaged or was made by hand.
+    #[error(
+        "{}: row {row}{}, column `{column}` is {value}, not a finite number",
+        path.display(),
+        line.map(|l| format!(" (line {l})")).unwrap_or_default()
+    )]
+    NonFinite {
+        /// The CSV file.
+        path: PathBuf,
+        /// The row, counting from 1 after the header.
+        row: u64,
+        /// The line of the file the row starts on, when known.
+        line: Option<u64>,
+        /// The column.
+        column: &'static str,
+        /// The number found.
+        value: f64,
+    },
     /// Rows could not be written as CSV.
     #[error("cannot write {} as CSV: {source}", path.display())]
     CsvWrite {
@@ -91,6 +110,7 @@ impl FormatError {
         match self {
             FormatError::Io { path, .. }
             | FormatError::CsvRead { path, .. }
+            | FormatError::NonFinite { path, .. }
             | FormatError::CsvWrite { path, .. }
             | FormatError::JsonRead { path, .. }
             | FormatError::JsonWrite { path, .. }

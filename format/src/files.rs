@@ -13,6 +13,9 @@ pub const EVAL: &str = "eval.csv";
 /// The learned policies on a grid of states, for 1-D tasks ([`crate::PolicyRow`]):
 /// `policy.csv`.
 pub const POLICY: &str = "policy.csv";
+/// The learned policies on a grid over two inputs, for tasks whose observation has two
+/// inputs or more ([`crate::PolicySliceRow`]): `policy-slice.csv`.
+pub const POLICY_SLICE: &str = "policy-slice.csv";
 /// The per-method summary ([`crate::Summary`]): `summary.json`.
 pub const SUMMARY: &str = "summary.json";
 /// The summary as a Markdown table: `summary.md`.

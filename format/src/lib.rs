@@ -3,8 +3,9 @@
 //! name, CSV column and JSON field is defined once.
 //!
 //! - [`files`]: the names of the files and folders of a results folder;
-//! - [`rows`]: the rows of `curves.csv`, `eval.csv`, `policy.csv` and `tradeoff.csv`,
-//!   each column named once by its field, and the CSV reader and writer;
+//! - [`rows`]: the rows of `curves.csv`, `eval.csv`, `policy.csv`, `policy-slice.csv` and
+//!   `tradeoff.csv`, each column named once by its field, and the CSV reader (which refuses
+//!   numbers that are not finite) and writer;
 //! - [`task`]: the task facts that figures and reports need ([`TaskFacts`], [`ActionSpace`]);
 //! - [`run`]: a run's name and where it stands ([`RunId`], [`RunStatus`], [`RunFailure`]);
 //! - [`manifest`]: `manifest.json` ([`Manifest`]), with each method's [`MethodRole`], and
@@ -32,7 +33,9 @@ pub use manifest::{
     Invocation, Manifest, MethodFacts, MethodRole, RunRecord, Selection, ShardSpec, StoredManifest,
     MANIFEST_FORMAT, OLDEST_MANIFEST_FORMAT,
 };
-pub use rows::{CurveRow, EvalMode, EvalRow, PolicyRow, TradeoffRow};
+pub use rows::{
+    CurveRow, EvalMode, EvalRow, PolicyRow, PolicySliceRow, ResultsRow, SliceChoice, TradeoffRow,
+};
 pub use run::{RunFailure, RunId, RunStatus};
 pub use stats::{mean_std, mean_variance};
 pub use summary::{MethodSummary, Spread, Summary};

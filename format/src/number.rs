@@ -8,7 +8,8 @@
 //! format 1.
 //!
 //! Counts are read leniently (`10` and `10.0` both give 10), as hand-made files write them
-//! either way.
+//! either way. A list of floats in one cell (an action vector, an observation) is written as
+//! their `Display` forms joined by `;` (`0.5;-1`), so that the cell needs no quoting.
 
 use serde::de::Error as _;
 use serde::{Deserialize, Deserializer, Serializer};
@@ -27,6 +28,39 @@ pub(crate) fn write_optional_float<S: Serializer>(
         Some(v) => s.collect_str(v),
         None => s.serialize_none(),
     }
+}
+
+/// Separates the numbers of a list in one cell.
+const LIST_SEPARATOR: char = ';';
+
+/// Write a list of floats as their `Display` forms joined by `;` (an empty list as an empty
+/// cell).
+pub(crate) fn write_floats<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+    let cell: Vec<String> = v.iter().map(f64::to_string).collect();
+    s.collect_str(&cell.join(&LIST_SEPARATOR.to_string()))
+}
+
+/// Read a list of floats joined by `;` (an empty cell is the empty list).
+pub(crate) fn read_floats<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    let text = String::deserialize(d)?;
+    parse_floats(&text).map_err(D::Error::custom)
+}
+
+fn parse_floats(text: &str) -> Result<Vec<f64>, String> {
+    let text = text.trim();
+    if text.is_empty() {
+        return Ok(Vec::new());
+    }
+    text.split(LIST_SEPARATOR)
+        .map(|part| {
+            let part = part.trim();
+            part.parse::<f64>().map_err(|_| {
+                format!(
+                    "expected numbers separated by `{LIST_SEPARATOR}`, got `{part}` in `{text}`"
+                )
+            })
+        })
+        .collect()
 }
 
 /// Read a count written as `10` or `10.0`.
@@ -63,7 +97,7 @@ fn parse_count(text: &str) -> Result<u64, String> {
 
 #[cfg(test)]
 mod tests {
-    use super::parse_count;
+    use super::{parse_count, parse_floats};
 
     #[test]
     fn counts() {
@@ -72,6 +106,16 @@ mod tests {
         assert_eq!(parse_count("18446744073709551615"), Ok(u64::MAX));
         for bad in ["-1", "1.5", "NaN", "inf", "ten", ""] {
             assert!(parse_count(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn lists() {
+        assert_eq!(parse_floats(""), Ok(vec![]));
+        assert_eq!(parse_floats(" 1 "), Ok(vec![1.0]));
+        assert_eq!(parse_floats("0.5;-1e-3; 2"), Ok(vec![0.5, -0.001, 2.0]));
+        for bad in ["1;;2", "1;x", ";"] {
+            assert!(parse_floats(bad).is_err(), "{bad}");
         }
     }
 }

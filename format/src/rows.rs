@@ -5,10 +5,14 @@
 //! Reading is lenient where hand-made and older files differ from what `stps` writes: cells
 //! are trimmed, extra columns are ignored, the columns marked so may be absent (older files
 //! have no decisions or ticks) and optional cells may be empty. Floats are written so that
-//! they read back bit-identically (see the `number` module).
+//! they read back bit-identically (see the `number` module). It is strict about the numbers
+//! themselves: a NaN or an infinity is refused, naming the file, row and column
+//! ([`ResultsRow`]).
 
 use crate::error::FormatError;
-use crate::number::{read_count, read_optional_count, write_float, write_optional_float};
+use crate::number::{
+    read_count, read_floats, read_optional_count, write_float, write_floats, write_optional_float,
+};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -112,6 +116,76 @@ pub struct PolicyRow {
     pub duration_std: Option<f64>,
 }
 
+/// How the two inputs of a policy slice were chosen (`policy-slice.csv`'s `chosen_by`): the
+/// two that matter most to the learned policies, by the first of these that applies.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum SliceChoice {
+    /// The shortest lengthscales of the learned action policy, each relative to its input's
+    /// spread over the visited states (so that units do not decide).
+    #[default]
+    ActionLengthscales,
+    /// The same of the learned duration policy (its state inputs), when the action policy
+    /// has no lengthscales.
+    DurationLengthscales,
+    /// The largest spread over the visited states, when neither policy has lengthscales.
+    VisitedSpread,
+}
+
+impl SliceChoice {
+    /// The name written in `policy-slice.csv`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SliceChoice::ActionLengthscales => "action_lengthscales",
+            SliceChoice::DurationLengthscales => "duration_lengthscales",
+            SliceChoice::VisitedSpread => "visited_spread",
+        }
+    }
+}
+
+/// One row of `policy-slice.csv` (tasks whose observation has two inputs or more): a learned
+/// policy at one point of a grid over two inputs, every other input held at its median over
+/// the states the run's final greedy evaluation decided at.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PolicySliceRow {
+    /// The method.
+    pub method: String,
+    /// Seed index.
+    pub seed: u64,
+    /// The input varied along the slice's x axis (its index in the observation): the one
+    /// that matters most.
+    pub input_x: u64,
+    /// The input varied along the y axis: the one that matters second most.
+    pub input_y: u64,
+    /// The value of input `input_x`.
+    #[serde(serialize_with = "write_float")]
+    pub x: f64,
+    /// The value of input `input_y`.
+    #[serde(serialize_with = "write_float")]
+    pub y: f64,
+    /// The greedy action: its index for discrete actions, its value (one number per
+    /// dimension, `;`-separated) for continuous ones.
+    #[serde(serialize_with = "write_floats", deserialize_with = "read_floats")]
+    pub action: Vec<f64>,
+    /// The probability of that action; empty for continuous actions.
+    #[serde(serialize_with = "write_optional_float")]
+    pub p_action: Option<f64>,
+    /// Mean duration before rounding, at the greedy action for pi_tau(tau | s, a).
+    #[serde(serialize_with = "write_float")]
+    pub duration_mean: f64,
+    /// Standard deviation of the sampled duration before rounding.
+    #[serde(serialize_with = "write_float")]
+    pub duration_std: f64,
+    /// How `input_x` and `input_y` were chosen.
+    pub chosen_by: SliceChoice,
+    /// The median of every input over the visited states (`;`-separated, one per input,
+    /// `input_x` and `input_y` included): the slice holds every other input at its median.
+    #[serde(serialize_with = "write_floats", deserialize_with = "read_floats")]
+    pub medians: Vec<f64>,
+}
+
 /// One row of `tradeoff.csv` (`stps tradeoff`): one seed of one method at one decision
 /// cost, on the task's scale.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -130,6 +204,83 @@ pub struct TradeoffRow {
     /// `mean_return + cost * mean_decisions`.
     #[serde(serialize_with = "write_float")]
     pub task_return: f64,
+}
+
+/// A row of a results CSV file, as [`read_csv`] and [`parse_csv`] read it.
+///
+/// Results are finite numbers: a row holding a NaN or an infinity is refused, naming the
+/// file, the row and the column, so that a damaged or hand-edited file never shows up as a
+/// number in a figure or a report.
+pub trait ResultsRow: DeserializeOwned {
+    /// The first column holding a number that is not finite, with that number.
+    fn non_finite(&self) -> Option<(&'static str, f64)>;
+}
+
+/// The first of `cells` (a column's name and the numbers of its cell) holding a number that
+/// is not finite.
+fn first_non_finite<const N: usize>(
+    cells: [(&'static str, &[f64]); N],
+) -> Option<(&'static str, f64)> {
+    cells
+        .into_iter()
+        .find_map(|(column, values)| values.iter().find(|v| !v.is_finite()).map(|&v| (column, v)))
+}
+
+impl ResultsRow for CurveRow {
+    fn non_finite(&self) -> Option<(&'static str, f64)> {
+        first_non_finite([
+            ("mean_return", std::slice::from_ref(&self.mean_return)),
+            ("mean_decisions", self.mean_decisions.as_slice()),
+            ("mean_ticks", self.mean_ticks.as_slice()),
+        ])
+    }
+}
+
+impl ResultsRow for EvalRow {
+    fn non_finite(&self) -> Option<(&'static str, f64)> {
+        first_non_finite([
+            ("mean_return", std::slice::from_ref(&self.mean_return)),
+            ("std_return", self.std_return.as_slice()),
+            ("mean_decisions", self.mean_decisions.as_slice()),
+            ("std_decisions", self.std_decisions.as_slice()),
+            ("mean_ticks", self.mean_ticks.as_slice()),
+        ])
+    }
+}
+
+impl ResultsRow for PolicyRow {
+    fn non_finite(&self) -> Option<(&'static str, f64)> {
+        first_non_finite([
+            ("state", std::slice::from_ref(&self.state)),
+            ("p_action1", self.p_action1.as_slice()),
+            ("duration_mean", self.duration_mean.as_slice()),
+            ("duration_std", self.duration_std.as_slice()),
+        ])
+    }
+}
+
+impl ResultsRow for PolicySliceRow {
+    fn non_finite(&self) -> Option<(&'static str, f64)> {
+        first_non_finite([
+            ("x", std::slice::from_ref(&self.x)),
+            ("y", std::slice::from_ref(&self.y)),
+            ("action", self.action.as_slice()),
+            ("p_action", self.p_action.as_slice()),
+            ("duration_mean", std::slice::from_ref(&self.duration_mean)),
+            ("duration_std", std::slice::from_ref(&self.duration_std)),
+            ("medians", self.medians.as_slice()),
+        ])
+    }
+}
+
+impl ResultsRow for TradeoffRow {
+    fn non_finite(&self) -> Option<(&'static str, f64)> {
+        first_non_finite([
+            ("cost", std::slice::from_ref(&self.cost)),
+            ("mean_decisions", std::slice::from_ref(&self.mean_decisions)),
+            ("task_return", std::slice::from_ref(&self.task_return)),
+        ])
+    }
 }
 
 /// `rows` as the bytes of a CSV file (header first, even without rows); `path` is the file
@@ -168,21 +319,37 @@ pub fn csv_bytes<T: Serialize + Default>(
     Ok(bytes)
 }
 
-/// Parse CSV `bytes` (the contents of `path`, named in errors) into rows of `T`.
-pub fn parse_csv<T: DeserializeOwned>(path: &Path, bytes: &[u8]) -> Result<Vec<T>, FormatError> {
-    csv::ReaderBuilder::new()
+/// Parse CSV `bytes` (the contents of `path`, named in errors) into rows of `T`; a number
+/// that is not finite is an error naming its row and column ([`ResultsRow`]).
+pub fn parse_csv<T: ResultsRow>(path: &Path, bytes: &[u8]) -> Result<Vec<T>, FormatError> {
+    let malformed = |source| FormatError::CsvRead {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
-        .from_reader(bytes)
-        .deserialize()
-        .collect::<Result<Vec<T>, _>>()
-        .map_err(|source| FormatError::CsvRead {
-            path: path.to_path_buf(),
-            source,
-        })
+        .from_reader(bytes);
+    let headers = reader.headers().map_err(malformed)?.clone();
+    let mut rows = Vec::new();
+    let mut record = csv::StringRecord::new();
+    while reader.read_record(&mut record).map_err(malformed)? {
+        let row: T = record.deserialize(Some(&headers)).map_err(malformed)?;
+        if let Some((column, value)) = row.non_finite() {
+            return Err(FormatError::NonFinite {
+                path: path.to_path_buf(),
+                row: rows.len() as u64 + 1,
+                line: record.position().map(csv::Position::line),
+                column,
+                value,
+            });
+        }
+        rows.push(row);
+    }
+    Ok(rows)
 }
 
 /// Read the CSV file `path` into rows of `T`; `None` when the file does not exist.
-pub fn read_csv<T: DeserializeOwned>(path: &Path) -> Result<Option<Vec<T>>, FormatError> {
+pub fn read_csv<T: ResultsRow>(path: &Path) -> Result<Option<Vec<T>>, FormatError> {
     match crate::json::read_bytes(path)? {
         Some(bytes) => parse_csv(path, &bytes).map(Some),
         None => Ok(None),
@@ -203,8 +370,6 @@ mod tests {
             1.7976931348623157e308,
             123456789.12345679,
             -0.0,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
         ];
         let rows: Vec<CurveRow> = awkward
             .iter()
@@ -230,19 +395,96 @@ mod tests {
             );
             assert_eq!(b.mean_ticks, None);
         }
-        let nan: Vec<EvalRow> = parse_csv(
-            path,
-            &csv_bytes(
-                path,
-                [EvalRow {
+    }
+
+    #[test]
+    fn numbers_that_are_not_finite_are_refused_by_row_and_column() {
+        let path = Path::new("results/eval.csv");
+        let good = EvalRow {
+            method: "m".into(),
+            mean_return: 1.0,
+            ..EvalRow::default()
+        };
+        for (bad, column) in [
+            (
+                EvalRow {
                     mean_return: f64::NAN,
-                    ..EvalRow::default()
-                }],
-            )
-            .unwrap(),
+                    ..good.clone()
+                },
+                "mean_return",
+            ),
+            (
+                EvalRow {
+                    std_decisions: Some(f64::NEG_INFINITY),
+                    ..good.clone()
+                },
+                "std_decisions",
+            ),
+        ] {
+            let bytes = csv_bytes(path, [good.clone(), good.clone(), bad]).unwrap();
+            let text = String::from_utf8(bytes.clone()).unwrap();
+            assert!(text.contains("NaN") || text.contains("-inf"), "{text}");
+            let err = parse_csv::<EvalRow>(path, &bytes).unwrap_err();
+            match &err {
+                FormatError::NonFinite {
+                    row,
+                    line,
+                    column: c,
+                    ..
+                } => assert_eq!((*row, *line, *c), (3, Some(4), column)),
+                other => panic!("{other}"),
+            }
+            let message = err.to_string();
+            for needle in ["results/eval.csv", "row 3", "line 4", column] {
+                assert!(message.contains(needle), "{message} lacks {needle}");
+            }
+        }
+        // A hand-made `inf` in a list cell of the slice file.
+        let err = parse_csv::<PolicySliceRow>(
+            Path::new("policy-slice.csv"),
+            b"method,seed,input_x,input_y,x,y,action,p_action,duration_mean,duration_std,chosen_by,medians\n\
+              g,0,1,0,0.5,1,1,0.9,2,0.3,action_lengthscales,0;inf;1\n",
         )
-        .unwrap();
-        assert!(nan[0].mean_return.is_nan());
+        .unwrap_err();
+        assert!(err.to_string().contains("`medians` is inf"), "{err}");
+    }
+
+    #[test]
+    fn slice_rows_round_trip_with_their_lists() {
+        let path = Path::new("policy-slice.csv");
+        let rows = vec![
+            PolicySliceRow {
+                method: "gpstps".into(),
+                seed: 1,
+                input_x: 2,
+                input_y: 0,
+                x: -0.25,
+                y: 0.1 + 0.2,
+                action: vec![1.0],
+                p_action: Some(0.75),
+                duration_mean: 2.5,
+                duration_std: 0.5,
+                chosen_by: SliceChoice::DurationLengthscales,
+                medians: vec![0.125, -3.0, 1e-7],
+            },
+            PolicySliceRow {
+                action: vec![-0.5, 2.0],
+                p_action: None,
+                chosen_by: SliceChoice::VisitedSpread,
+                ..PolicySliceRow::default()
+            },
+        ];
+        let bytes = csv_bytes(path, rows.clone()).unwrap();
+        let text = String::from_utf8(bytes.clone()).unwrap();
+        assert_eq!(
+            text.lines().nth(1),
+            Some(
+                "gpstps,1,2,0,-0.25,0.30000000000000004,1,0.75,2.5,0.5,duration_lengthscales,\
+                 0.125;-3;0.0000001"
+            )
+        );
+        assert!(text.lines().nth(2).unwrap().contains(",-0.5;2,,"), "{text}");
+        assert_eq!(parse_csv::<PolicySliceRow>(path, &bytes).unwrap(), rows);
     }
 
     #[test]
