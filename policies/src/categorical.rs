@@ -229,4 +229,13 @@ impl Policy for GpCategoricalPolicy {
         total.note = notes.join("; ");
         Ok(total)
     }
+    /// Per input, the shortest lengthscale over the classes whose model has been fitted: an
+    /// input matters to the policy as soon as it matters to one class.
+    fn input_lengthscales(&self) -> Option<Vec<f64>> {
+        let mut fitted = self.models.iter().filter_map(GpModel::lengthscales);
+        let first = fitted.next()?;
+        Some(fitted.fold(first, |shortest, ls| {
+            shortest.iter().zip(&ls).map(|(a, b)| a.min(*b)).collect()
+        }))
+    }
 }

@@ -128,4 +128,7 @@ impl Policy for GpContinuousPolicy {
         self.model
             .fit(&data.observations, &targets, &data.weights, self.prior_mean)
     }
+    fn input_lengthscales(&self) -> Option<Vec<f64>> {
+        self.model.lengthscales()
+    }
 }

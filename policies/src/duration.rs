@@ -141,4 +141,9 @@ impl DurationPolicy for GpDurationPolicy {
         self.model
             .fit(&inputs, &targets, &data.weights, self.prior_mean)
     }
+    fn input_lengthscales(&self, observation_dim: usize) -> Option<Vec<f64>> {
+        // The state comes first in either input (DurationInput::input).
+        let all = self.model.lengthscales()?;
+        all.get(..observation_dim).map(<[f64]>::to_vec)
+    }
 }

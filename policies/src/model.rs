@@ -195,6 +195,14 @@ impl GpModel {
         }
     }
 
+    /// The learned kernel's lengthscale per input; `None` before the first fit (the initial
+    /// lengthscales say nothing about the task).
+    pub fn lengthscales(&self) -> Option<Vec<f64>> {
+        self.fitted
+            .as_ref()
+            .map(|f| f.gp.kernel().lengthscales().to_vec())
+    }
+
     /// The current likelihood noise variance.
     pub fn noise(&self) -> f64 {
         match &self.fitted {

@@ -1,5 +1,6 @@
 //! The experiment loop (the "executor" of gpstps): learn every method on every seed,
-//! evaluate the final policies and tabulate them.
+//! evaluate the final policies and tabulate them (on the grid of a 1-D task, else on a
+//! [`slice`](crate::slice) through two inputs).
 //!
 //! Each (method, seed) run is independent ([`crate::config`] says why), so runs are spread
 //! over rayon's threads and are bit-identical whatever the thread count. With a
@@ -134,11 +135,14 @@ impl<'a> Executor<'a> {
             }
         }
         let task = cfg.task()?;
-        let grid = cfg.grid();
+        let tables = Tables {
+            grid: cfg.grid(),
+            observation_range: cfg.env.make().ok().and_then(|e| e.observation_range()),
+        };
         let outcomes: Vec<Outcome> = runs
             .par_iter()
             .map(|id| {
-                let outcome = self.run_or_resume(&task, grid.as_deref(), id);
+                let outcome = self.run_or_resume(&task, &tables, id);
                 if !matches!(outcome, Outcome::Interrupted) {
                     self.observer.run_finished(&id.method, id.seed);
                 }
@@ -171,7 +175,7 @@ impl<'a> Executor<'a> {
         self.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
     }
 
-    fn run_or_resume(&self, task: &TaskInfo, grid: Option<&[f64]>, id: &RunId) -> Outcome {
+    fn run_or_resume(&self, task: &TaskInfo, tables: &Tables, id: &RunId) -> Outcome {
         let cfg = self.cfg;
         let fail = |e: ExperimentError, iterations_done: usize| {
             let failure = RunFailure {
@@ -213,8 +217,8 @@ impl<'a> Executor<'a> {
             return Outcome::Interrupted;
         }
         let finish = || -> Result<RunResult, ExperimentError> {
-            let eval = |mode| {
-                evaluate(
+            let episodes = |mode| {
+                evaluation_episodes(
                     cfg.env.as_ref(),
                     &state.agent,
                     &EvalSpec::of_run(cfg, id.seed, mode),
@@ -226,17 +230,27 @@ impl<'a> Executor<'a> {
                     source,
                 })
             };
-            let eval_stochastic = eval(EpisodeMode::Stochastic)?;
+            let eval_stochastic = Evaluation::of(&episodes(EpisodeMode::Stochastic)?);
             crate::failpoint::hit("evaluation");
-            let eval_greedy = eval(EpisodeMode::Greedy)?;
-            let policy = match grid {
-                Some(g) => tabulate(&state.agent, g).map_err(|source| ExperimentError::Policy {
-                    method: id.method.clone(),
-                    part: "action and duration",
-                    source,
-                })?,
+            let greedy_episodes = episodes(EpisodeMode::Greedy)?;
+            let eval_greedy = Evaluation::of(&greedy_episodes);
+            let tabulation_failed = |source| ExperimentError::Policy {
+                method: id.method.clone(),
+                part: "action and duration",
+                source,
+            };
+            let policy = match &tables.grid {
+                Some(g) => tabulate(&state.agent, g).map_err(tabulation_failed)?,
                 None => Vec::new(),
             };
+            let policy_slice = crate::slice::tabulate_slice(
+                &state.agent,
+                task.observation_dim,
+                &greedy_episodes,
+                tables.observation_range.as_ref(),
+                crate::slice::SLICE_POINTS,
+            )
+            .map_err(tabulation_failed)?;
             let result = RunResult {
                 method: id.method.clone(),
                 seed: id.seed,
@@ -244,6 +258,7 @@ impl<'a> Executor<'a> {
                 eval_stochastic,
                 eval_greedy,
                 policy,
+                policy_slice,
                 agent: state.agent.clone(),
                 last_report: state.last_report.clone(),
                 fits: state.fits.clone(),
@@ -409,6 +424,13 @@ impl<'a> Executor<'a> {
     }
 }
 
+/// What the end of a run tabulates its policies on: the 1-D grid of `policy.csv`, or for
+/// observations of several inputs a slice through two of them within the task's range.
+struct Tables {
+    grid: Option<Vec<f64>>,
+    observation_range: Option<(Vec<f64>, Vec<f64>)>,
+}
+
 enum Start {
     Finished(Box<RunResult>),
     From(Box<RunState>),
@@ -486,6 +508,15 @@ pub fn evaluate(
     agent: &Agent,
     spec: &EvalSpec,
 ) -> Result<Evaluation, crate::error::EngineError> {
+    evaluation_episodes(env, agent, spec).map(|episodes| Evaluation::of(&episodes))
+}
+
+/// The episodes that [`evaluate`] evaluates.
+pub fn evaluation_episodes(
+    env: &dyn EnvSpec,
+    agent: &Agent,
+    spec: &EvalSpec,
+) -> Result<Vec<crate::episode::Episode>, crate::error::EngineError> {
     let purpose = match spec.mode {
         EpisodeMode::Stochastic => purpose::EVAL_STOCHASTIC,
         EpisodeMode::Greedy => purpose::EVAL_GREEDY,
@@ -500,7 +531,7 @@ pub fn evaluate(
         mode: spec.mode,
         episodes_per_start: 1,
     };
-    run_batch(env, agent, &batch).map(|episodes| Evaluation::of(&episodes))
+    run_batch(env, agent, &batch)
 }
 
 /// The agent's policies on a grid of 1-D states.

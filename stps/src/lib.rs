@@ -5,7 +5,8 @@
 //! [`config`] -> [`engine`] (ticks, decisions) -> [`episode`]s -> [`learner`] (with
 //! [`weights`]) -> [`policy`]; the loop over runs is [`experiment`], each run's records
 //! are [`run`] and its files [`store`]; a results folder is [`results`], [`manifest`]
-//! and [`saved`] agents; [`shard`] splits the runs over processes.
+//! and [`saved`] agents, with [`slice`]s of the policies of tasks of several inputs;
+//! [`shard`] splits the runs over processes.
 //!
 //! The results folder's format (file names, CSV rows, manifest, summary) is the
 //! `gpstps-format` crate, re-exported as [`format`](mod@format).
@@ -35,6 +36,7 @@ pub mod run;
 pub mod saved;
 pub mod shard;
 pub mod simple;
+pub mod slice;
 pub mod stats;
 pub mod store;
 pub mod weights;

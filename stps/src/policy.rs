@@ -146,6 +146,13 @@ pub trait Policy: Send + Sync + fmt::Debug + DynClone {
     fn probabilities(&self, obs: &[f64]) -> Result<Option<Vec<f64>>, PolicyError>;
     /// Maximise the return-weighted likelihood of the decisions' actions.
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError>;
+    /// The learned lengthscale of each observation input, if the policy has such (a GP
+    /// policy after its first fit; `None` by default): a short lengthscale marks an input
+    /// the policy varies along quickly. Figures of tasks with several inputs slice through
+    /// the two that matter most by these.
+    fn input_lengthscales(&self) -> Option<Vec<f64>> {
+        None
+    }
 }
 
 /// The settings of a duration policy: what a config's `duration` table deserialises into
@@ -178,6 +185,14 @@ pub trait DurationPolicy: Send + Sync + fmt::Debug + DynClone {
     fn mode(&self, obs: &[f64], action: &Action) -> Result<u32, PolicyError>;
     /// Maximise the return-weighted likelihood of the decisions' durations.
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError>;
+    /// The learned lengthscale of each of the `observation_dim` observation inputs, if the
+    /// policy has such (see [`Policy::input_lengthscales`]; `None` by default). For
+    /// pi_tau(tau | s, a) these are of the state part of its input, the first
+    /// `observation_dim` entries ([`DurationInput::input`]).
+    fn input_lengthscales(&self, observation_dim: usize) -> Option<Vec<f64>> {
+        let _ = observation_dim;
+        None
+    }
 }
 
 dyn_clone::clone_trait_object!(PolicySpec);

@@ -8,6 +8,8 @@
 //!   ([`Manifest`]);
 //! - `curves.csv`, `eval.csv`, `policy.csv` (1-D tasks): one row per iteration, evaluation
 //!   and grid state ([`rows::CurveRow`], [`rows::EvalRow`], [`rows::PolicyRow`]);
+//! - `policy-slice.csv` (tasks of two inputs or more): one row per point of each run's slice
+//!   through two inputs ([`rows::PolicySliceRow`], [`crate::slice`]);
 //! - `policies/<method>-seed<k>.json`: each learned agent ([`SavedAgent`]);
 //! - `summary.json`, `summary.md`: per method, mean and std over seeds of the final
 //!   returns and decisions, failed runs and fit fallbacks ([`Summary`]);
@@ -34,13 +36,14 @@ pub use gpstps_format::files::{CONFIG as CONFIG_FILE, MANIFEST as MANIFEST_FILE,
 pub use gpstps_format::summary::{MethodSummary, Spread, Summary};
 
 /// Everything `stps` writes into a results folder, which `--restart` removes.
-const OWN_ENTRIES: [&str; 14] = [
+const OWN_ENTRIES: [&str; 15] = [
     files::CONFIG,
     files::MANIFEST,
     files::MANIFEST_LOCK,
     files::CURVES,
     files::EVAL,
     files::POLICY,
+    files::POLICY_SLICE,
     files::SUMMARY,
     files::SUMMARY_MARKDOWN,
     files::REPORT,
@@ -321,7 +324,8 @@ pub fn summary_markdown(summary: &Summary) -> String {
     s
 }
 
-/// Write the results files of `results` (runs of `cfg`) into `dir`: the CSV files, the
+/// Write the results files of `results` (runs of `cfg`) into `dir`: the CSV files (with
+/// `policy.csv` for a 1-D task and `policy-slice.csv` for a task of several inputs), the
 /// saved agents, `summary.json` and `summary.md`.
 pub fn write_results(
     dir: &Path,
@@ -389,6 +393,29 @@ pub fn write_results(
         )
         .map_err(format_error)?;
         write_atomic(&path, &policy)?;
+    }
+    if results.runs.iter().any(|r| r.policy_slice.is_some()) {
+        let path = dir.join(files::POLICY_SLICE);
+        let rows = results.runs.iter().flat_map(|r| {
+            r.policy_slice.iter().flat_map(move |slice| {
+                slice.points.iter().map(move |p| rows::PolicySliceRow {
+                    method: r.method.clone(),
+                    seed: seed(r),
+                    input_x: slice.inputs[0] as u64,
+                    input_y: slice.inputs[1] as u64,
+                    x: p.x,
+                    y: p.y,
+                    action: p.action.features(),
+                    p_action: p.p_action,
+                    duration_mean: p.duration_mean,
+                    duration_std: p.duration_std,
+                    chosen_by: slice.chosen_by,
+                    medians: slice.medians.clone(),
+                })
+            })
+        });
+        let bytes = rows::csv_bytes(&path, rows).map_err(format_error)?;
+        write_atomic(&path, &bytes)?;
     }
     for r in &results.runs {
         let path = dir

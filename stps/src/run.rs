@@ -187,6 +187,9 @@ pub struct RunResult {
     pub eval_greedy: Evaluation,
     /// The learned policies on the grid (1-D tasks).
     pub policy: Vec<PolicyRow>,
+    /// The learned policies on a slice through two inputs (tasks of two inputs or more).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_slice: Option<crate::slice::PolicySlice>,
     /// The learned agent.
     pub agent: Agent,
     /// The last learner report.
