@@ -1,18 +1,18 @@
 //! Reading a results folder written by `stps run`, through the results format
-//! ([`gpstps_format`]): `curves.csv`, `eval.csv`, `policy.csv` and (optionally)
-//! `summary.json`, `manifest.json` and `config.toml` (for the methods' roles, see
-//! [`crate::manifest`]).
+//! ([`gpstps_format`]): `curves.csv`, `eval.csv`, `policy.csv` or `policy-slice.csv` and
+//! (optionally) `summary.json`, `manifest.json` and `config.toml` (for the methods' roles,
+//! see [`crate::manifest`]). A CSV file holding a number that is not finite is refused,
+//! naming the file, row and column.
 
 use crate::error::AnalysisError;
 use crate::manifest::{config_roles, read_folder_manifest};
 use gpstps_format::rows::read_csv;
 use gpstps_format::summary::Summary;
-use gpstps_format::{files, json, Manifest, MethodRole, RunFailure, TaskFacts};
-use serde::de::DeserializeOwned;
+use gpstps_format::{files, json, Manifest, MethodRole, ResultsRow, RunFailure, TaskFacts};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-pub use gpstps_format::rows::{CurveRow, EvalMode, EvalRow, PolicyRow};
+pub use gpstps_format::rows::{CurveRow, EvalMode, EvalRow, PolicyRow, PolicySliceRow};
 
 /// How many runs of one method succeeded and failed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -48,6 +48,9 @@ pub struct Results {
     pub eval: Option<Vec<EvalRow>>,
     /// `policy.csv`, or `None` when the file is absent (`stps run` writes it only for 1-D tasks).
     pub policy: Option<Vec<PolicyRow>>,
+    /// `policy-slice.csv`, or `None` when the file is absent (`stps run` writes it for tasks
+    /// whose observation has two inputs or more).
+    pub policy_slice: Option<Vec<PolicySliceRow>>,
     /// Failed runs listed in `summary.json` (empty when there is none or no such file).
     pub failures: Vec<RunFailure>,
     /// Per method, `summary.json`'s counts of successful and failed runs (methods it does not
@@ -62,12 +65,12 @@ pub struct Results {
 }
 
 /// Read the CSV file `path`, `None` when it is absent.
-fn read_optional<T: DeserializeOwned>(path: &Path) -> Result<Option<Vec<T>>, AnalysisError> {
+fn read_optional<T: ResultsRow>(path: &Path) -> Result<Option<Vec<T>>, AnalysisError> {
     Ok(read_csv(path)?)
 }
 
 /// Read a CSV file of the results folder; a missing file is [`AnalysisError::MissingFile`].
-fn read_required<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, AnalysisError> {
+fn read_required<T: ResultsRow>(path: &Path) -> Result<Vec<T>, AnalysisError> {
     read_optional(path)?.ok_or_else(|| AnalysisError::MissingFile {
         path: path.to_path_buf(),
         what: "a results file".into(),
@@ -89,14 +92,19 @@ pub fn read_policy(path: &Path) -> Result<Vec<PolicyRow>, AnalysisError> {
     read_required(path)
 }
 
+/// Read `policy-slice.csv` ([`PolicySliceRow`]).
+pub fn read_policy_slice(path: &Path) -> Result<Vec<PolicySliceRow>, AnalysisError> {
+    read_required(path)
+}
+
 fn push_unique(order: &mut Vec<String>, name: &str) {
     if !order.iter().any(|m| m == name) {
         order.push(name.to_string());
     }
 }
 
-/// Read whatever of `curves.csv`, `eval.csv`, `policy.csv`, `summary.json`,
-/// `manifest.json` and `config.toml` is in `dir`.
+/// Read whatever of `curves.csv`, `eval.csv`, `policy.csv`, `policy-slice.csv`,
+/// `summary.json`, `manifest.json` and `config.toml` is in `dir`.
 ///
 /// Absent files give `None` (the functions that need a file report it as
 /// [`AnalysisError::MissingFile`]) or neutral defaults; a file that is there but malformed,
@@ -112,6 +120,7 @@ pub fn load_results(dir: &Path) -> Result<Results, AnalysisError> {
     let curves: Option<Vec<CurveRow>> = read_optional(&dir.join(files::CURVES))?;
     let eval: Option<Vec<EvalRow>> = read_optional(&dir.join(files::EVAL))?;
     let policy: Option<Vec<PolicyRow>> = read_optional(&dir.join(files::POLICY))?;
+    let policy_slice: Option<Vec<PolicySliceRow>> = read_optional(&dir.join(files::POLICY_SLICE))?;
     let summary: Option<Summary> = json::read_json(&dir.join(files::SUMMARY))?;
     let manifest = read_folder_manifest(dir)?;
     let role_list = match &manifest {
@@ -147,6 +156,9 @@ pub fn load_results(dir: &Path) -> Result<Results, AnalysisError> {
     for r in policy.iter().flatten() {
         push_unique(&mut methods, &r.method);
     }
+    for r in policy_slice.iter().flatten() {
+        push_unique(&mut methods, &r.method);
+    }
     for f in failures.iter().filter(|f| !f.method.is_empty()) {
         push_unique(&mut methods, &f.method);
     }
@@ -160,6 +172,7 @@ pub fn load_results(dir: &Path) -> Result<Results, AnalysisError> {
         curves,
         eval,
         policy,
+        policy_slice,
         failures,
         summary_counts,
         manifest,
@@ -189,24 +202,48 @@ impl Results {
         self.roles.get(method).copied()
     }
 
-    /// `curves.csv`'s rows, or [`AnalysisError::MissingFile`] when the file was absent.
-    pub fn require_curves(&self) -> Result<&[CurveRow], AnalysisError> {
-        self.curves
-            .as_deref()
-            .ok_or_else(|| AnalysisError::MissingFile {
-                path: self.dir.join(files::CURVES),
-                what: "the learning curves".into(),
-            })
+    /// Whether the folder records runs and every one of them failed (`summary.json`), which
+    /// leaves its CSV files with their header only.
+    pub fn all_runs_failed(&self) -> bool {
+        !self.methods.is_empty()
+            && self
+                .methods
+                .iter()
+                .all(|m| self.run_counts(m).all_failed(0))
     }
 
-    /// `eval.csv`'s rows, or [`AnalysisError::MissingFile`] when the file was absent.
+    /// The rows of a required file: [`AnalysisError::MissingFile`] when it was absent,
+    /// [`AnalysisError::EmptyFile`] when it has no row although not every run failed.
+    fn require<'a, T>(
+        &self,
+        rows: Option<&'a [T]>,
+        file: &str,
+        what: &str,
+    ) -> Result<&'a [T], AnalysisError> {
+        let path = self.dir.join(file);
+        match rows {
+            None => Err(AnalysisError::MissingFile {
+                path,
+                what: what.into(),
+            }),
+            Some([]) if !self.all_runs_failed() => Err(AnalysisError::EmptyFile {
+                path,
+                what: what.into(),
+            }),
+            Some(rows) => Ok(rows),
+        }
+    }
+
+    /// `curves.csv`'s rows: [`AnalysisError::MissingFile`] when the file was absent,
+    /// [`AnalysisError::EmptyFile`] when it has no row and no failed run explains that.
+    pub fn require_curves(&self) -> Result<&[CurveRow], AnalysisError> {
+        self.require(self.curves.as_deref(), files::CURVES, "the learning curves")
+    }
+
+    /// `eval.csv`'s rows: [`AnalysisError::MissingFile`] when the file was absent,
+    /// [`AnalysisError::EmptyFile`] when it has no row and no failed run explains that.
     pub fn require_eval(&self) -> Result<&[EvalRow], AnalysisError> {
-        self.eval
-            .as_deref()
-            .ok_or_else(|| AnalysisError::MissingFile {
-                path: self.dir.join(files::EVAL),
-                what: "the final evaluations".into(),
-            })
+        self.require(self.eval.as_deref(), files::EVAL, "the final evaluations")
     }
 
     /// Per-seed evaluation mean returns of `method` in `mode`, keyed by seed (the last row wins
@@ -258,6 +295,7 @@ impl Results {
             .map(|r| r.seed)
             .chain(self.eval.iter().flatten().map(|r| r.seed))
             .chain(self.policy.iter().flatten().map(|r| r.seed))
+            .chain(self.policy_slice.iter().flatten().map(|r| r.seed))
             .collect();
         s.sort_unstable();
         s.dedup();

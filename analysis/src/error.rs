@@ -16,6 +16,19 @@ pub enum AnalysisError {
         /// What the file would have been used for.
         what: String,
     },
+    /// A file the operation needs holds no row (it is empty or has its header only) and no
+    /// failed run explains that: the folder is damaged or was never finished.
+    #[error(
+        "{} holds no rows ({what}): the file is empty or has its header only, and no failed run \
+         explains that; the folder is damaged or unfinished",
+        path.display()
+    )]
+    EmptyFile {
+        /// The file.
+        path: PathBuf,
+        /// What the file would have been used for.
+        what: String,
+    },
     /// Reading, writing or creating a file or folder failed.
     #[error("I/O error on {}: {source}", path.display())]
     Io {

@@ -1,10 +1,13 @@
 //! Figures and reports from `gpstps` results folders, without re-running anything.
 //!
-//! A results folder (written by `stps run`) holds `curves.csv`, `eval.csv`, `policy.csv`,
-//! `summary.json` and `manifest.json`, read through the results format ([`gpstps_format`]).
-//! [`plot_dir`] draws the learning curves (return and decisions per episode) of the reference
-//! method against each group of methods and the reference's learned action and duration
-//! policies (PNG and SVG, into `DIR/figures/`); [`report_dir`] writes a one-page Markdown
+//! A results folder (written by `stps run`) holds `curves.csv`, `eval.csv`, `policy.csv`
+//! (1-D tasks) or `policy-slice.csv` (tasks of several inputs), `summary.json` and
+//! `manifest.json`, read through the results format ([`gpstps_format`]), which refuses a
+//! number that is not finite. [`plot_dir`] draws the learning curves (return and decisions
+//! per episode) of the reference method against each group of methods and the reference's
+//! learned action and duration policies (lines over the state of a 1-D task, heatmaps over a
+//! slice through two inputs otherwise; PNG and SVG, into `DIR/figures/`, each file written
+//! atomically); [`report_dir`] writes a one-page Markdown
 //! report `DIR/report.md` (final returns and decisions per episode, paired and Welch t-tests,
 //! learned durations, failed runs, figures); [`report_study`] writes one page covering
 //! several settings; [`write_tradeoff`] puts methods trained under several decision costs on
@@ -15,8 +18,8 @@
 //! their roles in the manifest ([`manifest`]).
 //!
 //! The modules read in one direction: [`data`] and [`manifest`] read a folder; [`task`],
-//! [`finals`] and [`durations`] compute from it; [`plot`], [`report`] and [`tradeoff`] draw
-//! and write.
+//! [`finals`], [`durations`] and [`slices`] compute from it; [`plot`] (with its heatmaps),
+//! [`report`] and [`tradeoff`] draw and write, through one atomic writer.
 //!
 //! Text is drawn with a shipped font (DejaVu Sans, `assets/`), so no system font library is
 //! needed.
@@ -27,10 +30,13 @@ pub mod data;
 pub mod durations;
 pub mod error;
 pub mod finals;
+mod heatmap;
 pub mod manifest;
 pub mod options;
+mod output;
 pub mod plot;
 pub mod report;
+pub mod slices;
 pub mod stats;
 pub mod task;
 pub mod tradeoff;

@@ -81,6 +81,9 @@ pub struct FigureOptions {
     pub action_label: Option<String>,
     /// Draw thin per-seed lines under the mean in the duration-policy figure (default true).
     pub per_seed_duration_lines: bool,
+    /// For a task whose observation has two inputs or more, the slice figures show the
+    /// reference's first this many seeds, one panel each (default 4).
+    pub slice_seeds: usize,
     /// Sub-folder of the results folder that receives the figures (default `figures`).
     pub figures_subdir: String,
     /// Whether the report functions (re)draw the figures before linking them (default true;
@@ -119,6 +122,7 @@ impl Default for FigureOptions {
             title_prefix: None,
             action_label: None,
             per_seed_duration_lines: true,
+            slice_seeds: 4,
             figures_subdir: "figures".into(),
             render_figures: true,
             report_states: None,

@@ -5,6 +5,7 @@
 use crate::data::{load_results, CurveRow, Results};
 use crate::error::AnalysisError;
 use crate::options::{FigureOptions, MethodGrouping};
+use crate::output::{write_figure, Drawable};
 use crate::stats::mean_std;
 use crate::task::ResolvedTask;
 use plotters::coord::Shift;
@@ -19,7 +20,7 @@ use std::sync::OnceLock;
 /// plotters as `sans-serif` so that text renders without any system font library.
 const FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 /// The font family name every text of the figures uses.
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
 static FONT_REGISTERED: OnceLock<bool> = OnceLock::new();
 
@@ -141,13 +142,6 @@ pub fn format_tick(v: f64) -> String {
     }
 }
 
-fn plot_err(path: &Path, e: impl std::fmt::Display) -> AnalysisError {
-    AnalysisError::Plot {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
-}
-
 fn padded(lo: f64, hi: f64, pad: f64) -> (f64, f64) {
     if !(lo.is_finite() && hi.is_finite()) {
         return (0.0, 1.0);
@@ -189,7 +183,18 @@ impl Figure {
         (x, y)
     }
 
-    /// Draw onto `root` (already sized); errors come back as text.
+    /// Write `<base>.png` and `<base>.svg`, atomically.
+    pub(crate) fn write(
+        &self,
+        base: &Path,
+        width: u32,
+        height: u32,
+    ) -> Result<Vec<PathBuf>, AnalysisError> {
+        write_figure(self, base, width, height)
+    }
+}
+
+impl Drawable for Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>
     where
         DB::ErrorType: 'static,
@@ -344,27 +349,6 @@ impl Figure {
         root.present().map_err(e)?;
         Ok(())
     }
-
-    /// Write `<base>.png` and `<base>.svg`.
-    pub(crate) fn write(
-        &self,
-        base: &Path,
-        width: u32,
-        height: u32,
-    ) -> Result<Vec<PathBuf>, AnalysisError> {
-        ensure_font()?;
-        let png = base.with_extension("png");
-        let svg = base.with_extension("svg");
-        {
-            let root = BitMapBackend::new(&png, (width, height)).into_drawing_area();
-            self.draw(&root).map_err(|m| plot_err(&png, m))?;
-        }
-        {
-            let root = SVGBackend::new(&svg, (width, height)).into_drawing_area();
-            self.draw(&root).map_err(|m| plot_err(&svg, m))?;
-        }
-        Ok(vec![png, svg])
-    }
 }
 
 /// Mean over seeds (and std over seeds) of a per-seed series keyed by an ordered key:
@@ -495,13 +479,13 @@ fn curve_line(
     ))
 }
 
-fn title_prefix(results: &Results, opts: &FigureOptions) -> String {
+pub(crate) fn title_prefix(results: &Results, opts: &FigureOptions) -> String {
     opts.title_prefix
         .clone()
         .unwrap_or_else(|| results.name.clone())
 }
 
-fn titled(prefix: &str, rest: &str) -> String {
+pub(crate) fn titled(prefix: &str, rest: &str) -> String {
     if prefix.is_empty() {
         rest.to_string()
     } else {
@@ -690,8 +674,9 @@ pub(crate) fn ungrouped_label(grouping: &MethodGrouping) -> &'static str {
 /// Draw every figure of an already-loaded results folder into `results.dir/<figures_subdir>/`
 /// and return the files written (PNG and SVG of each figure).
 ///
-/// Needs `curves.csv`; `policy.csv` is optional (without it, or without rows of the reference
-/// method, the policy figures are skipped).
+/// Needs `curves.csv` with rows (a file without rows is an error unless every run failed);
+/// `policy.csv` and `policy-slice.csv` are optional (without them, or without rows of the
+/// reference method, the policy figures are skipped).
 pub fn plot_results(
     results: &Results,
     opts: &FigureOptions,
@@ -730,6 +715,9 @@ pub fn plot_results(
     for (name, fig) in figures {
         written.extend(fig.write(&out_dir.join(name), opts.width, opts.height)?);
     }
+    written.extend(crate::heatmap::write_slice_figures(
+        results, opts, &task, &out_dir,
+    )?);
     Ok(written)
 }
 
@@ -738,8 +726,11 @@ pub fn plot_results(
 /// (the reference against the group), `curves-all.png/svg` for the methods in no group
 /// (titled "all methods" only when no group has a member), the
 /// same as `decisions-<group>` and `decisions-all` for the decisions per episode when
-/// `curves.csv` has them, and `action-policy.png/svg` (discrete actions only) and
-/// `duration-policy.png/svg` for the reference method.
+/// `curves.csv` has them, and for the reference method `action-policy.png/svg` (discrete
+/// actions only) and `duration-policy.png/svg` from `policy.csv`, or the heatmaps
+/// `action-slice.png/svg` (`action-slice-<k>` for further dimensions of a continuous action)
+/// and `duration-slice.png/svg` from `policy-slice.csv`, a panel per seed for the first
+/// [`FigureOptions::slice_seeds`] seeds.
 ///
 /// Returns the files written. Errors name the missing or malformed file.
 pub fn plot_dir(dir: &Path, opts: &FigureOptions) -> Result<Vec<PathBuf>, AnalysisError> {

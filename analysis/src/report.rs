@@ -5,13 +5,14 @@
 //! [`crate::finals`] and [`crate::durations`].
 
 use crate::data::{load_results, Results};
-use crate::durations::{learned_durations, LearnedDurations, StateDurations};
 use crate::error::AnalysisError;
 use crate::finals::{compare_to_reference, final_returns, Comparison, FinalReturns};
 use crate::options::FigureOptions;
+use crate::output::write_atomic;
 use crate::plot::plot_results;
 use crate::stats::TTest;
 use crate::task::ResolvedTask;
+use durations::{durations_section, study_durations_section};
 use gpstps_format::{files, ActionSpace, TaskFacts};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -19,6 +20,8 @@ use std::path::{Component, Path, PathBuf};
 
 /// File name of the report written into a results folder or a study root.
 pub const REPORT_FILE: &str = files::REPORT;
+
+mod durations;
 
 /// A number in a short form: `n/a` for NaN, `inf` for infinities.
 fn num(v: f64, decimals: usize) -> String {
@@ -72,17 +75,6 @@ fn signed(v: Option<f64>) -> String {
     }
 }
 
-fn state_label(s: &StateDurations) -> String {
-    match s.used {
-        Some(u) if (u - s.requested).abs() > 1e-6 => format!(
-            "{} (grid {})",
-            crate::plot::format_tick(s.requested),
-            crate::plot::format_tick(u)
-        ),
-        _ => crate::plot::format_tick(s.requested),
-    }
-}
-
 /// Path of `target` relative to the folder `base`, with `/` separators (both are made
 /// absolute first; `..` is used where needed). Falls back to `target` as given.
 fn relative_link(target: &Path, base: &Path) -> String {
@@ -126,9 +118,11 @@ fn figure_rank(stem: &str) -> (u8, String) {
         "decisions-all" => 3,
         "action-policy" => 4,
         "duration-policy" => 5,
+        "duration-slice" => 7,
         s if s.starts_with("curves-") => 0,
         s if s.starts_with("decisions-") => 2,
-        _ => 6,
+        s if s.starts_with("action-slice") => 6,
+        _ => 8,
     };
     (rank, stem.to_string())
 }
@@ -179,6 +173,10 @@ fn figure_alt(setting: &str, png: &Path, results: &Results, opts: &FigureOptions
         "decisions-all" => format!("decisions per episode, {} vs {ungrouped}", opts.reference),
         "action-policy" => format!("action policy of {}", opts.reference),
         "duration-policy" => format!("duration policy of {}", opts.reference),
+        "duration-slice" => format!("mean duration of {} on a slice", opts.reference),
+        s if s.starts_with("action-slice") => {
+            format!("greedy action of {} on a slice", opts.reference)
+        }
         s => {
             if let Some(slug) = s.strip_prefix("curves-") {
                 format!("learning curves, {} vs {}", opts.reference, group(slug))
@@ -288,80 +286,8 @@ fn comparisons_header(out: &mut String, with_setting: bool) {
     out.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
 }
 
-/// The per-seed durations sentence (`None` without a per-seed state).
-fn per_seed_text(d: &LearnedDurations) -> Option<String> {
-    let state = d.per_seed_state_used.or(d.per_seed_state)?;
-    let state = crate::plot::format_tick(state);
-    let per_seed: Vec<String> = d
-        .per_seed
-        .iter()
-        .map(|(seed, v)| {
-            format!(
-                "{seed}: {}",
-                v.map(|v| v.to_string()).unwrap_or("n/a".into())
-            )
-        })
-        .collect();
-    let mut counts: BTreeMap<u32, usize> = BTreeMap::new();
-    for v in d.per_seed.iter().filter_map(|(_, v)| *v) {
-        *counts.entry(v).or_default() += 1;
-    }
-    let counts: Vec<String> = counts.iter().map(|(v, n)| format!("{v} × {n}")).collect();
-    Some(format!(
-        "Duration at s = {state} per seed (seed: steps) {}; counts {}",
-        per_seed.join(", "),
-        counts.join(", ")
-    ))
-}
-
-fn durations_table(out: &mut String, d: &LearnedDurations) {
-    out.push_str("| state s |");
-    for s in &d.states {
-        let _ = write!(out, " {} |", state_label(s));
-    }
-    out.push_str("\n|---|");
-    for _ in &d.states {
-        out.push_str("---:|");
-    }
-    out.push_str("\n| duration, rounded (mean over seeds) |");
-    for s in &d.states {
-        let _ = write!(
-            out,
-            " {} |",
-            if s.n == 0 {
-                "n/a".into()
-            } else {
-                num(s.rounded_mean, 2)
-            }
-        );
-    }
-    out.push_str("\n| duration before rounding (mean ± std) |");
-    for s in &d.states {
-        let _ = write!(
-            out,
-            " {} |",
-            if s.n == 0 {
-                "n/a".into()
-            } else {
-                format!("{} ± {}", num(s.raw.0, 2), num(s.raw.1, 2))
-            }
-        );
-    }
-    let label = d
-        .action_label
-        .as_deref()
-        .filter(|_| d.states.iter().any(|s| s.p_action1.is_finite()));
-    if let Some(label) = label {
-        let _ = write!(out, "\n| {} (mean over seeds) |", label.replace('|', "/"));
-        for s in &d.states {
-            let _ = write!(out, " {} |", num(s.p_action1, 2));
-        }
-    }
-    out.push('\n');
-}
-
 fn write_report(path: &Path, text: &str) -> Result<PathBuf, AnalysisError> {
-    std::fs::write(path, text).map_err(|e| AnalysisError::io(path, e))?;
+    write_atomic(path, text.as_bytes())?;
     Ok(path.to_path_buf())
 }
 
@@ -529,27 +455,7 @@ pub fn report_dir(dir: &Path, opts: &FigureOptions) -> Result<PathBuf, AnalysisE
     }
 
     let _ = writeln!(out, "\n## Learned durations of {}\n", opts.reference);
-    match learned_durations(&results, opts) {
-        Some(d) => {
-            let _ = writeln!(
-                out,
-                "Duration policy mean at a few states (rounded and clipped to 1..{} as the \
-                 policy does, then averaged over seeds).\n",
-                d.tau_max
-            );
-            durations_table(&mut out, &d);
-            if let Some(t) = per_seed_text(&d) {
-                let _ = writeln!(out, "\n{t}.");
-            }
-        }
-        None => {
-            let _ = writeln!(
-                out,
-                "No duration policy of `{}` in policy.csv.",
-                opts.reference
-            );
-        }
-    }
+    durations_section(&mut out, &results, opts);
 
     out.push_str("\n## Figures\n\n");
     if pngs.is_empty() {
@@ -682,25 +588,7 @@ pub fn report_study(
         opts.reference
     );
     for (name, r, _) in &loaded {
-        match learned_durations(r, opts) {
-            Some(d) => {
-                let _ = writeln!(out, "{name} (tau_max {}):\n", d.tau_max);
-                durations_table(&mut out, &d);
-                match per_seed_text(&d) {
-                    Some(t) => {
-                        let _ = writeln!(out, "\n{name}: {t}.\n");
-                    }
-                    None => out.push('\n'),
-                }
-            }
-            None => {
-                let _ = writeln!(
-                    out,
-                    "{name}: no duration policy of `{}` in policy.csv.\n",
-                    opts.reference
-                );
-            }
-        }
+        study_durations_section(&mut out, name, r, opts);
     }
 
     out.push_str("## Figures\n");

@@ -11,6 +11,7 @@
 
 use crate::data::{load_results, EvalMode, EvalRow};
 use crate::error::AnalysisError;
+use crate::output::write_atomic;
 use crate::plot::{format_tick, palette, Annotation, Figure, Line};
 use crate::stats::mean_std;
 use gpstps_format::rows::{csv_bytes, TradeoffRow};
@@ -190,11 +191,10 @@ pub fn write_tradeoff(
         })
     });
     let csv = csv_bytes(&csv_path, rows)?;
-    std::fs::write(&csv_path, csv).map_err(|e| AnalysisError::io(&csv_path, e))?;
+    write_atomic(&csv_path, &csv)?;
 
     let md_path = out.join(files::TRADEOFF_MARKDOWN);
-    std::fs::write(&md_path, tradeoff_markdown(title, points))
-        .map_err(|e| AnalysisError::io(&md_path, e))?;
+    write_atomic(&md_path, tradeoff_markdown(title, points).as_bytes())?;
 
     let mut files = vec![csv_path, md_path];
     files.extend(tradeoff_figure(title, points).write(&out.join("tradeoff"), 1100, 700)?);

@@ -20,7 +20,7 @@ fn small_folder_parses() {
     std::fs::write(
         dir.join("eval.csv"),
         "method,seed,mode,mean_return,std_return,episodes\n\
-         a,0,greedy,1.5,0.1,100\na,0,stochastic,1.25,0.2,100\nb,0,greedy,0.5,,\nb,1,greedy,NaN,0,100\n",
+         a,0,greedy,1.5,0.1,100\na,0,stochastic,1.25,0.2,100\nb,0,greedy,0.5,,\nb,1,greedy,0.25,0,100\n",
     )
     .unwrap();
     std::fs::write(
@@ -53,8 +53,7 @@ fn small_folder_parses() {
         r.eval_by_seed("a", EvalMode::Stochastic).get(&0),
         Some(&1.25)
     );
-    // The NaN return of b seed 1 is left out.
-    assert_eq!(r.eval_by_seed("b", EvalMode::Greedy).len(), 1);
+    assert_eq!(r.eval_by_seed("b", EvalMode::Greedy).len(), 2);
     let pol = r.policy_by_seed("a");
     let rows = &pol[&0];
     assert_eq!(rows[0].state, 0.0, "sorted by state");
@@ -76,7 +75,7 @@ fn decisions_columns_and_run_counts_parse() {
     std::fs::write(
         dir.join("eval.csv"),
         "method,seed,mode,mean_return,std_return,episodes,mean_decisions,std_decisions,mean_ticks\n\
-         a,0,greedy,0.03,0.04,10,2.2,0.63,8.8\na,1,greedy,0,0,10,NaN,0,60\n",
+         a,0,greedy,0.03,0.04,10,2.2,0.63,8.8\na,1,greedy,0,0,10,,0,60\n",
     )
     .unwrap();
     std::fs::write(
@@ -99,7 +98,7 @@ fn decisions_columns_and_run_counts_parse() {
         (e[0].mean_decisions, e[0].std_decisions, e[0].mean_ticks),
         (Some(2.2), Some(0.63), Some(8.8))
     );
-    // The NaN decisions of seed 1 are left out.
+    // The missing decisions of seed 1 are left out.
     let d = r.eval_values_by_seed("a", EvalMode::Greedy, |row| row.mean_decisions);
     assert_eq!(d.into_iter().collect::<Vec<_>>(), vec![(0, 2.2)]);
     assert_eq!(r.failures[0].iterations_done, 4);
@@ -273,4 +272,64 @@ fn errors_name_the_file() {
     std::fs::write(dir.join("summary.json"), "{not json").unwrap();
     let err = load_results(dir).unwrap_err();
     assert!(err.to_string().contains("summary.json"), "{err}");
+}
+
+#[test]
+fn a_number_that_is_not_finite_is_an_error_naming_file_row_and_column() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(
+        dir.join("curves.csv"),
+        "method,seed,iteration,episodes,mean_return\na,0,0,10,1\n",
+    )
+    .unwrap();
+    for (file, text, row, column) in [
+        (
+            "eval.csv",
+            "method,seed,mode,mean_return,std_return,episodes\n\
+             a,0,greedy,1.5,0.1,100\na,1,greedy,NaN,0,100\n",
+            2,
+            "mean_return",
+        ),
+        (
+            "curves.csv",
+            "method,seed,iteration,episodes,mean_return,mean_decisions\n\
+             a,0,0,10,1,2\na,0,1,20,1,inf\na,0,2,30,1,2\n",
+            2,
+            "mean_decisions",
+        ),
+        (
+            "policy.csv",
+            "method,seed,state,p_action1,duration_mean,duration_std\n\
+             a,0,0,0.5,1,1\na,0,1,0.5,1,1\na,0,2,0.5,-inf,1\n",
+            3,
+            "duration_mean",
+        ),
+    ] {
+        let path = dir.join(file);
+        let before = std::fs::read(&path).ok();
+        std::fs::write(&path, text).unwrap();
+        let err = load_results(dir).unwrap_err();
+        match &err {
+            AnalysisError::Format(FormatError::NonFinite {
+                path: p,
+                row: r,
+                column: c,
+                ..
+            }) => assert_eq!((p, *r, *c), (&path, row, column), "{err}"),
+            other => panic!("{file}: {other}"),
+        }
+        let message = err.to_string();
+        assert!(
+            message.contains(file)
+                && message.contains(&format!("row {row}"))
+                && message.contains(column),
+            "{message}"
+        );
+        match before {
+            Some(b) => std::fs::write(&path, b).unwrap(),
+            None => std::fs::remove_file(&path).unwrap(),
+        }
+    }
+    load_results(dir).expect("the folder reads again once the numbers are finite");
 }

@@ -284,7 +284,7 @@ fn failed_runs_show_as_failed() {
     );
     assert!(text.contains("| n/a (gpstps failed) |"), "{text}");
     assert!(
-        text.contains("No duration policy of `gpstps` in policy.csv."),
+        text.contains("No duration policy of `gpstps` in policy.csv or policy-slice.csv."),
         "{text}"
     );
 }
