@@ -368,7 +368,10 @@ fn duration_figure(
     Heatmap {
         title: titled(
             &title_prefix(results, opts),
-            &format!("mean duration of {} on a slice", opts.reference),
+            &format!(
+                "mean duration of {} on a slice (before rounding)",
+                opts.reference
+            ),
         ),
         panels,
         key: Key::Bar {

@@ -226,10 +226,16 @@ fn slices_section(out: &mut String, results: &Results, opts: &FigureOptions) -> 
     if slices.is_empty() {
         return false;
     }
+    let shown: Vec<String> = slices
+        .iter()
+        .take(opts.slice_seeds.max(1))
+        .map(|s| s.seed.to_string())
+        .collect();
+    let seeds = if shown.len() == 1 { "seed" } else { "seeds" };
     let _ = writeln!(
         out,
-        "{SLICE_NOTE} The figures show the first {} seeds.\n",
-        opts.slice_seeds.max(1)
+        "{SLICE_NOTE} The slice figures show {seeds} {}.\n",
+        shown.join(", ")
     );
     slices_table(out, &slices, results.task());
     let choices: Vec<&str> = slices.iter().map(|s| choice_text(s.chosen_by)).collect();
