@@ -177,3 +177,29 @@ fn curves_all_is_titled_for_the_methods_it_shows() {
     let svg = std::fs::read_to_string(dir.join("figures/curves-all.svg")).unwrap();
     assert!(svg.contains("gpps-d1") && svg.contains("gpstps vs all methods"));
 }
+
+#[test]
+fn curves_without_rows_are_refused_unless_every_run_failed() {
+    let (_keep, root) = common::figure_root();
+    let dir = root.join("all-failed");
+    let mut spec = common::Synthetic::new(&[("gpstps", 1.0), ("gpps-d2", 0.3)], 2, 3, 1.0);
+    spec.failed = ["gpstps", "gpps-d2"]
+        .iter()
+        .flat_map(|m| (0..2).map(move |s| (m.to_string(), s)))
+        .collect();
+    common::write_synthetic_with(&dir, &spec);
+    let curves = std::fs::read_to_string(dir.join("curves.csv")).unwrap();
+    assert_eq!(curves.lines().count(), 1, "the header only: {curves}");
+    // Every run failed (summary.json says so): the figures say that instead of curves.
+    let files = plot_dir(&dir, &FigureOptions::default()).unwrap();
+    check_files(&files);
+    let svg = std::fs::read_to_string(dir.join("figures/curves-fixed-duration.svg")).unwrap();
+    assert!(svg.contains("failed (all 2 runs)"), "{svg}");
+    // Without a failure to explain it, a curves.csv without rows is damaged.
+    std::fs::remove_file(dir.join("summary.json")).unwrap();
+    let err = plot_dir(&dir, &FigureOptions::default()).unwrap_err();
+    assert!(
+        matches!(&err, gpstps_analysis::AnalysisError::EmptyFile { path, .. } if path.ends_with("curves.csv")),
+        "{err}"
+    );
+}
