@@ -1,6 +1,6 @@
 //! The experiment loop (the "executor" of gpstps): learn every method on every seed,
 //! evaluate the final policies and tabulate them (on the grid of a 1-D task, else on a
-//! [`slice`](crate::slice) through two inputs).
+//! [slice](mod@crate::slice) through two inputs).
 //!
 //! Each (method, seed) run is independent ([`crate::config`] says why), so runs are spread
 //! over rayon's threads and are bit-identical whatever the thread count. With a

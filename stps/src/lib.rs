@@ -5,7 +5,7 @@
 //! [`config`] -> [`engine`] (ticks, decisions) -> [`episode`]s -> [`learner`] (with
 //! [`weights`]) -> [`policy`]; the loop over runs is [`experiment`], each run's records
 //! are [`run`] and its files [`store`]; a results folder is [`results`], [`manifest`]
-//! and [`saved`] agents, with [`slice`]s of the policies of tasks of several inputs;
+//! and [`saved`] agents, with [slices](mod@slice) of the policies of tasks of several inputs;
 //! [`shard`] splits the runs over processes.
 //!
 //! The results folder's format (file names, CSV rows, manifest, summary) is the
