@@ -1,5 +1,5 @@
-//! The task of README.md's "Your own task" section, as printed there: the file beside this
-//! one is that code block, and it passes the public environment checker.
+//! The task of README.md's "Your own task" section, as printed there: `tests/readme/walk.rs`
+//! is that code block, and it passes the public environment checker.
 
 use gpstps::core::check::{check_env, EnvCheckOptions, StartKind};
 

@@ -1,5 +1,6 @@
 //! The experiment loop (the "executor" of gpstps): learn every method on every seed,
-//! evaluate the final policies and tabulate them.
+//! evaluate the final policies and tabulate them (on the grid of a 1-D task, else on a
+//! [slice](mod@crate::slice) through two inputs).
 //!
 //! Each (method, seed) run is independent ([`crate::config`] says why), so runs are spread
 //! over rayon's threads and are bit-identical whatever the thread count. With a
@@ -135,11 +136,14 @@ impl<'a> Executor<'a> {
             }
         }
         let task = cfg.task()?;
-        let grid = cfg.grid();
+        let tables = Tables {
+            grid: cfg.grid(),
+            observation_range: cfg.env.make().ok().and_then(|e| e.observation_range()),
+        };
         let outcomes: Vec<Outcome> = runs
             .par_iter()
             .map(|id| {
-                let outcome = self.run_or_resume(&task, grid.as_deref(), id);
+                let outcome = self.run_or_resume(&task, &tables, id);
                 if !matches!(outcome, Outcome::Interrupted) {
                     self.observer.run_finished(&id.method, id.seed);
                 }
@@ -172,7 +176,7 @@ impl<'a> Executor<'a> {
         self.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
     }
 
-    fn run_or_resume(&self, task: &TaskInfo, grid: Option<&[f64]>, id: &RunId) -> Outcome {
+    fn run_or_resume(&self, task: &TaskInfo, tables: &Tables, id: &RunId) -> Outcome {
         let cfg = self.cfg;
         let fail = |e: ExperimentError, iterations_done: usize| {
             let failure = RunFailure {
@@ -214,30 +218,52 @@ impl<'a> Executor<'a> {
             return Outcome::Interrupted;
         }
         let finish = || -> Result<RunResult, ExperimentError> {
-            let eval = |mode| {
-                evaluate(
-                    cfg.env.as_ref(),
-                    &state.agent,
-                    &EvalSpec::of_run(cfg, id.seed, mode),
-                )
-                .map_err(|source| ExperimentError::Engine {
-                    method: id.method.clone(),
-                    seed: id.seed,
-                    iteration: cfg.iterations,
-                    source,
-                })
+            let engine_failed = |source| ExperimentError::Engine {
+                method: id.method.clone(),
+                seed: id.seed,
+                iteration: cfg.iterations,
+                source,
             };
-            let eval_stochastic = eval(EpisodeMode::Stochastic)?;
+            let spec = |mode| EvalSpec::of_run(cfg, id.seed, mode);
+            let eval_stochastic = evaluate(
+                cfg.env.as_ref(),
+                &state.agent,
+                &spec(EpisodeMode::Stochastic),
+            )
+            .map_err(engine_failed)?;
             crate::failpoint::hit("evaluation");
-            let eval_greedy = eval(EpisodeMode::Greedy)?;
-            let policy = match grid {
-                Some(g) => tabulate(&state.agent, g).map_err(|source| ExperimentError::Policy {
-                    method: id.method.clone(),
-                    part: "action and duration",
-                    source,
-                })?,
+            // The states the greedy policy decided at, where the policy slice is held.
+            let mut visited: Vec<Vec<f64>> = Vec::new();
+            let mut episodes_seen = 0usize;
+            let eval_greedy = evaluate_visiting(
+                cfg.env.as_ref(),
+                &state.agent,
+                &spec(EpisodeMode::Greedy),
+                |e| {
+                    if episodes_seen < crate::slice::SLICE_EPISODES {
+                        visited.extend(e.decisions.iter().map(|d| d.observation.clone()));
+                    }
+                    episodes_seen += 1;
+                },
+            )
+            .map_err(engine_failed)?;
+            let tabulation_failed = |source| ExperimentError::Policy {
+                method: id.method.clone(),
+                part: "action and duration",
+                source,
+            };
+            let policy = match &tables.grid {
+                Some(g) => tabulate(&state.agent, g).map_err(tabulation_failed)?,
                 None => Vec::new(),
             };
+            let policy_slice = crate::slice::tabulate_slice(
+                &state.agent,
+                task.observation_dim,
+                &visited,
+                tables.observation_range.as_ref(),
+                crate::slice::SLICE_POINTS,
+            )
+            .map_err(tabulation_failed)?;
             let result = RunResult {
                 method: id.method.clone(),
                 seed: id.seed,
@@ -245,6 +271,7 @@ impl<'a> Executor<'a> {
                 eval_stochastic,
                 eval_greedy,
                 policy,
+                policy_slice,
                 agent: state.agent.clone(),
                 last_report: state.last_report.clone(),
                 fits: state.fits.clone(),
@@ -410,6 +437,13 @@ impl<'a> Executor<'a> {
     }
 }
 
+/// What the end of a run tabulates its policies on: the 1-D grid of `policy.csv`, or for
+/// observations of several inputs a slice through two of them within the task's range.
+struct Tables {
+    grid: Option<Vec<f64>>,
+    observation_range: Option<(Vec<f64>, Vec<f64>)>,
+}
+
 enum Start {
     Finished(Box<RunResult>),
     From(Box<RunState>),
@@ -489,6 +523,16 @@ pub fn evaluate(
     agent: &Agent,
     spec: &EvalSpec,
 ) -> Result<Evaluation, crate::error::EngineError> {
+    evaluate_visiting(env, agent, spec, |_| {})
+}
+
+/// [`evaluate`], handing each episode to `visit`, in episode order, before it is dropped.
+pub fn evaluate_visiting(
+    env: &dyn EnvSpec,
+    agent: &Agent,
+    spec: &EvalSpec,
+    mut visit: impl FnMut(&crate::episode::Episode),
+) -> Result<Evaluation, crate::error::EngineError> {
     let purpose = match spec.mode {
         EpisodeMode::Stochastic => purpose::EVAL_STOCHASTIC,
         EpisodeMode::Greedy => purpose::EVAL_GREEDY,
@@ -508,6 +552,7 @@ pub fn evaluate(
     let mut ticks = Vec::new();
     run_batch_chunks(env, agent, &batch, |chunk| {
         for e in chunk {
+            visit(&e);
             returns.push(e.episode_return);
             decisions.push(e.decisions.len());
             ticks.push(e.len() as f64);
