@@ -215,7 +215,7 @@ fn killed_runs_resume_to_identical_results() {
     if truncated.is_some() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(
-            err.contains("checkpoint cannot be read") && err.contains("starts again"),
+            err.contains("checkpoint cannot be resumed") && err.contains("starts again"),
             "{err}"
         );
     }

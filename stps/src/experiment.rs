@@ -7,16 +7,22 @@
 //! finished run, so that a killed process, run again on the same folder, continues each
 //! run from its last checkpoint and skips finished ones: the results equal those of an
 //! uninterrupted run. A stop flag (Ctrl-C) ends every run at its next checkpoint.
+//!
+//! A run file that cannot be used (damaged, edited, of an older format, or a checkpoint
+//! that disagrees with its records, see [`RunStore::checkpoint_disagreement`]) is reported
+//! to the observer and its run runs again. An error of the store itself (a full disk, a
+//! file of a newer format) is not a failure of the run: it stops every run at its next
+//! checkpoint and is the loop's error, the first one met.
 
 use crate::engine::{run_batch, BatchSpec, EpisodeMode};
 use crate::env::EnvSpec;
 use crate::learner::{Agent, LearnReport};
 use crate::policy::TaskInfo;
 use crate::rng::purpose;
-use crate::store::{Checkpoint, RunStore, RUN_FILE_FORMAT};
+use crate::store::{Checkpoint, RunStore, Stored, RUN_FILE_FORMAT};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 pub use crate::config::{ExperimentConfig, MethodConfig, PolicyGrid};
 pub use crate::error::ExperimentError;
@@ -89,6 +95,43 @@ enum Outcome {
     Done(Box<RunResult>),
     Failed(RunFailure),
     Interrupted,
+    /// Stopped by an error of the store ([`Halt`]).
+    Halted,
+}
+
+/// The first error of the store met by any run, which stops them all.
+#[derive(Default)]
+struct Halt {
+    halted: AtomicBool,
+    first: Mutex<Option<ExperimentError>>,
+}
+
+impl Halt {
+    /// Keep `e` unless an earlier error is kept, and stop every run.
+    fn record(&self, e: ExperimentError) {
+        let mut first = self.first.lock().unwrap_or_else(|p| p.into_inner());
+        if first.is_none() {
+            *first = Some(e);
+        }
+        self.halted.store(true, Ordering::SeqCst);
+    }
+
+    fn is_halted(&self) -> bool {
+        self.halted.load(Ordering::SeqCst)
+    }
+
+    fn take(self) -> Option<ExperimentError> {
+        self.first.into_inner().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+/// Whether `e` is an error of the results folder (reading or writing its files) rather than
+/// of the run: it stops the loop instead of failing the run.
+fn is_store_error(e: &ExperimentError) -> bool {
+    matches!(
+        e,
+        ExperimentError::Io { .. } | ExperimentError::Format { .. }
+    )
 }
 
 impl<'a> Executor<'a> {
@@ -135,16 +178,20 @@ impl<'a> Executor<'a> {
         }
         let task = cfg.task()?;
         let grid = cfg.grid();
+        let halt = Halt::default();
         let outcomes: Vec<Outcome> = runs
             .par_iter()
             .map(|id| {
-                let outcome = self.run_or_resume(&task, grid.as_deref(), id);
-                if !matches!(outcome, Outcome::Interrupted) {
+                let outcome = self.run_or_resume(&task, grid.as_deref(), id, &halt);
+                if !matches!(outcome, Outcome::Interrupted | Outcome::Halted) {
                     self.observer.run_finished(&id.method, id.seed);
                 }
                 outcome
             })
             .collect();
+        if let Some(e) = halt.take() {
+            return Err(e);
+        }
         let mut results = ExperimentResults::default();
         for m in &cfg.methods {
             if runs.iter().any(|r| r.method == m.name) {
@@ -161,19 +208,29 @@ impl<'a> Executor<'a> {
             match outcome {
                 Outcome::Done(r) => results.runs.push(*r),
                 Outcome::Failed(f) => results.failures.push(f),
-                Outcome::Interrupted => results.interrupted.push(id.clone()),
+                Outcome::Interrupted | Outcome::Halted => results.interrupted.push(id.clone()),
             }
         }
         Ok(results)
     }
 
-    fn stopped(&self) -> bool {
-        self.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
+    fn stopped(&self, halt: &Halt) -> bool {
+        halt.is_halted() || self.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
     }
 
-    fn run_or_resume(&self, task: &TaskInfo, grid: Option<&[f64]>, id: &RunId) -> Outcome {
+    fn run_or_resume(
+        &self,
+        task: &TaskInfo,
+        grid: Option<&[f64]>,
+        id: &RunId,
+        halt: &Halt,
+    ) -> Outcome {
         let cfg = self.cfg;
         let fail = |e: ExperimentError, iterations_done: usize| {
+            if is_store_error(&e) {
+                halt.record(e);
+                return Outcome::Halted;
+            }
             let failure = RunFailure {
                 method: id.method.clone(),
                 seed: id.seed,
@@ -201,7 +258,7 @@ impl<'a> Executor<'a> {
         }
         let run_seed = cfg.run_seed(id.seed);
         while state.iterations_done < cfg.iterations {
-            if self.stopped() {
+            if self.stopped(halt) {
                 return Outcome::Interrupted;
             }
             let iteration = state.iterations_done;
@@ -209,7 +266,7 @@ impl<'a> Executor<'a> {
                 return fail(e, state.iterations_done);
             }
         }
-        if self.stopped() {
+        if self.stopped(halt) {
             return Outcome::Interrupted;
         }
         let finish = || -> Result<RunResult, ExperimentError> {
@@ -260,7 +317,8 @@ impl<'a> Executor<'a> {
         }
     }
 
-    /// A run's starting point: finished, a checkpoint, or fresh policies.
+    /// A run's starting point: finished, a checkpoint, or fresh policies. A result or a
+    /// checkpoint that cannot be used is reported and removed, and the run starts again.
     fn start_state(&self, task: &TaskInfo, id: &RunId) -> Result<Start, ExperimentError> {
         let cfg = self.cfg;
         let method = &cfg.methods[cfg.method_index(&id.method).unwrap_or(0)];
@@ -269,41 +327,18 @@ impl<'a> Executor<'a> {
             ..task.clone()
         };
         if let Some(store) = &self.store {
-            if let Some(r) = store.load_result(id)? {
-                return Ok(Start::Finished(Box::new(r)));
+            match store.read_result(id)? {
+                Stored::Read(r) => return Ok(Start::Finished(Box::new(r))),
+                Stored::Damaged(why) => {
+                    self.observer
+                        .warning(&format!("{id}: {why}; the run runs again"));
+                    store.discard_result(id)?;
+                }
+                Stored::Missing => {}
             }
             store.remove_temporaries(id)?;
-            let checkpoint = match store.load_checkpoint(id) {
-                Err(e @ ExperimentError::Format { .. }) => {
-                    self.observer.warning(&format!(
-                        "{id}: its checkpoint cannot be read ({}); the run starts again",
-                        error_chain(&e)
-                    ));
-                    store.discard_checkpoint(id)?;
-                    None
-                }
-                other => other?,
-            };
-            if let Some(cp) = checkpoint {
-                let mut learner = cfg.build_learner(method, task)?;
-                learner
-                    .restore(cp.learner_state)
-                    .map_err(|source| ExperimentError::Learn {
-                        method: id.method.clone(),
-                        seed: id.seed,
-                        iteration: cp.iterations_done,
-                        source,
-                    })?;
-                return Ok(Start::From(Box::new(RunState {
-                    id: id.clone(),
-                    agent: cp.agent,
-                    learner,
-                    iterations_done: cp.iterations_done,
-                    curve: cp.curve,
-                    last_report: cp.last_report,
-                    fits: cp.fits,
-                    fallbacks: cp.fallbacks,
-                })));
+            if let Some(state) = self.resume(store, method, task, id)? {
+                return Ok(Start::From(state));
             }
         }
         Ok(Start::From(Box::new(RunState {
@@ -316,6 +351,55 @@ impl<'a> Executor<'a> {
             fits: FitTally::default(),
             fallbacks: Vec::new(),
         })))
+    }
+
+    /// The run's state from its checkpoint, if it has one that can be resumed. One that
+    /// cannot (damaged, disagreeing with the config or the run's records, or whose learner
+    /// state the learner refuses) is reported and removed: the run starts again, with the
+    /// same results, its streams being derived.
+    fn resume(
+        &self,
+        store: &RunStore,
+        method: &MethodConfig,
+        task: &TaskInfo,
+        id: &RunId,
+    ) -> Result<Option<Box<RunState>>, ExperimentError> {
+        let cfg = self.cfg;
+        let why = match store.read_checkpoint(id)? {
+            Stored::Missing => return Ok(None),
+            Stored::Damaged(why) => why,
+            Stored::Read(cp) => match store.checkpoint_disagreement(
+                id,
+                &cp,
+                cfg.iterations,
+                cfg.episodes_per_iteration,
+            )? {
+                Some(why) => why,
+                None => {
+                    let mut learner = cfg.build_learner(method, task)?;
+                    match learner.restore(cp.learner_state) {
+                        Ok(()) => {
+                            return Ok(Some(Box::new(RunState {
+                                id: id.clone(),
+                                agent: cp.agent,
+                                learner,
+                                iterations_done: cp.iterations_done,
+                                curve: cp.curve,
+                                last_report: cp.last_report,
+                                fits: cp.fits,
+                                fallbacks: cp.fallbacks,
+                            })))
+                        }
+                        Err(e) => format!("the learner refuses its state ({})", error_chain(&e)),
+                    }
+                }
+            },
+        };
+        self.observer.warning(&format!(
+            "{id}: its checkpoint cannot be resumed: {why}; the run starts again"
+        ));
+        store.discard_checkpoint(id)?;
+        Ok(None)
     }
 
     /// One iteration: sample a batch, update, record, checkpoint.
@@ -361,25 +445,15 @@ impl<'a> Executor<'a> {
                 source,
             })?;
         state.fits.add(&report);
-        let fits = [
-            ("action", Some(&report.action)),
-            ("duration", Some(&report.duration)),
-        ];
-        let value = [("value function", report.value.as_ref())];
-        for (policy, fit) in fits.into_iter().chain(value) {
-            let Some(fit) = fit else { continue };
-            if fit.fell_back {
-                state.fallbacks.push(FitFallback {
-                    iteration,
-                    policy: policy.into(),
-                    note: fit.note.clone(),
-                });
-            }
-        }
+        state
+            .fallbacks
+            .extend(FitFallback::of_report(iteration, &report));
         state.curve.push(point.clone());
         state.last_report = Some(report.clone());
         state.iterations_done = iteration + 1;
         if let Some(store) = &self.store {
+            // The record first: a checkpoint then always has the records it agrees with.
+            store.save_iteration(&id, &point, &report)?;
             let learner_state = state
                 .learner
                 .state()
@@ -401,7 +475,6 @@ impl<'a> Executor<'a> {
                 fits: state.fits.clone(),
                 fallbacks: state.fallbacks.clone(),
             })?;
-            store.save_iteration(&id, &point, &report)?;
         }
         self.observer
             .iteration(&id.method, id.seed, &point, &report);

@@ -6,8 +6,8 @@
 
 use crate::config::ExperimentConfig;
 use crate::error::ExperimentError;
-use crate::run::RunStatus;
-use crate::store::RunStore;
+use crate::run::{RunResult, RunStatus};
+use crate::store::{RunStore, Stored};
 
 pub use gpstps_format::manifest::{
     Invocation, Manifest, MethodFacts, MethodRole, RunRecord, Selection, MANIFEST_FORMAT,
@@ -41,6 +41,22 @@ pub fn method_facts(cfg: &ExperimentConfig) -> Vec<MethodFacts> {
             },
         })
         .collect()
+}
+
+/// The manifest's record of the finished run `result`.
+pub fn run_record(result: &RunResult) -> RunRecord {
+    RunRecord {
+        method: result.method.clone(),
+        seed: result.seed,
+        status: RunStatus::Done,
+        fit_fallbacks: result.fits.fell_back(),
+        never_fitted: result
+            .fits
+            .never_fitted()
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+    }
 }
 
 /// The core's side of [`Manifest`]: a manifest of a config, and the runs of a store.
@@ -85,27 +101,15 @@ impl ManifestExt for Manifest {
         self.runs = runs
             .iter()
             .map(|id| {
-                let status = store.status(id)?;
-                let (fit_fallbacks, never_fitted) = match &status {
-                    RunStatus::Done => match store.load_result(id)? {
-                        Some(r) => (
-                            r.fits.fell_back(),
-                            r.fits
-                                .never_fitted()
-                                .iter()
-                                .map(|s| s.to_string())
-                                .collect(),
-                        ),
-                        None => (0, Vec::new()),
+                Ok(match store.read_result(id)? {
+                    Stored::Read(r) => run_record(&r),
+                    Stored::Missing | Stored::Damaged(_) => RunRecord {
+                        method: id.method.clone(),
+                        seed: id.seed,
+                        status: store.status(id)?,
+                        fit_fallbacks: 0,
+                        never_fitted: Vec::new(),
                     },
-                    _ => (0, Vec::new()),
-                };
-                Ok(RunRecord {
-                    method: id.method.clone(),
-                    seed: id.seed,
-                    status,
-                    fit_fallbacks,
-                    never_fitted,
                 })
             })
             .collect::<Result<_, ExperimentError>>()?;

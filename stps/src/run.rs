@@ -106,6 +106,28 @@ pub struct FitFallback {
     pub note: String,
 }
 
+impl FitFallback {
+    /// The fits of iteration `iteration`'s update (its learner reported `report`) that fell
+    /// back: the action policy's, the duration policy's, then the value function's.
+    pub fn of_report(iteration: usize, report: &LearnReport) -> Vec<FitFallback> {
+        [
+            ("action", Some(&report.action)),
+            ("duration", Some(&report.duration)),
+            ("value function", report.value.as_ref()),
+        ]
+        .into_iter()
+        .filter_map(|(policy, fit)| {
+            let fit = fit.filter(|f| f.fell_back)?;
+            Some(FitFallback {
+                iteration,
+                policy: policy.into(),
+                note: fit.note.clone(),
+            })
+        })
+        .collect()
+    }
+}
+
 /// How often each policy of a run was fitted and how often a fit fell back.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FitTally {

@@ -27,17 +27,29 @@
 //! resumes the run ([`RunStore::remove_temporaries`]); for the folder's other files, the
 //! program that owns the folder's locks decides ([`remove_temporaries_in`],
 //! [`remove_temporaries_of`]; `stps` does it under its results folder lock).
+//!
+//! A checkpoint and a result carry their format and a digest of their contents
+//! (`run_file`), and a checkpoint must agree with the config's schedule and with the
+//! iteration records it was made with ([`RunStore::checkpoint_disagreement`]): a run file
+//! that is damaged, edited, of an older format or of another run is reported as
+//! [`Stored::Damaged`], and the loop runs that run again (from its start: the records do
+//! not hold the agent or the learner's state, and the derived streams give the same run).
 
 use crate::error::ExperimentError;
 use crate::learner::{Agent, LearnReport};
 use crate::run::RunStatus;
 use crate::run::{CurvePoint, FitFallback, FitTally, RunFailure, RunId, RunResult};
+use run_file::{read_sealed, sealed_json};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::ffi::{OsStr, OsString};
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+
+mod run_file;
+
+pub use run_file::Stored;
 
 /// Format version of `checkpoint.json` and `result.json`.
 pub const RUN_FILE_FORMAT: u32 = 2;
@@ -75,6 +87,13 @@ fn write_atomic_with(path: &Path, bytes: &[u8], sync: bool) -> Result<(), Experi
     // tempfile's default is 0o600; results are for others to read, as `File::create` makes them.
     #[cfg(unix)]
     builder.permissions(<fs::Permissions as std::os::unix::fs::PermissionsExt>::from_mode(0o666));
+    if crate::failpoint::fails("write", &path.display()) {
+        let full = std::io::Error::new(
+            std::io::ErrorKind::StorageFull,
+            "no space left on device (GPSTPS_FAIL_AT)",
+        );
+        return Err(ExperimentError::io(path, full));
+    }
     let mut tmp = builder
         .tempfile_in(dir)
         .map_err(|e| ExperimentError::io(dir, e))?;
@@ -85,7 +104,8 @@ fn write_atomic_with(path: &Path, bytes: &[u8], sync: bool) -> Result<(), Experi
             Ok(())
         }
     });
-    written.map_err(|e| ExperimentError::io(tmp.path(), e))?;
+    // Named by the file being written: its temporary file is gone once `tmp` is dropped.
+    written.map_err(|e| ExperimentError::io(path, e))?;
     crate::failpoint::hit("write");
     tmp.persist(path)
         .map_err(|e| ExperimentError::io(path, e.error))?;
@@ -177,12 +197,26 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<Option<T>, Experime
         .map_err(|e| ExperimentError::format(path, "malformed JSON", Some(Box::new(e))))
 }
 
+/// Read and parse a JSON file without a format (an iteration record), as found.
+fn read_json_stored<T: DeserializeOwned>(path: &Path) -> Result<Stored<T>, ExperimentError> {
+    let bytes = match fs::read(path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Stored::Missing),
+        Err(e) => return Err(ExperimentError::io(path, e)),
+    };
+    Ok(match serde_json::from_slice(&bytes) {
+        Ok(t) => Stored::Read(t),
+        Err(e) => Stored::Damaged(format!("{}: malformed JSON ({e})", path.display())),
+    })
+}
+
 /// Serialise `value` as pretty JSON and write it atomically (synced).
 pub fn write_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<(), ExperimentError> {
     write_atomic(path, &to_json(path, value)?)
 }
 
-fn to_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<Vec<u8>, ExperimentError> {
+/// `value` as pretty JSON, as [`write_json`] writes it.
+pub fn to_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<Vec<u8>, ExperimentError> {
     serde_json::to_vec_pretty(value)
         .map_err(|e| ExperimentError::format(path, "cannot be written as JSON", Some(Box::new(e))))
 }
@@ -255,64 +289,144 @@ impl RunStore {
         self.run_dir(id).join("failure.json")
     }
 
-    fn check_format(path: &Path, format: u32) -> Result<(), ExperimentError> {
-        if format == RUN_FILE_FORMAT {
-            Ok(())
-        } else {
-            Err(ExperimentError::format(
-                path,
-                format!("format {format}; this stps reads format {RUN_FILE_FORMAT}"),
-                None,
-            ))
+    fn iteration_path(&self, id: &RunId, iteration: usize) -> PathBuf {
+        self.run_dir(id).join(format!("iter-{iteration:05}.json"))
+    }
+
+    /// A run file that holds another run than `id` is damaged.
+    fn of_run<T>(
+        path: &Path,
+        id: &RunId,
+        stored: Stored<T>,
+        run_of: impl Fn(&T) -> (&str, usize),
+    ) -> Stored<T> {
+        match stored {
+            Stored::Read(t) => {
+                let (method, seed) = run_of(&t);
+                if id.method == method && id.seed == seed {
+                    Stored::Read(t)
+                } else {
+                    Stored::Damaged(format!(
+                        "{}: holds the run {method} seed {seed}, expected {id}",
+                        path.display()
+                    ))
+                }
+            }
+            other => other,
         }
     }
 
-    fn check_id(path: &Path, id: &RunId, method: &str, seed: usize) -> Result<(), ExperimentError> {
-        if id.method == method && id.seed == seed {
-            Ok(())
-        } else {
-            Err(ExperimentError::format(
-                path,
-                format!("holds the run {method} seed {seed}, expected {id}"),
-                None,
-            ))
-        }
-    }
-
-    /// The run's checkpoint, if it has one.
-    pub fn load_checkpoint(&self, id: &RunId) -> Result<Option<Checkpoint>, ExperimentError> {
+    /// The run's checkpoint, as found (see [`Stored`]).
+    pub fn read_checkpoint(&self, id: &RunId) -> Result<Stored<Checkpoint>, ExperimentError> {
         let path = self.checkpoint_path(id);
-        let Some(cp) = read_json::<Checkpoint>(&path)? else {
-            return Ok(None);
-        };
-        Self::check_format(&path, cp.format)?;
-        Self::check_id(&path, id, &cp.method, cp.seed)?;
-        Ok(Some(cp))
+        let stored = read_sealed::<Checkpoint>(&path)?;
+        Ok(Self::of_run(&path, id, stored, |cp| (&cp.method, cp.seed)))
+    }
+
+    /// The run's checkpoint, if it has one; a damaged one is an error naming it.
+    pub fn load_checkpoint(&self, id: &RunId) -> Result<Option<Checkpoint>, ExperimentError> {
+        self.read_checkpoint(id)?
+            .into_option(&self.checkpoint_path(id))
     }
 
     /// Replace the run's checkpoint (not synced to disk, see the module docs).
     pub fn save_checkpoint(&self, cp: &Checkpoint) -> Result<(), ExperimentError> {
         let path = self.checkpoint_path(&RunId::new(&cp.method, cp.seed));
-        let json = serde_json::to_vec(cp).map_err(|e| {
-            ExperimentError::format(&path, "cannot be written as JSON", Some(Box::new(e)))
-        })?;
-        write_atomic_unsynced(&path, &json)
+        write_atomic_unsynced(&path, &sealed_json(&path, cp, false)?)
     }
 
-    /// Remove the run's checkpoint (one that cannot be read, so that the run starts again).
+    /// Remove the run's checkpoint (one that cannot be used, so that the run starts again).
     pub fn discard_checkpoint(&self, id: &RunId) -> Result<(), ExperimentError> {
         remove_file(&self.checkpoint_path(id))
     }
 
-    /// The finished run, if it finished.
-    pub fn load_result(&self, id: &RunId) -> Result<Option<RunResult>, ExperimentError> {
+    /// Why the checkpoint `cp` of the run `id` cannot be resumed, if it cannot: it must be of
+    /// at most `iterations` iterations of `episodes_per_iteration` episodes, and agree with
+    /// the run's iteration records (every iteration it counts has one, with its curve point;
+    /// its last report and its fallbacks are theirs). The records are written before the
+    /// checkpoint, so a checkpoint always has them.
+    pub fn checkpoint_disagreement(
+        &self,
+        id: &RunId,
+        cp: &Checkpoint,
+        iterations: usize,
+        episodes_per_iteration: usize,
+    ) -> Result<Option<String>, ExperimentError> {
+        let path = self.checkpoint_path(id);
+        let disagrees = |why: String| Ok(Some(format!("{}: {why}", path.display())));
+        let done = cp.iterations_done;
+        if done > iterations {
+            return disagrees(format!(
+                "it counts {done} iterations done, the config has {iterations}"
+            ));
+        }
+        if cp.curve.len() != done {
+            return disagrees(format!(
+                "it counts {done} iterations done and holds {} curve points",
+                cp.curve.len()
+            ));
+        }
+        for (i, p) in cp.curve.iter().enumerate() {
+            if p.iteration != i || Some(p.episodes) != (i + 1).checked_mul(episodes_per_iteration) {
+                return disagrees(format!(
+                    "its curve point {i} says iteration {} after {} episodes",
+                    p.iteration, p.episodes
+                ));
+            }
+        }
+        let mut fallbacks = Vec::new();
+        let mut last_report = None;
+        for (i, point) in cp.curve.iter().enumerate() {
+            let record_path = self.iteration_path(id, i);
+            let stored = read_json_stored::<IterationRecord>(&record_path)?;
+            let record = match Self::of_run(&record_path, id, stored, |r| (&r.method, r.seed)) {
+                Stored::Read(r) => r,
+                Stored::Missing => {
+                    return disagrees(format!(
+                        "it counts iteration {i}, which has no record {}",
+                        record_path.display()
+                    ))
+                }
+                Stored::Damaged(why) => return disagrees(format!("its record {why}")),
+            };
+            if record.point != *point {
+                return disagrees(format!(
+                    "its curve point {i} differs from the record {}",
+                    record_path.display()
+                ));
+            }
+            fallbacks.extend(FitFallback::of_report(i, &record.report));
+            last_report = Some(record.report);
+        }
+        if last_report != cp.last_report {
+            return disagrees("its last report differs from its last iteration's record".into());
+        }
+        let fell_back = |policy: &str| fallbacks.iter().filter(|f| f.policy == policy).count();
+        let counts = [
+            ("action", cp.fits.action_fell_back),
+            ("duration", cp.fits.duration_fell_back),
+            ("value function", cp.fits.value_fell_back),
+        ];
+        if fallbacks != cp.fallbacks || counts.iter().any(|(p, n)| fell_back(p) != *n) {
+            return disagrees("its fit fallbacks differ from its iteration records".into());
+        }
+        Ok(None)
+    }
+
+    /// The finished run, as found (see [`Stored`]).
+    pub fn read_result(&self, id: &RunId) -> Result<Stored<RunResult>, ExperimentError> {
         let path = self.result_path(id);
-        let Some(stored) = read_json::<StoredResult>(&path)? else {
-            return Ok(None);
+        let stored = match read_sealed::<StoredResult>(&path)? {
+            Stored::Read(s) => Stored::Read(s.result),
+            Stored::Missing => Stored::Missing,
+            Stored::Damaged(why) => Stored::Damaged(why),
         };
-        Self::check_format(&path, stored.format)?;
-        Self::check_id(&path, id, &stored.result.method, stored.result.seed)?;
-        Ok(Some(stored.result))
+        Ok(Self::of_run(&path, id, stored, |r| (&r.method, r.seed)))
+    }
+
+    /// The finished run, if it finished; a damaged result is an error naming it.
+    pub fn load_result(&self, id: &RunId) -> Result<Option<RunResult>, ExperimentError> {
+        self.read_result(id)?.into_option(&self.result_path(id))
     }
 
     /// Record the finished run, then drop its checkpoint and any earlier failure.
@@ -322,9 +436,15 @@ impl RunStore {
             format: RUN_FILE_FORMAT,
             result: result.clone(),
         };
-        write_json(&self.result_path(&id), &stored)?;
+        let path = self.result_path(&id);
+        write_atomic(&path, &sealed_json(&path, &stored, true)?)?;
         remove_file(&self.checkpoint_path(&id))?;
         remove_file(&self.failure_path(&id))
+    }
+
+    /// Remove the run's result (one that cannot be used, so that the run runs again).
+    pub fn discard_result(&self, id: &RunId) -> Result<(), ExperimentError> {
+        remove_file(&self.result_path(id))
     }
 
     /// The run's failure, if it failed.
@@ -350,25 +470,25 @@ impl RunStore {
             point: point.clone(),
             report: report.clone(),
         };
-        let path = self
-            .run_dir(id)
-            .join(format!("iter-{:05}.json", point.iteration));
+        let path = self.iteration_path(id, point.iteration);
         let json = serde_json::to_vec(&record).map_err(|e| {
             ExperimentError::format(&path, "cannot be written as JSON", Some(Box::new(e)))
         })?;
         write_atomic_unsynced(&path, &json)
     }
 
-    /// Where the run stands on disk.
+    /// Where the run stands on disk. A result, checkpoint or failure that cannot be used
+    /// counts as absent (the loop reports it and runs the run again); only an I/O error or
+    /// a file of a newer format is an error.
     pub fn status(&self, id: &RunId) -> Result<RunStatus, ExperimentError> {
-        if self.result_path(id).exists() {
+        if let Stored::Read(_) = self.read_result(id)? {
             return Ok(RunStatus::Done);
         }
-        let done = self
-            .load_checkpoint(id)?
-            .map(|cp| cp.iterations_done)
-            .unwrap_or(0);
-        if let Some(f) = self.load_failure(id)? {
+        let done = match self.read_checkpoint(id)? {
+            Stored::Read(cp) => cp.iterations_done,
+            Stored::Missing | Stored::Damaged(_) => 0,
+        };
+        if let Ok(Some(f)) = self.load_failure(id) {
             return Ok(RunStatus::Failed {
                 error: f.error,
                 iterations_done: done,
