@@ -23,21 +23,23 @@ use crate::error::ExperimentError;
 use crate::manifest::{method_facts, Manifest, MethodFacts};
 use crate::run::{ExperimentResults, RunResult};
 use crate::saved::SavedAgent;
-use crate::store::write_json;
+use crate::store::{to_json, write_json};
 use gpstps_format::manifest::{folder_of_manifest, parse_manifest};
 use gpstps_format::{files, rows, FormatError};
 use std::fs;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 pub use crate::store::write_atomic;
 pub use gpstps_format::files::{CONFIG as CONFIG_FILE, MANIFEST as MANIFEST_FILE, SHARDS_DIR};
 pub use gpstps_format::summary::{MethodSummary, Spread, Summary};
 
-/// Everything `stps` writes into a results folder, which `--restart` removes.
-const OWN_ENTRIES: [&str; 14] = [
+/// Everything `stps` writes into a results folder, which `--restart` removes, but for the
+/// lock files (`manifest.lock` and those in `shards/`): a process holds them while it
+/// removes the rest, and a lock file removed while held would let another process take a
+/// new one of the same name.
+const OWN_ENTRIES: [&str; 12] = [
     files::CONFIG,
     files::MANIFEST,
-    files::MANIFEST_LOCK,
     files::CURVES,
     files::EVAL,
     files::POLICY,
@@ -47,9 +49,11 @@ const OWN_ENTRIES: [&str; 14] = [
     files::TIMINGS,
     files::POLICIES_DIR,
     files::RUNS_DIR,
-    files::SHARDS_DIR,
     files::FIGURES_DIR,
 ];
+
+/// The extension of a lock file.
+const LOCK_EXTENSION: &str = "lock";
 
 /// An error of the results format as the core reports it: on the file it names.
 fn format_error(e: FormatError) -> ExperimentError {
@@ -151,22 +155,39 @@ pub fn open_results_folder(
     }
 }
 
-/// Remove everything `stps` writes into a results folder (and nothing else).
+/// Remove everything `stps` writes into a results folder (and nothing else), but for its
+/// lock files.
 pub fn discard_results(dir: &Path) -> Result<(), ExperimentError> {
     for entry in OWN_ENTRIES {
-        let path = dir.join(entry);
-        let removed = if path.is_dir() {
-            fs::remove_dir_all(&path)
-        } else {
-            fs::remove_file(&path)
-        };
-        match removed {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(e) => return Err(ExperimentError::io(&path, e)),
+        remove_entry(&dir.join(entry))?;
+    }
+    let shards = dir.join(SHARDS_DIR);
+    let entries = match fs::read_dir(&shards) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(ExperimentError::io(&shards, e)),
+    };
+    for entry in entries {
+        let path = entry.map_err(|e| ExperimentError::io(&shards, e))?.path();
+        if path.extension().is_none_or(|e| e != LOCK_EXTENSION) {
+            remove_entry(&path)?;
         }
     }
     Ok(())
+}
+
+/// Remove a file or a folder with everything in it; one that is already gone is no error.
+fn remove_entry(path: &Path) -> Result<(), ExperimentError> {
+    let removed = if path.is_dir() {
+        fs::remove_dir_all(path)
+    } else {
+        fs::remove_file(path)
+    };
+    match removed {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(ExperimentError::io(path, e)),
+    }
 }
 
 /// Read a manifest file, if it exists, as of format [`crate::manifest::MANIFEST_FORMAT`].
@@ -184,6 +205,36 @@ pub fn read_manifest(path: &Path) -> Result<Option<Manifest>, ExperimentError> {
         .map_err(format_error)?
         .with_roles(format1_roles)
         .map(Some)
+}
+
+/// A manifest file as found.
+#[derive(Debug)]
+pub enum ManifestFile {
+    /// There is none.
+    Missing,
+    /// The manifest, as of format [`crate::manifest::MANIFEST_FORMAT`].
+    Read(Box<Manifest>),
+    /// It cannot be read: malformed JSON, or fields missing or of the wrong type (the error
+    /// says which). Its runs are on disk; only its record of earlier invocations is lost.
+    Damaged(ExperimentError),
+}
+
+/// Read a manifest file like [`read_manifest`], telling a damaged one apart. A newer or
+/// unknown format, a format-1 manifest whose folder has no readable config, and an I/O
+/// error stay errors: rewriting such a manifest would lose what a reader needs.
+pub fn read_manifest_file(path: &Path) -> Result<ManifestFile, ExperimentError> {
+    let text = match fs::read(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(ManifestFile::Missing),
+        Err(e) => return Err(ExperimentError::io(path, e)),
+    };
+    match parse_manifest(path, &text) {
+        Ok(stored) => stored
+            .with_roles(format1_roles)
+            .map(|m| ManifestFile::Read(Box::new(m))),
+        Err(e @ FormatError::JsonRead { .. }) => Ok(ManifestFile::Damaged(format_error(e))),
+        Err(e) => Err(format_error(e)),
+    }
 }
 
 /// The roles of the methods of the format-1 manifest `path`, from its folder's config.
@@ -321,15 +372,23 @@ pub fn summary_markdown(summary: &Summary) -> String {
     s
 }
 
-/// Write the results files of `results` (runs of `cfg`) into `dir`: the CSV files, the
-/// saved agents, `summary.json` and `summary.md`.
-pub fn write_results(
+/// One results file: where it goes and what it holds.
+pub struct ResultsFile {
+    /// Its path.
+    pub path: PathBuf,
+    /// Its contents.
+    pub bytes: Vec<u8>,
+}
+
+/// The results files of `results` (runs of `cfg`) in `dir`, in the order [`write_results`]
+/// writes them, and the summary. They are a function of the runs' results alone.
+pub fn results_files(
     dir: &Path,
     cfg: &ExperimentConfig,
     name: &str,
     results: &ExperimentResults,
-) -> Result<Summary, ExperimentError> {
-    fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
+) -> Result<(Vec<ResultsFile>, Summary), ExperimentError> {
+    let mut out = Vec::new();
     let seed = |r: &RunResult| r.seed as u64;
     let path = dir.join(files::CURVES);
     let curves = rows::csv_bytes(
@@ -347,8 +406,10 @@ pub fn write_results(
         }),
     )
     .map_err(format_error)?;
-    write_atomic(&path, &curves)?;
-    crate::failpoint::hit("results");
+    out.push(ResultsFile {
+        path,
+        bytes: curves,
+    });
     let path = dir.join(files::EVAL);
     let eval = rows::csv_bytes(
         &path,
@@ -371,7 +432,7 @@ pub fn write_results(
         }),
     )
     .map_err(format_error)?;
-    write_atomic(&path, &eval)?;
+    out.push(ResultsFile { path, bytes: eval });
     if results.runs.iter().any(|r| !r.policy.is_empty()) {
         let path = dir.join(files::POLICY);
         let policy = rows::csv_bytes(
@@ -388,20 +449,67 @@ pub fn write_results(
             }),
         )
         .map_err(format_error)?;
-        write_atomic(&path, &policy)?;
+        out.push(ResultsFile {
+            path,
+            bytes: policy,
+        });
     }
     for r in &results.runs {
         let path = dir
             .join(files::POLICIES_DIR)
             .join(format!("{}.json", r.id().file_stem()));
         let saved = SavedAgent::new(cfg, &r.method, r.seed, r.agent.clone())?;
-        write_json(&path, &saved)?;
+        let bytes = to_json(&path, &saved)?;
+        out.push(ResultsFile { path, bytes });
     }
     let summary = summarise(name, results);
-    write_json(&dir.join(files::SUMMARY), &summary)?;
-    write_atomic(
-        &dir.join(files::SUMMARY_MARKDOWN),
-        summary_markdown(&summary).as_bytes(),
-    )?;
+    let path = dir.join(files::SUMMARY);
+    let bytes = to_json(&path, &summary)?;
+    out.push(ResultsFile { path, bytes });
+    out.push(ResultsFile {
+        path: dir.join(files::SUMMARY_MARKDOWN),
+        bytes: summary_markdown(&summary).into_bytes(),
+    });
+    Ok((out, summary))
+}
+
+/// Write the results files of `results` (runs of `cfg`) into `dir`: the CSV files, the
+/// saved agents, `summary.json` and `summary.md` ([`results_files`]). The first write that
+/// fails is the error.
+pub fn write_results(
+    dir: &Path,
+    cfg: &ExperimentConfig,
+    name: &str,
+    results: &ExperimentResults,
+) -> Result<Summary, ExperimentError> {
+    fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
+    let (files, summary) = results_files(dir, cfg, name, results)?;
+    for (i, f) in files.iter().enumerate() {
+        write_atomic(&f.path, &f.bytes)?;
+        if i == 0 {
+            crate::failpoint::hit("results");
+        }
+    }
     Ok(summary)
+}
+
+/// The results files of `results` in `dir` that are missing or differ from what
+/// [`results_files`] makes of them, each with what is wrong.
+pub fn stale_results_files(
+    dir: &Path,
+    cfg: &ExperimentConfig,
+    name: &str,
+    results: &ExperimentResults,
+) -> Result<Vec<(PathBuf, &'static str)>, ExperimentError> {
+    let (files, _) = results_files(dir, cfg, name, results)?;
+    let mut stale = Vec::new();
+    for ResultsFile { path, bytes } in files {
+        match fs::read(&path) {
+            Ok(there) if there == bytes => {}
+            Ok(_) => stale.push((path, "differs from the runs' results")),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => stale.push((path, "is missing")),
+            Err(e) => return Err(ExperimentError::io(&path, e)),
+        }
+    }
+    Ok(stale)
 }

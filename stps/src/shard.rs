@@ -72,7 +72,9 @@ pub fn assign(
             key(&runs[a]).cmp(&key(&runs[b]))
         })
     });
-    let mut load = vec![0.0f64; count.max(1)];
+    // More shards than runs leave the extra ones empty: each run goes to a shard of its
+    // own either way (every cost is positive), so only as many shards as runs are kept.
+    let mut load = vec![0.0f64; count.min(runs.len()).max(1)];
     let mut shard_of = vec![0; runs.len()];
     for i in order {
         let lightest = (0..load.len())
