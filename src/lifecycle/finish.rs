@@ -5,18 +5,21 @@ use super::run::select_runs;
 use crate::provenance::{git_commit, invocation, now};
 use anyhow::{bail, Result};
 use gpstps_core::config::ExperimentConfig;
-use gpstps_core::experiment::{ExperimentResults, RunId};
+use gpstps_core::experiment::{error_chain, ExperimentResults, RunId};
 use gpstps_core::manifest::{Manifest, ManifestExt, Selection};
-use gpstps_core::results::{read_manifest, write_manifest, write_results, Summary, MANIFEST_FILE};
-use gpstps_core::store::RunStore;
+use gpstps_core::results::{
+    read_manifest_file, write_manifest, write_results, ManifestFile, Summary, MANIFEST_FILE,
+};
+use gpstps_core::store::{RunStore, Stored};
 use std::path::Path;
 
 /// The finished runs `runs` of `store`, as the loop would return them (done runs, then
-/// failures, each in config order); an unfinished run is an error naming it.
+/// failures, each in config order). A run that has not finished, or whose result or failure
+/// cannot be used, is an error naming it and saying what to do: `remedy`'s text.
 pub fn load_finished(
     cfg: &ExperimentConfig,
     runs: &[(RunId, RunStore)],
-    unfinished_hint: &dyn Fn(&RunId, &RunStore) -> String,
+    remedy: &dyn Fn(&RunId, &RunStore) -> String,
 ) -> Result<ExperimentResults> {
     let mut results = ExperimentResults::default();
     for m in &cfg.methods {
@@ -27,12 +30,18 @@ pub fn load_finished(
     let mut ordered: Vec<&(RunId, RunStore)> = runs.iter().collect();
     ordered.sort_by_key(|(id, _)| (cfg.method_index(&id.method), id.seed));
     for (id, store) in ordered {
-        if let Some(r) = store.load_result(id)? {
-            results.runs.push(r);
-        } else if let Some(f) = store.load_failure(id)? {
-            results.failures.push(f);
-        } else {
-            bail!("{}", unfinished_hint(id, store));
+        match store.read_result(id)? {
+            Stored::Read(r) => results.runs.push(r),
+            Stored::Damaged(why) => bail!("{why}; {}", remedy(id, store)),
+            Stored::Missing => match store.load_failure(id) {
+                Ok(Some(f)) => results.failures.push(f),
+                Ok(None) => bail!(
+                    "{id} has not finished in {}; {}",
+                    store.dir().display(),
+                    remedy(id, store)
+                ),
+                Err(e) => bail!("{}; {}", error_chain(&e), remedy(id, store)),
+            },
         }
     }
     Ok(results)
@@ -53,8 +62,8 @@ pub fn finalize(
     let store = RunStore::new(dir);
     let with_store: Vec<(RunId, RunStore)> =
         runs.iter().map(|id| (id.clone(), store.clone())).collect();
-    let results = load_finished(cfg, &with_store, &|id, _| {
-        format!("{id} has not finished in {}", dir.display())
+    let results = load_finished(cfg, &with_store, &|_, _| {
+        "run the same command again to run it".to_string()
     })?;
     let summary = write_results(dir, cfg, &name, &results)?;
     let path = dir.join(MANIFEST_FILE);
@@ -62,9 +71,15 @@ pub fn finalize(
         methods: methods.to_vec(),
         shard: None,
     };
-    let mut manifest = match read_manifest(&path)?.filter(|m| m.selection == selection) {
-        Some(m) => m,
-        None => Manifest::new(cfg, &name, selection, git_commit())?,
+    let fresh = Manifest::new(cfg, &name, selection.clone(), git_commit())?;
+    let mut manifest = match read_manifest_file(&path)? {
+        ManifestFile::Read(m) if m.selection == selection => Manifest {
+            name: fresh.name,
+            task: fresh.task,
+            methods: fresh.methods,
+            ..*m
+        },
+        _ => fresh,
     };
     let mut inv = invocation(threads);
     inv.finished = Some(now());

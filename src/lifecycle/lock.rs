@@ -18,8 +18,13 @@
 //!
 //! So the temporary file of a `config.toml` write that a killed shard left stays until a
 //! merge or an unsharded run takes the folder.
+//!
+//! The shards in one folder are of one split (one N): a shard refuses a folder that holds
+//! the manifest of a shard of another N, or in which one runs (holds its shard lock). Each
+//! shard takes its own lock before it looks, so of two shards of different splits that
+//! start together at least one sees the other.
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use gpstps_core::results::{MANIFEST_FILE, SHARDS_DIR};
 use gpstps_core::shard::ShardSpec;
 use gpstps_core::store::{remove_temporaries_in, remove_temporaries_of};
@@ -78,6 +83,16 @@ impl FolderLock {
                     ))
                 })?;
                 files.push(own);
+                if let Some(other) = other_split(dir, spec)? {
+                    bail!(
+                        "{} holds shards of {} (not of {}): {other}; the shards in one folder \
+                         are of one split, so run this one with --shard I/{} or into another --out",
+                        dir.display(),
+                        other.count,
+                        spec.count,
+                        other.count
+                    );
+                }
             }
         }
         Ok(FolderLock {
@@ -109,6 +124,66 @@ impl FolderLock {
         }
         Ok(())
     }
+}
+
+/// A shard of another split than `spec` found in `dir`'s `shards/` folder.
+struct OtherShard {
+    /// How many shards its split has.
+    count: usize,
+    /// What was found.
+    what: String,
+}
+
+impl std::fmt::Display for OtherShard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.what)
+    }
+}
+
+/// A shard of another split than `spec` in `dir`: one whose manifest is there, or one that
+/// runs there (its lock is held).
+fn other_split(dir: &Path, spec: ShardSpec) -> Result<Option<OtherShard>> {
+    let shards = dir.join(SHARDS_DIR);
+    let entries = match std::fs::read_dir(&shards) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => {
+            return Err(anyhow::Error::new(e).context(format!("reading {}", shards.display())))
+        }
+    };
+    let mut names: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    names.sort();
+    for path in names {
+        let Some(other) = shard_file(&path).filter(|s| s.count != spec.count) else {
+            continue;
+        };
+        let is_lock = path.extension().is_some_and(|e| e == "lock");
+        if !is_lock {
+            return Ok(Some(OtherShard {
+                count: other.count,
+                what: format!("shard {other} ran here ({})", path.display()),
+            }));
+        }
+        let file = open_lock_file(&path)?;
+        if let Err(LockFailure::Held) = try_lock(&file, &path, true) {
+            return Ok(Some(OtherShard {
+                count: other.count,
+                what: format!("shard {other} runs here (it holds {})", path.display()),
+            }));
+        }
+    }
+    Ok(None)
+}
+
+/// The shard whose manifest or lock `path` is (`<I>-of-<N>.json` or `.lock`).
+fn shard_file(path: &Path) -> Option<ShardSpec> {
+    let ext = path.extension()?;
+    if ext != "json" && ext != "lock" {
+        return None;
+    }
+    let stem = path.file_stem()?.to_str()?;
+    let (index, count) = stem.split_once("-of-")?;
+    format!("{index}/{count}").parse().ok()
 }
 
 /// Open (or create) a lock file, readable as well as writable: a shared lock on a network

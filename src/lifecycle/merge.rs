@@ -6,174 +6,114 @@ use super::run::select_runs;
 use crate::provenance::{git_commit, invocation, now};
 use anyhow::{bail, Context, Result};
 use gpstps_core::config::{first_difference, ExperimentConfig};
-use gpstps_core::experiment::RunId;
+use gpstps_core::experiment::{error_chain, RunId};
 use gpstps_core::manifest::{Manifest, ManifestExt, Selection};
 use gpstps_core::results::{
-    open_results_folder, read_folder_config, read_manifest, write_manifest, write_results, Summary,
-    CONFIG_FILE, MANIFEST_FILE, SHARDS_DIR,
+    open_results_folder, read_folder_config, read_manifest_file, write_manifest, write_results,
+    ManifestFile, Summary, CONFIG_FILE, MANIFEST_FILE, SHARDS_DIR,
 };
 use gpstps_core::shard::{self, ShardSpec};
 use gpstps_core::store::RunStore;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// A shard found by `stps merge`: its manifest and the folder holding its runs.
+/// A shard found by `stps merge`: which one, the folder holding its runs, and the methods
+/// it ran.
 struct FoundShard {
+    spec: ShardSpec,
     dir: PathBuf,
-    manifest: Manifest,
+    methods: Vec<String>,
 }
 
 /// `stps merge OUT DIR...`: join shard folders (or one shared folder holding several
 /// shards) into the results folder `out`, byte-identical to the unsharded run. Refuses
-/// shards of different configs, duplicated or missing shards, and unfinished runs, naming
-/// them.
+/// shards of different configs or splits, duplicated or missing shards, unfinished or
+/// damaged runs and an `out` of another config, naming them and what to do.
 pub fn merge(out: &Path, dirs: &[PathBuf]) -> Result<Summary> {
     if dirs.is_empty() {
         bail!("stps merge needs at least one shard folder");
     }
-    // One config for all.
-    let mut reference: Option<(PathBuf, toml::Value)> = None;
-    for d in dirs {
-        let value = read_folder_config(d)?.with_context(|| {
-            format!(
-                "{} has no {CONFIG_FILE}: it is not a folder of `stps run --shard`",
-                d.display()
-            )
-        })?;
-        match &reference {
-            None => reference = Some((d.clone(), value)),
-            Some((first, there)) => {
-                if let Some(diff) = first_difference(there, &value) {
-                    bail!(
-                        "{} and {} hold shards of different configs: `{}` is {} in the first and {} in the second",
-                        first.display(),
-                        d.display(),
-                        diff.field,
-                        diff.left,
-                        diff.right
-                    );
-                }
-            }
-        }
-    }
-    let (first_dir, _) = reference.context("no config")?;
-    let text = std::fs::read_to_string(first_dir.join(CONFIG_FILE))
-        .with_context(|| format!("reading {}", first_dir.join(CONFIG_FILE).display()))?;
-    let cfg = ExperimentConfig::from_toml(&text)
-        .with_context(|| format!("in {}", first_dir.join(CONFIG_FILE).display()))?;
-
-    // Every shard manifest, once.
-    let mut found: Vec<FoundShard> = Vec::new();
-    let mut seen_dirs: Vec<PathBuf> = Vec::new();
-    for d in dirs {
-        let canonical = d.canonicalize().unwrap_or_else(|_| d.clone());
-        if seen_dirs.contains(&canonical) {
-            bail!("{} is given twice", d.display());
-        }
-        seen_dirs.push(canonical);
-        let shards_dir = d.join(SHARDS_DIR);
-        let mut paths: Vec<PathBuf> = match std::fs::read_dir(&shards_dir) {
-            Ok(entries) => entries
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|e| e == "json"))
-                .collect(),
-            Err(_) => Vec::new(),
-        };
-        paths.sort();
-        if paths.is_empty() {
-            bail!(
-                "{} holds no shard (no {SHARDS_DIR}/<I>-of-<N>.json): was it made by `stps run --shard I/N`?",
-                d.display()
-            );
-        }
-        for p in paths {
-            let manifest = read_manifest(&p)?.context("vanished")?;
-            if manifest.selection.shard.is_none() {
-                bail!("{}: not a shard manifest", p.display());
-            }
-            found.push(FoundShard {
-                dir: d.clone(),
-                manifest,
-            });
-        }
-    }
-    let count = found[0].manifest.selection.shard.map_or(0, |s| s.count);
-    let methods = found[0].manifest.selection.methods.clone();
+    let cfg = one_config(dirs)?;
+    let found = shard_manifests(dirs)?;
+    let count = found[0].spec.count;
+    let methods = found[0].methods.clone();
     for f in &found {
-        let spec = f
-            .manifest
-            .selection
-            .shard
-            .unwrap_or(ShardSpec { index: 0, count: 0 });
-        if spec.count != count {
+        if f.spec.count != count {
             bail!(
-                "shards of different splits: {} holds shard {spec}, {} holds one of {count}",
+                "shards of different splits: {} holds shard {}, {} holds shard {}; merge the \
+                 shards of one split: name only their folders, or in a shared folder remove the \
+                 manifests of the other split ({SHARDS_DIR}/<I>-of-<N>.json: the runs stay, and \
+                 serve either split)",
+                found[0].dir.display(),
+                found[0].spec,
                 f.dir.display(),
-                found[0].dir.display()
+                f.spec
             );
         }
-        if f.manifest.selection.methods != methods {
+        if f.methods != methods {
             bail!(
-                "{} ran shard {spec} with --method {:?}, {} with {:?}",
+                "{} ran shard {} with --method {:?}, {} with {:?}",
                 f.dir.display(),
-                f.manifest.selection.methods,
+                f.spec,
+                f.methods,
                 found[0].dir.display(),
                 methods
             );
         }
     }
-    let mut owner: Vec<Option<&FoundShard>> = vec![None; count];
+    let mut owner: BTreeMap<usize, &FoundShard> = BTreeMap::new();
     for f in &found {
-        let spec = f
-            .manifest
-            .selection
-            .shard
-            .unwrap_or(ShardSpec { index: 0, count: 0 });
-        if let Some(other) = owner[spec.index - 1] {
+        if let Some(other) = owner.insert(f.spec.index, f) {
             bail!(
-                "shard {spec} appears twice: in {} and in {}",
+                "shard {} appears twice: in {} and in {}",
+                f.spec,
                 other.dir.display(),
                 f.dir.display()
             );
         }
-        owner[spec.index - 1] = Some(f);
     }
     let runs = select_runs(&cfg, &methods)?;
     let assignment = shard::assign(&cfg, &runs, count)?;
-    let missing: Vec<String> = (1..=count)
-        .filter(|i| owner[i - 1].is_none())
-        .map(|i| {
-            let held: Vec<String> = runs
-                .iter()
-                .zip(&assignment)
-                .filter(|(_, s)| **s == i)
-                .map(|(id, _)| id.to_string())
-                .collect();
-            format!("shard {i}/{count} (runs: {})", held.join(", "))
-        })
-        .collect();
+    // A shard that holds no run is not needed.
+    let mut missing: BTreeMap<usize, Vec<String>> = BTreeMap::new();
+    for (id, s) in runs.iter().zip(&assignment) {
+        if !owner.contains_key(s) {
+            missing.entry(*s).or_default().push(id.to_string());
+        }
+    }
     if !missing.is_empty() {
-        bail!("missing: {}", missing.join("; "));
+        let listed: Vec<String> = missing
+            .iter()
+            .map(|(i, held)| format!("shard {i}/{count} (runs: {})", held.join(", ")))
+            .collect();
+        let method_args: String = methods.iter().map(|m| format!(" --method {m}")).collect();
+        bail!(
+            "missing: {}; run each with: stps run {}{method_args} --shard I/{count} --out {}",
+            listed.join("; "),
+            dirs[0].join(CONFIG_FILE).display(),
+            dirs[0].display()
+        );
     }
     let with_store: Vec<(RunId, RunStore)> = runs
         .iter()
         .zip(&assignment)
-        .map(|(id, s)| {
-            let dir = &owner[s - 1].map(|f| f.dir.clone()).unwrap_or_default();
-            (id.clone(), RunStore::new(dir))
-        })
+        .map(|(id, s)| (id.clone(), RunStore::new(&owner[s].dir)))
         .collect();
     let method_args: String = methods.iter().map(|m| format!(" --method {m}")).collect();
     let results = load_finished(&cfg, &with_store, &|id, store| {
-        let s = assignment[runs.iter().position(|r| r == id).unwrap_or(0)];
+        let s = runs
+            .iter()
+            .position(|r| r == id)
+            .map_or(0, |i| assignment[i]);
         format!(
-            "{id} of shard {s}/{count} has not finished in {}; resume it with: stps run {}{method_args} --shard {s}/{count} --out {}",
-            store.dir().display(),
+            "resume shard {s}/{count} with: stps run {}{method_args} --shard {s}/{count} --out {}",
             store.dir().join(CONFIG_FILE).display(),
             store.dir().display()
         )
     })?;
 
     // The merged folder.
+    refuse_foreign_out(out, &cfg)?;
     let lock = FolderLock::exclusive(out)?;
     lock.remove_leftover_temporaries()?;
     open_results_folder(out, &cfg, false)?;
@@ -197,24 +137,24 @@ pub fn merge(out: &Path, dirs: &[PathBuf]) -> Result<Summary> {
         methods: methods.clone(),
         shard: None,
     };
-    let mut manifest = match read_manifest(&path)?.filter(|m| m.selection == selection) {
-        Some(m) => m,
-        None => Manifest::new(&cfg, &name, selection, git_commit())?,
+    let fresh = Manifest::new(&cfg, &name, selection.clone(), git_commit())?;
+    let mut manifest = match read_manifest_file(&path)? {
+        ManifestFile::Read(m) if m.selection == selection => Manifest {
+            name: fresh.name,
+            task: fresh.task,
+            methods: fresh.methods,
+            ..*m
+        },
+        _ => fresh,
     };
     let mut inv = invocation(1);
     inv.finished = Some(now());
     inv.outcome = "merged".into();
     manifest.invocations.push(inv);
-    manifest.merged_from = found
-        .iter()
-        .filter_map(|f| {
-            f.manifest
-                .selection
-                .shard
-                .map(|s| (f.dir.display().to_string(), s))
-        })
+    manifest.merged_from = owner
+        .values()
+        .map(|f| (f.dir.display().to_string(), f.spec))
         .collect();
-    manifest.merged_from.sort_by_key(|(_, s)| s.index);
     // The run records of the merged folder come from the shards' folders.
     let mut records = Vec::new();
     for (id, store) in &with_store {
@@ -226,4 +166,142 @@ pub fn merge(out: &Path, dirs: &[PathBuf]) -> Result<Summary> {
     manifest.complete = true;
     write_manifest(&path, &manifest)?;
     Ok(summary)
+}
+
+/// The config of the folders `dirs`, which must all exist and hold the same one.
+fn one_config(dirs: &[PathBuf]) -> Result<ExperimentConfig> {
+    let mut reference: Option<(&PathBuf, toml::Value)> = None;
+    for d in dirs {
+        if !d.is_dir() {
+            bail!("{}: no such folder", d.display());
+        }
+        let value = read_folder_config(d)?.with_context(|| {
+            format!(
+                "{} has no {CONFIG_FILE}: it is not a folder of `stps run --shard`",
+                d.display()
+            )
+        })?;
+        match &reference {
+            None => reference = Some((d, value)),
+            Some((first, there)) => {
+                if let Some(diff) = first_difference(there, &value) {
+                    bail!(
+                        "{} and {} hold shards of different configs: `{}` is {} in the first and {} in the second",
+                        first.display(),
+                        d.display(),
+                        diff.field,
+                        diff.left,
+                        diff.right
+                    );
+                }
+            }
+        }
+    }
+    let (first_dir, _) = reference.context("no config")?;
+    let path = first_dir.join(CONFIG_FILE);
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    ExperimentConfig::from_toml(&text).with_context(|| format!("in {}", path.display()))
+}
+
+/// Every shard manifest (`shards/<I>-of-<N>.json`) of the folders `dirs`, each folder once.
+fn shard_manifests(dirs: &[PathBuf]) -> Result<Vec<FoundShard>> {
+    let mut found: Vec<FoundShard> = Vec::new();
+    let mut seen_dirs: Vec<PathBuf> = Vec::new();
+    for d in dirs {
+        let canonical = d.canonicalize().unwrap_or_else(|_| d.clone());
+        if seen_dirs.contains(&canonical) {
+            bail!("{} is given twice", d.display());
+        }
+        seen_dirs.push(canonical);
+        let shards_dir = d.join(SHARDS_DIR);
+        let mut paths: Vec<(ShardSpec, PathBuf)> = match std::fs::read_dir(&shards_dir) {
+            Ok(entries) => entries
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter_map(|p| Some((manifest_shard(&p)?, p)))
+                .collect(),
+            Err(_) => Vec::new(),
+        };
+        paths.sort();
+        if paths.is_empty() {
+            bail!(
+                "{} holds no shard (no {SHARDS_DIR}/<I>-of-<N>.json): was it made by `stps run --shard I/N`?",
+                d.display()
+            );
+        }
+        for (spec, p) in paths {
+            let again = || {
+                format!(
+                    "run the shard again to write it anew: stps run {} --shard {spec} --out {}",
+                    d.join(CONFIG_FILE).display(),
+                    d.display()
+                )
+            };
+            let manifest = match read_manifest_file(&p)? {
+                ManifestFile::Read(m) => *m,
+                ManifestFile::Missing => continue,
+                ManifestFile::Damaged(e) => bail!("{}; {}", error_chain(&e), again()),
+            };
+            if manifest.selection.shard != Some(spec) {
+                bail!(
+                    "{} is not the manifest of shard {spec} (it says {}); {}",
+                    p.display(),
+                    manifest
+                        .selection
+                        .shard
+                        .map_or("no shard".to_string(), |s| format!("shard {s}")),
+                    again()
+                );
+            }
+            found.push(FoundShard {
+                spec,
+                dir: d.clone(),
+                methods: manifest.selection.methods,
+            });
+        }
+    }
+    if found.is_empty() {
+        bail!("no shard manifest could be read");
+    }
+    Ok(found)
+}
+
+/// The shard whose manifest `path` is (`<I>-of-<N>.json`), if it is one.
+fn manifest_shard(path: &Path) -> Option<ShardSpec> {
+    if path.extension()? != "json" {
+        return None;
+    }
+    let (index, count) = path.file_stem()?.to_str()?.split_once("-of-")?;
+    format!("{index}/{count}").parse().ok()
+}
+
+/// Refuse to merge into `out` when it holds runs of another config than `cfg`, or results
+/// without a config: merge writes into an empty folder, or one of the same config.
+fn refuse_foreign_out(out: &Path, cfg: &ExperimentConfig) -> Result<()> {
+    match read_folder_config(out)? {
+        Some(there) => {
+            if let Some(d) = first_difference(&there, &cfg.to_toml_value()?) {
+                bail!(
+                    "{} holds runs of a different config: `{}` is {} there and {} in the \
+                     shards; merge into another folder (or an empty one)",
+                    out.display(),
+                    d.field,
+                    d.left,
+                    d.right
+                );
+            }
+        }
+        None => {
+            let files = gpstps_core::format::files::CURVES;
+            let runs = gpstps_core::format::files::RUNS_DIR;
+            if out.join(files).exists() || out.join(runs).exists() {
+                bail!(
+                    "{} holds results without a {CONFIG_FILE}; merge into another folder (or an \
+                     empty one)",
+                    out.display()
+                );
+            }
+        }
+    }
+    Ok(())
 }

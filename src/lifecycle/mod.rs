@@ -9,12 +9,15 @@
 //! Each holds the folder's lock while it writes (see the `lock` module): one process at a
 //! time writes a folder, or several shards do, each its own runs. The lock also decides
 //! which temporary files left by a killed writer are removed: those that no live process
-//! can still rename.
+//! can still rename. What a folder holds is verified, not trusted: a folder whose manifest
+//! says it is complete is checked on disk (the `verify` module), and the core's loop runs
+//! again a run whose checkpoint or result cannot be used.
 
 mod finish;
 mod lock;
 mod merge;
 mod run;
+mod verify;
 
 pub use finish::{finalize, load_finished};
 pub use merge::merge;
