@@ -31,15 +31,17 @@
 //! A checkpoint and a result carry their format and a digest of their contents
 //! (`run_file`), and a checkpoint must agree with the config's schedule and with the
 //! iteration records it was made with ([`RunStore::checkpoint_disagreement`]): a run file
-//! that is damaged, edited, of an older format or of another run is reported as
-//! [`Stored::Damaged`], and the loop runs that run again (from its start: the records do
-//! not hold the agent or the learner's state, and the derived streams give the same run).
+//! that is damaged, edited or of another run, or a checkpoint of an older format, is
+//! reported as [`Stored::Damaged`], and the loop runs that run again (from its start: the
+//! records do not hold the agent or the learner's state, and the derived streams give the
+//! same run). A result of an older or newer format, and a checkpoint of a newer one, are
+//! errors: this stps does not replace what another wrote.
 
 use crate::error::ExperimentError;
 use crate::learner::{Agent, LearnReport};
 use crate::run::RunStatus;
 use crate::run::{CurvePoint, FitFallback, FitTally, RunFailure, RunId, RunResult};
-use run_file::{read_sealed, sealed_json};
+use run_file::{read_sealed, sealed_json, Older};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::ffi::{OsStr, OsString};
@@ -319,7 +321,7 @@ impl RunStore {
     /// The run's checkpoint, as found (see [`Stored`]).
     pub fn read_checkpoint(&self, id: &RunId) -> Result<Stored<Checkpoint>, ExperimentError> {
         let path = self.checkpoint_path(id);
-        let stored = read_sealed::<Checkpoint>(&path)?;
+        let stored = read_sealed::<Checkpoint>(&path, Older::AreDamaged)?;
         Ok(Self::of_run(&path, id, stored, |cp| (&cp.method, cp.seed)))
     }
 
@@ -416,7 +418,10 @@ impl RunStore {
     /// The finished run, as found (see [`Stored`]).
     pub fn read_result(&self, id: &RunId) -> Result<Stored<RunResult>, ExperimentError> {
         let path = self.result_path(id);
-        let stored = match read_sealed::<StoredResult>(&path)? {
+        let older = Older::AreErrors(
+            "use the stps that wrote it, or delete the file to run that run again",
+        );
+        let stored = match read_sealed::<StoredResult>(&path, older)? {
             Stored::Read(s) => Stored::Read(s.result),
             Stored::Missing => Stored::Missing,
             Stored::Damaged(why) => Stored::Damaged(why),

@@ -26,8 +26,9 @@ pub enum Stored<T> {
     Missing,
     /// The file, whole.
     Read(T),
-    /// A file that cannot be used: malformed, edited after it was written, of an older
-    /// format, or of another run. The text says which, naming the file.
+    /// A file that cannot be used: malformed, edited after it was written, of another run,
+    /// or (where its reader says so) of an older format. The text says which, naming the
+    /// file.
     Damaged(String),
 }
 
@@ -82,10 +83,23 @@ fn digest_of(value: &Value) -> Result<String, serde_json::Error> {
     Ok(format!("sha256:{hex}"))
 }
 
+/// What a whole run file of an older format is to its reader.
+pub(super) enum Older {
+    /// Damaged: what it holds is made again (a checkpoint: its run starts again).
+    AreDamaged,
+    /// An error, with this remedy (a result: what it holds is a finished run, not to be
+    /// thrown away by this stps).
+    AreErrors(&'static str),
+}
+
 /// Read the run file `path`: its format first, then its digest, then its contents. A file
-/// of a newer format is an error (a newer stps wrote it; this one must not replace it); an
-/// I/O error is an error; everything else that is wrong makes the file [`Stored::Damaged`].
-pub(super) fn read_sealed<T: DeserializeOwned>(path: &Path) -> Result<Stored<T>, ExperimentError> {
+/// of a newer format is an error (a newer stps wrote it; this one must not replace it), one
+/// of an older format is what `older_files` says; an I/O error is an error; everything else
+/// that is wrong makes the file [`Stored::Damaged`].
+pub(super) fn read_sealed<T: DeserializeOwned>(
+    path: &Path,
+    older_files: Older,
+) -> Result<Stored<T>, ExperimentError> {
     let bytes = match std::fs::read(path) {
         Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Stored::Missing),
@@ -99,10 +113,14 @@ pub(super) fn read_sealed<T: DeserializeOwned>(path: &Path) -> Result<Stored<T>,
     let Some(object) = value.as_object_mut() else {
         return damaged("not a JSON object".into());
     };
-    match object.get("format") {
-        None => return damaged(format!("has no `format` (this stps reads format {RUN_FILE_FORMAT})")),
+    let older = match object.get("format") {
+        None => {
+            return damaged(format!(
+                "has no `format` (this stps reads format {RUN_FILE_FORMAT})"
+            ))
+        }
         Some(Value::Number(n)) => match n.as_u64() {
-            Some(f) if f == u64::from(RUN_FILE_FORMAT) => {}
+            Some(f) if f == u64::from(RUN_FILE_FORMAT) => None,
             Some(f) if f > u64::from(RUN_FILE_FORMAT) => {
                 return Err(ExperimentError::format(
                     path,
@@ -113,18 +131,22 @@ pub(super) fn read_sealed<T: DeserializeOwned>(path: &Path) -> Result<Stored<T>,
                     None,
                 ))
             }
-            _ => {
+            Some(f) => Some(f),
+            None => {
                 return damaged(format!(
-                    "format {n}, which this stps does not read (it reads format {RUN_FILE_FORMAT})"
+                    "its `format` is {n}, not a format number (this stps reads format \
+                     {RUN_FILE_FORMAT})"
                 ))
             }
         },
         Some(other) => {
             return damaged(format!(
-                "its `format` is {other}, not a format number (this stps reads format {RUN_FILE_FORMAT})"
+                "its `format` is {other}, not a format number (this stps reads format \
+                 {RUN_FILE_FORMAT})"
             ))
         }
-    }
+    };
+    // A digest that does not match makes even a format number untrustworthy.
     if let Some(recorded) = object.remove(DIGEST_FIELD) {
         let actual = digest_of(&value)
             .map_err(|e| ExperimentError::format(path, "cannot be read", Some(Box::new(e))))?;
@@ -134,6 +156,17 @@ pub(super) fn read_sealed<T: DeserializeOwned>(path: &Path) -> Result<Stored<T>,
                     .into(),
             );
         }
+    }
+    if let Some(f) = older {
+        let why = format!("format {f}, older than this stps reads (format {RUN_FILE_FORMAT})");
+        return match older_files {
+            Older::AreDamaged => damaged(why),
+            Older::AreErrors(remedy) => Err(ExperimentError::format(
+                path,
+                format!("{why}; {remedy}"),
+                None,
+            )),
+        };
     }
     match serde_path_to_error::deserialize(value) {
         Ok(t) => Ok(Stored::Read(t)),
@@ -165,7 +198,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("result.json");
         std::fs::write(&path, text).unwrap();
-        read_sealed(&path)
+        read_sealed(&path, Older::AreDamaged)
     }
 
     fn damage(text: &[u8]) -> String {
@@ -212,9 +245,25 @@ mod tests {
     fn the_format_is_read_first() {
         let why = damage(br#"{"format": 1, "whatever": []}"#);
         assert!(
-            why.contains("format 1") && why.contains("reads format 2"),
+            why.contains("format 1, older than this stps reads (format 2)"),
             "{why}"
         );
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("result.json");
+        std::fs::write(&path, br#"{"format": 1}"#).unwrap();
+        let err = read_sealed::<File>(&path, Older::AreErrors("use the stps that wrote it"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("format 1, older") && err.contains("use the stps"),
+            "{err}"
+        );
+        // An edited format number is damage when the digest says so.
+        let bytes = sealed_json(Path::new("r.json"), &file(), false).unwrap();
+        let text = String::from_utf8(bytes)
+            .unwrap()
+            .replace("\"format\":2", "\"format\":1");
+        assert!(damage(text.as_bytes()).contains("digest"), "{text}");
         let why = damage(br#"{"format": "2", "weights": []}"#);
         assert!(
             why.contains("`format` is \"2\", not a format number"),
