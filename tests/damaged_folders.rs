@@ -133,13 +133,23 @@ fn a_checkpoint_must_agree_with_its_curve_its_records_and_the_config() {
             "malformed JSON",
         ),
         (
-            "of format 1",
+            "of format 1 (which had no digest)",
+            |p| {
+                let mut v = read_json(p);
+                v.as_object_mut().unwrap().remove("digest");
+                v["format"] = 1.into();
+                write_json(p, &v);
+            },
+            "format 1, older than this stps reads (format 2)",
+        ),
+        (
+            "with an edited format",
             |p| {
                 let mut v = read_json(p);
                 v["format"] = 1.into();
                 write_json(p, &v);
             },
-            "format 1, which this stps does not read",
+            "digest",
         ),
         (
             "with a format that is not a number",
@@ -289,22 +299,40 @@ fn a_complete_folder_is_verified_and_only_what_is_missing_is_made_again() {
 }
 
 #[test]
-fn a_run_file_of_a_newer_format_is_refused_by_its_number() {
-    let dir = temp_dir("newer");
+fn a_result_of_another_format_is_refused_by_its_number_and_kept() {
+    let dir = temp_dir("format");
     let cfg = tiny_config(&dir);
     let out = dir.join("out");
     clean_run(&cfg, &out);
     let result = out.join("runs/gpstps-seed0/result.json");
-    let mut v = read_json(&result);
-    v["format"] = 3.into();
-    write_json(&result, &v);
-    let text = common::read(&result);
-    let err = fails(&mut stps_run(&cfg, &out));
-    assert!(
-        err.contains("result.json: format 3 is newer than this stps reads (format 2)"),
-        "{err}"
-    );
-    assert_eq!(common::read(&result), text, "the newer file was replaced");
+    let original = read_json(&result);
+    // A newer stps's, and an older one's (format 1 had no digest).
+    for (format, why) in [
+        (
+            3,
+            "result.json: format 3 is newer than this stps reads (format 2)",
+        ),
+        (
+            1,
+            "result.json: format 1, older than this stps reads (format 2); use the stps",
+        ),
+    ] {
+        let mut v = original.clone();
+        v["format"] = format.into();
+        if format == 1 {
+            v.as_object_mut().unwrap().remove("digest");
+        }
+        write_json(&result, &v);
+        let text = common::read(&result);
+        let err = fails(&mut stps_run(&cfg, &out));
+        assert!(err.contains(why), "{err}");
+        assert!(err.contains("delete the file") || format == 3, "{err}");
+        assert_eq!(
+            common::read(&result),
+            text,
+            "the format-{format} file was replaced"
+        );
+    }
 }
 
 #[test]

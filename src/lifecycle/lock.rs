@@ -270,6 +270,33 @@ mod tests {
     }
 
     #[test]
+    fn a_shard_refuses_a_folder_of_another_split() {
+        let dir = temp_dir("split");
+        let dir = dir.as_path();
+        // One that runs (holds its lock) counts.
+        let running = FolderLock::acquire(dir, Some(spec(1, 3))).unwrap();
+        let err = FolderLock::acquire(dir, Some(spec(1, 2))).err().unwrap();
+        assert!(
+            format!("{err:#}").contains("shard 1/3 runs here"),
+            "{err:#}"
+        );
+        drop(running);
+        // Its lock file alone (it ended before it wrote its manifest) does not; a shard of
+        // the same split does not either.
+        let one = FolderLock::acquire(dir, Some(spec(1, 2))).unwrap();
+        let two = FolderLock::acquire(dir, Some(spec(2, 2))).unwrap();
+        drop((one, two));
+        // Its manifest does.
+        std::fs::write(dir.join(SHARDS_DIR).join("2-of-3.json"), "{}").unwrap();
+        let err = FolderLock::acquire(dir, Some(spec(1, 2))).err().unwrap();
+        assert!(
+            format!("{err:#}").contains("shard 2/3 ran here")
+                && format!("{err:#}").contains("--shard I/3"),
+            "{err:#}"
+        );
+    }
+
+    #[test]
     fn a_shard_removes_only_its_own_manifests_temporaries() {
         let dir = temp_dir("temporaries");
         let dir = dir.as_path();

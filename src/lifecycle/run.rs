@@ -54,7 +54,8 @@ pub enum RunEnd {
         /// The summary, when the results files were written.
         summary: Option<Summary>,
     },
-    /// The folder already held every selected run, finished, and its results files.
+    /// The folder already held every selected run, finished, and its results files, as
+    /// checked on disk.
     AlreadyComplete,
     /// Stopped by Ctrl-C; these runs are incomplete.
     Interrupted(Vec<RunId>),
