@@ -689,6 +689,7 @@ fn listed_runs(
     methods: &[String],
     shards: Option<usize>,
 ) -> Result<Vec<RunId>> {
+    crate::lifecycle::check_methods(cfg, methods)?;
     let selected = selected_count(cfg, methods);
     if let Some(n) = shards {
         check_shard_count(n, selected)?;

@@ -434,14 +434,12 @@ fn shards_in_one_folder_are_of_one_split_and_exclude_an_unsharded_run() {
     succeeds(stps_run(&cfg, &shared).args(["--shard", "2/2"]));
     succeeds(stps().arg("merge").arg(&shared).arg(&shared));
     assert_same_outputs(&reference, &shared, &[]);
-    // More shards than runs: each run is a shard of its own, the others hold nothing and
-    // are not needed to merge (nor does anything grow with their number).
+    // More shards than runs are refused before anything is written (no shard would hold
+    // nothing, and nothing grows with their number).
     let many = dir.join("many");
-    for i in 1..=4 {
-        succeeds(stps_run(&cfg, &many).args(["--shard", &format!("{i}/1000000000000")]));
-    }
-    succeeds(stps().arg("merge").arg(&many).arg(&many));
-    assert_same_outputs(&reference, &many, &[]);
+    let err = fails(stps_run(&cfg, &many).args(["--shard", "1/1000000000000"]));
+    assert!(err.contains("1000000000000 shards for 4 runs"), "{err}");
+    assert!(!many.exists(), "{:?}", all_files(&many));
 
     // While an unsharded run holds a folder, a shard is refused, and the other way round.
     let busy = dir.join("busy");

@@ -21,7 +21,7 @@ mod verify;
 
 pub use finish::{finalize, load_finished};
 pub use merge::merge;
-pub use run::{run_in_folder, select_runs, RunEnd, RunRequest};
+pub use run::{check_methods, run_in_folder, select_runs, RunEnd, RunRequest};
 
 /// The parts of a run that have modules of their own, reachable from here too.
 pub use crate::{

@@ -64,6 +64,16 @@ pub enum RunEnd {
 /// The runs `methods` selects (every run when empty), in config order; an unknown name is
 /// an error listing the config's methods.
 pub fn select_runs(cfg: &ExperimentConfig, methods: &[String]) -> Result<Vec<RunId>> {
+    check_methods(cfg, methods)?;
+    Ok(cfg
+        .runs()
+        .into_iter()
+        .filter(|id| methods.is_empty() || methods.contains(&id.method))
+        .collect())
+}
+
+/// Every name of `methods` (`--method`) is a method of `cfg`.
+pub fn check_methods(cfg: &ExperimentConfig, methods: &[String]) -> Result<()> {
     let known: Vec<&str> = cfg.methods.iter().map(|m| m.name.as_str()).collect();
     if let Some(missing) = methods.iter().find(|m| !known.contains(&m.as_str())) {
         bail!(
@@ -71,11 +81,7 @@ pub fn select_runs(cfg: &ExperimentConfig, methods: &[String]) -> Result<Vec<Run
             known.join(", ")
         );
     }
-    Ok(cfg
-        .runs()
-        .into_iter()
-        .filter(|id| methods.is_empty() || methods.contains(&id.method))
-        .collect())
+    Ok(())
 }
 
 /// Run (or resume) the selected runs of a config in a results folder, holding the
