@@ -99,7 +99,9 @@ pub struct BinnedDuration {
 impl BinnedDuration {
     fn bin(&self, obs: &[f64]) -> Result<usize, PolicyError> {
         check_input_len("the observation", self.observation_dim, obs.len())?;
-        let BinnedDurationSpec { bins, low, high, .. } = self.settings;
+        let BinnedDurationSpec {
+            bins, low, high, ..
+        } = self.settings;
         let x = *obs.first().ok_or_else(|| PolicyError::Act {
             message: "binned_duration needs an observation of length >= 1".into(),
             source: None,
@@ -114,7 +116,10 @@ impl BinnedDuration {
 
     /// The probabilities of the durations 1..=tau_max after `action` at `obs`.
     pub fn probabilities(&self, obs: &[f64], action: &Action) -> Result<Vec<f64>, PolicyError> {
-        let a = action.index().unwrap_or(0).min(self.actions.saturating_sub(1));
+        let a = action
+            .index()
+            .unwrap_or(0)
+            .min(self.actions.saturating_sub(1));
         let tau = self.tau_max as usize;
         let start = (a * self.settings.bins + self.bin(obs)?) * tau;
         let counts = self.counts.get(start..start + tau).ok_or_else(|| PolicyError::Act {
@@ -126,7 +131,10 @@ impl BinnedDuration {
             ),
             source: None,
         })?;
-        let raw: Vec<f64> = counts.iter().map(|c| self.settings.prior_count + c).collect();
+        let raw: Vec<f64> = counts
+            .iter()
+            .map(|c| self.settings.prior_count + c)
+            .collect();
         let total: f64 = raw.iter().sum();
         Ok(raw.into_iter().map(|c| c / total).collect())
     }
