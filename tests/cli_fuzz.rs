@@ -8,7 +8,7 @@
 //! Fixed seed, few cases: a few seconds of test time in CI.
 
 mod common;
-use common::{stps, succeeds};
+use common::{stps, succeeds, tiny_with, TINY};
 
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
@@ -17,25 +17,6 @@ use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
-
-/// One method, one seed, a task of five ticks.
-const TINY: &str = r#"
-seeds = 1
-iterations = 1
-episodes_per_iteration = 2
-eval_episodes = 2
-tau_max = 3
-
-[env]
-type = "counter"
-truncate_after = 5
-
-[[methods]]
-name = "random"
-action = { type = "uniform_action" }
-duration = { type = "uniform_duration" }
-learner = { type = "none" }
-"#;
 
 fn config() -> ProptestConfig {
     ProptestConfig {
@@ -110,20 +91,6 @@ fn thread_arg() -> impl Strategy<Value = Option<String>> {
         3 => pick(&["1", "2", "100000", "18446744073709551615"]),
         1 => pick(&["0", "-1", "x"]),
     ])
-}
-
-/// `TINY` with each top-level `key` set to its text.
-fn tiny_with(values: &[(&str, &str)]) -> String {
-    let mut text = TINY.to_string();
-    for (key, value) in values {
-        let line = text
-            .lines()
-            .find(|l| l.starts_with(&format!("{key} =")))
-            .unwrap_or_else(|| panic!("no {key} in TINY"))
-            .to_string();
-        text = text.replacen(&line, &format!("{key} = {value}"), 1);
-    }
-    text
 }
 
 /// A refusal for the machine (memory or time) writes nothing.

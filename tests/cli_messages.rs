@@ -3,31 +3,13 @@
 //! config whose file name cannot name a results folder asks for `--out`.
 
 mod common;
-use common::{fails, read, stps, succeeds};
+use common::{fails, read, stps, succeeds, TINY};
 
 use std::path::{Path, PathBuf};
 
 fn temp_dir(name: &str) -> PathBuf {
     common::temp_dir_in("messages", name)
 }
-
-const TINY: &str = r#"
-seeds = 1
-iterations = 1
-episodes_per_iteration = 2
-eval_episodes = 2
-tau_max = 3
-
-[env]
-type = "counter"
-truncate_after = 5
-
-[[methods]]
-name = "random"
-action = { type = "uniform_action" }
-duration = { type = "uniform_duration" }
-learner = { type = "none" }
-"#;
 
 fn config(dir: &Path, name: &str) -> PathBuf {
     let p = dir.join(name);

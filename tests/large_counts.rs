@@ -4,7 +4,7 @@
 //! far above the cores are cut, and a config value TOML cannot hold is refused naming it.
 
 mod common;
-use common::{read, stps, stps_run, succeeds};
+use common::{read, stps, stps_run, succeeds, tiny_with, TINY};
 
 use gpstps::core::engine::{run_batch, run_batch_chunks, BatchSpec, EpisodeMode, BATCH_CHUNK};
 use gpstps::core::experiment::{evaluate, EvalSpec, Evaluation, ExperimentConfig};
@@ -17,38 +17,10 @@ fn temp_dir(name: &str) -> PathBuf {
     common::temp_dir_in("counts", name)
 }
 
-/// One method, one seed, a task of five ticks: a run of it takes milliseconds.
-const TINY: &str = r#"
-seeds = 1
-iterations = 2
-episodes_per_iteration = 3
-eval_episodes = 4
-tau_max = 3
-
-[env]
-type = "counter"
-truncate_after = 5
-
-[[methods]]
-name = "random"
-action = { type = "uniform_action" }
-duration = { type = "uniform_duration" }
-learner = { type = "none" }
-"#;
-
 fn config(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
     p
-}
-
-/// `TINY` with the top-level `key` set to `value`.
-fn with(key: &str, value: &str) -> String {
-    let line = TINY
-        .lines()
-        .find(|l| l.starts_with(&format!("{key} =")))
-        .unwrap_or_else(|| panic!("no {key} in TINY"));
-    TINY.replacen(line, &format!("{key} = {value}"), 1)
 }
 
 /// Requires `cmd` to exit with status 1 (a refusal, not an abort, a panic or a signal)
@@ -70,7 +42,7 @@ fn huge_counts_in_a_config_are_refused_with_the_memory_they_need() {
         ("episodes_per_iteration", "10000000000"),
         ("eval_episodes", "1000000000000"),
     ] {
-        let cfg = config(&dir, &format!("{key}.toml"), &with(key, value));
+        let cfg = config(&dir, &format!("{key}.toml"), &tiny_with(&[(key, value)]));
         let out = dir.join(format!("out-{key}"));
         let err = refused(&mut stps_run(&cfg, &out));
         assert!(
@@ -102,7 +74,7 @@ fn huge_counts_in_a_config_are_refused_with_the_memory_they_need() {
 fn a_run_that_only_takes_long_needs_yes() {
     let dir = temp_dir("yes");
     // 10^11 episodes, 10^7 checkpoints; well under a gigabyte of memory.
-    let text = with("iterations", "10000000").replace(
+    let text = tiny_with(&[("iterations", "10000000")]).replace(
         "episodes_per_iteration = 3",
         "episodes_per_iteration = 10000",
     );
@@ -208,7 +180,7 @@ fn an_integer_toml_cannot_hold_is_refused_naming_its_field_before_anything_is_wr
 #[test]
 fn eval_episodes_zero_is_refused_naming_the_field() {
     let dir = temp_dir("eval0");
-    let cfg = config(&dir, "eval0.toml", &with("eval_episodes", "0"));
+    let cfg = config(&dir, "eval0.toml", &tiny_with(&[("eval_episodes", "0")]));
     let err = refused(&mut stps_run(&cfg, &dir.join("out")));
     assert!(
         err.contains("field `eval_episodes`: must be at least 1"),

@@ -8,11 +8,16 @@
 //! never passes by skipping.
 
 mod common;
-use common::{stps, stps_run, succeeds};
+use common::{stps, stps_run, succeeds, tiny_with};
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
+
+/// A config of 2 runs for the script tests (which write scripts, never run them).
+fn two_runs() -> String {
+    tiny_with(&[("seeds", "2")])
+}
 
 fn script(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -199,29 +204,10 @@ fn slurm_array_of_shards_merges_into_the_unsharded_results() {
 // The scripts and the submit line, without a cluster: text that reaches a shell is refused
 // unless it is one `#SBATCH` option, and paths are quoted so that they run nothing.
 
-/// A config of 2 runs for the script tests (which write scripts, never run them).
-const TWO_RUNS: &str = r#"
-seeds = 2
-iterations = 1
-episodes_per_iteration = 2
-eval_episodes = 2
-tau_max = 3
-
-[env]
-type = "counter"
-truncate_after = 5
-
-[[methods]]
-name = "random"
-action = { type = "uniform_action" }
-duration = { type = "uniform_duration" }
-learner = { type = "none" }
-"#;
-
 fn scripts_dir(name: &str) -> (PathBuf, PathBuf) {
     let dir = common::temp_dir_in("slurm-scripts", name);
     let cfg = dir.join("two.toml");
-    std::fs::write(&cfg, TWO_RUNS).unwrap();
+    std::fs::write(&cfg, two_runs()).unwrap();
     (dir, cfg)
 }
 
@@ -416,7 +402,7 @@ fn names_and_paths_that_would_break_an_sbatch_line_are_refused_or_replaced() {
     assert!(err.contains("control character"), "{err}");
     // The job name keeps letters, digits, `-`, `_` and `.` of the experiment's name.
     let named = dir.join("named.toml");
-    std::fs::write(&named, format!("name = \"a b;$(x)\"\n{TWO_RUNS}")).unwrap();
+    std::fs::write(&named, format!("name = \"a b;$(x)\"\n{}", two_runs())).unwrap();
     let out = dir.join("out");
     succeeds(slurm(&named, &out).args(["--shards", "1"]));
     let run = std::fs::read_to_string(out.join("slurm/run.sbatch")).unwrap();
@@ -509,7 +495,7 @@ proptest::proptest! {
             Some(n) => format!("name = {}\n", toml::Value::String(n.clone())),
             None => String::new(),
         };
-        std::fs::write(&cfg, format!("{header}{TWO_RUNS}")).unwrap();
+        std::fs::write(&cfg, format!("{header}{}", two_runs())).unwrap();
         let out = dir.join(format!("o{}", out_name.replace('/', "-")));
         let mut cmd = slurm(&cfg, &out);
         cmd.arg(format!("--shards={shards}")).current_dir(&dir);

@@ -53,3 +53,37 @@ pub fn temp_dir_in(suite: &str, name: &str) -> PathBuf {
 pub fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
+
+/// One method (uniformly random), one seed, a counter task of five ticks: a run of it takes
+/// milliseconds.
+pub const TINY: &str = r#"
+seeds = 1
+iterations = 1
+episodes_per_iteration = 2
+eval_episodes = 2
+tau_max = 3
+
+[env]
+type = "counter"
+truncate_after = 5
+
+[[methods]]
+name = "random"
+action = { type = "uniform_action" }
+duration = { type = "uniform_duration" }
+learner = { type = "none" }
+"#;
+
+/// [`TINY`] with each top-level `key` set to its TOML text.
+pub fn tiny_with(values: &[(&str, &str)]) -> String {
+    let mut text = TINY.to_string();
+    for (key, value) in values {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(&format!("{key} =")))
+            .unwrap_or_else(|| panic!("no {key} in TINY"))
+            .to_string();
+        text = text.replacen(&line, &format!("{key} = {value}"), 1);
+    }
+    text
+}
