@@ -75,6 +75,11 @@ pub fn tidy_states_on(lo: f64, hi: f64, count: usize, grid: &[f64]) -> Vec<f64> 
         let i = sorted.partition_point(|&g| g < v - tol);
         sorted.get(i).is_some_and(|&g| (g - v).abs() <= tol)
     };
+    // A step on the grid is preferred only if it gives at least half the states asked for
+    // (or every grid point in the interval, if fewer): a grid no tidy step divides would
+    // otherwise win with the single state `lo`.
+    let in_range = sorted.iter().filter(|&&g| g >= lo && g <= hi).count();
+    let needed = count.div_ceil(2).min(in_range).max(2);
     // Candidates: (on the grid, states); the best is picked below.
     let mut candidates: Vec<(bool, f64, Vec<f64>)> = Vec::new();
     for exp in [base - 1, base, base + 1] {
@@ -98,7 +103,7 @@ pub fn tidy_states_on(lo: f64, hi: f64, count: usize, grid: &[f64]) -> Vec<f64> 
             let states: Vec<f64> = (0..=(last - first) as i64)
                 .map(|k| value_of(first + k as f64))
                 .collect();
-            let fits = !sorted.is_empty() && states.iter().all(|&v| on_grid(v));
+            let fits = states.len() >= needed && states.iter().all(|&v| on_grid(v));
             candidates.push((fits, step, states));
         }
     }
@@ -239,6 +244,13 @@ mod tests {
         assert_eq!(tidy_states_on(0.0, 1.0, 7, &[0.0, 1.0]), vec![0.0, 1.0]);
         // No step fits the grid: any step.
         assert_eq!(tidy_states_on(0.0, 1.0, 7, &[0.05, 0.95]).len(), 6);
+        // A grid that no tidy step divides (steps of 1.5 over 0..120): any step, not the
+        // single state 0 that lies on it.
+        let grid: Vec<f64> = (0..81).map(|k| k as f64 * 1.5).collect();
+        assert_eq!(
+            tidy_states_on(0.0, 120.0, 7, &grid),
+            (0..=6).map(|k| f64::from(k) * 20.0).collect::<Vec<_>>()
+        );
     }
 
     #[test]
