@@ -2,6 +2,7 @@
 
 use crate::inputs::{config_as_run, default_folder};
 use crate::lifecycle::{run_in_folder, select_runs, RunEnd, RunRequest};
+use crate::overrides::Override;
 use crate::slurm::shell_quote;
 use crate::workers::WorkloadCheck;
 use crate::workers::{check_memory, check_workload, machine_memory, thread_pool, worker_threads};
@@ -147,6 +148,9 @@ enum Command {
         /// per cost inside, and tradeoff.{csv,md,png,svg}.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Change a setting of the config (repeat for several), as `stps run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<Override>,
         /// Number of seeds (overrides the config's `seeds`).
         #[arg(long)]
         seeds: Option<usize>,
@@ -208,6 +212,12 @@ enum Command {
 /// Which runs of a config, on how many threads (`stps run` and `stps slurm`).
 #[derive(Debug, clap::Args)]
 struct RunSelection {
+    /// Change a setting of the config (repeat for several): a dotted path, methods by name,
+    /// a TOML value, e.g. `--set methods.gpstps.learner.transform.epsilon=0.5`,
+    /// `--set iterations=20`, `--set env.setting=2`. The results folder's config.toml holds
+    /// the config as changed.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<Override>,
     /// Number of seeds (overrides the config's `seeds`).
     #[arg(long)]
     seeds: Option<usize>,
@@ -308,13 +318,14 @@ pub fn main() -> Result<ExitCode> {
             config,
             costs,
             out,
+            sets,
             seeds,
             threads,
             restart,
             quiet,
             yes,
         } => {
-            let cfg = config_as_run(&config, seeds)?;
+            let cfg = config_as_run(&config, &sets, seeds)?;
             let dir = match out {
                 Some(dir) => dir,
                 None => default_folder(&config, "-tradeoff")?,
@@ -341,6 +352,7 @@ pub fn main() -> Result<ExitCode> {
                     let mut again = format!("stps tradeoff {}", quoted(&config));
                     let costs: Vec<String> = req.costs.iter().map(|c| c.to_string()).collect();
                     again.push_str(&format!(" --costs {}", costs.join(",")));
+                    again.push_str(&set_arguments(&sets));
                     if let Some(s) = seeds {
                         again.push_str(&format!(" --seeds {s}"));
                     }
@@ -495,7 +507,7 @@ fn run_command(
     restart: bool,
     quiet: bool,
 ) -> Result<ExitCode> {
-    let cfg = config_as_run(config, select.seeds)?;
+    let cfg = config_as_run(config, &select.sets, select.seeds)?;
     let dir = match out {
         Some(dir) => dir,
         None => default_folder(config, "")?,
@@ -521,6 +533,7 @@ fn run_command(
         }
         RunEnd::Interrupted(runs) => {
             let mut again = format!("stps run {}", quoted(config));
+            again.push_str(&set_arguments(&select.sets));
             if let Some(s) = select.seeds {
                 again.push_str(&format!(" --seeds {s}"));
             }
@@ -574,7 +587,7 @@ fn slurm_command(
     sbatch_args: Vec<String>,
     submit: bool,
 ) -> Result<ExitCode> {
-    let cfg = config_as_run(config, select.seeds)?;
+    let cfg = config_as_run(config, &select.sets, select.seeds)?;
     let out = match out {
         Some(dir) => dir,
         None => default_folder(config, "")?,
@@ -629,6 +642,13 @@ fn slurm_command(
         println!("submit with: {}", crate::slurm::submit_command(&scripts));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// ` --set 'KEY=VALUE'` for each override, quoted for a shell.
+fn set_arguments(sets: &[Override]) -> String {
+    sets.iter()
+        .map(|o| format!(" --set {}", shell_quote(&o.argument())))
+        .collect()
 }
 
 /// `path` quoted for a shell, for the command lines `stps` prints to paste.

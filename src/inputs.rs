@@ -1,5 +1,6 @@
 //! Reading what a command names: experiment configs and environments.
 
+use crate::overrides::{config_with_overrides, Override};
 use anyhow::{bail, Context, Result};
 use gpstps_core::config::check_experiment_name;
 use gpstps_core::experiment::ExperimentConfig;
@@ -25,9 +26,15 @@ pub fn env_spec(env: &str) -> Result<Box<dyn gpstps_core::EnvSpec>> {
 
 /// Read and check a config file.
 pub fn load_config(path: &Path) -> Result<ExperimentConfig> {
+    load_config_with(path, &[])
+}
+
+/// Read a config file, apply `overrides` (`--set`) to it and check it; an error names the
+/// file, and the override when it is at a field one set.
+pub fn load_config_with(path: &Path, overrides: &[Override]) -> Result<ExperimentConfig> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    ExperimentConfig::from_toml(&text).with_context(|| format!("in {}", path.display()))
+    config_with_overrides(&text, overrides).with_context(|| format!("in {}", path.display()))
 }
 
 /// The config file's stem, used as the default experiment name and results folder.
@@ -53,10 +60,14 @@ pub fn default_folder(config: &Path, suffix: &str) -> Result<PathBuf> {
     Ok(Path::new("results").join(format!("{stem}{suffix}")))
 }
 
-/// Read a config and apply `--seeds`; name it after the file when it has no name (and
-/// `experiment` when the file's stem cannot name a folder).
-pub fn config_as_run(config: &Path, seeds: Option<usize>) -> Result<ExperimentConfig> {
-    let mut cfg = load_config(config)?;
+/// Read a config, apply its `--set` overrides and `--seeds`; name it after the file when it
+/// has no name (and `experiment` when the file's stem cannot name a folder).
+pub fn config_as_run(
+    config: &Path,
+    overrides: &[Override],
+    seeds: Option<usize>,
+) -> Result<ExperimentConfig> {
+    let mut cfg = load_config_with(config, overrides)?;
     if let Some(s) = seeds {
         if s == 0 {
             bail!("--seeds must be at least 1");

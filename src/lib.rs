@@ -64,6 +64,7 @@ pub mod evaluate;
 pub mod exit_codes;
 pub mod inputs;
 pub mod lifecycle;
+pub mod overrides;
 pub mod progress;
 pub mod provenance;
 pub mod reproduce;

@@ -26,6 +26,7 @@
 
 #![warn(missing_docs)]
 
+pub mod aggregate;
 pub mod data;
 pub mod durations;
 pub mod error;
@@ -41,6 +42,7 @@ pub mod stats;
 pub mod task;
 pub mod tradeoff;
 
+pub use aggregate::{Bootstrap, Interval};
 pub use data::{load_results, EvalMode, Results, RunCounts};
 pub use durations::{learned_durations, LearnedDurations, StateDurations};
 pub use error::AnalysisError;
