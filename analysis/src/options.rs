@@ -107,6 +107,9 @@ pub struct FigureOptions {
     /// Report title (default: `Results: NAME` with the experiment's name for one folder, the
     /// root folder's name for a study).
     pub report_title: Option<String>,
+    /// How the reports' confidence intervals are drawn (default: 10,000 stratified
+    /// resamples of seed 0, 95%).
+    pub bootstrap: crate::aggregate::Bootstrap,
 }
 
 impl Default for FigureOptions {
@@ -131,6 +134,7 @@ impl Default for FigureOptions {
             test_mode: EvalMode::Greedy,
             alpha: 0.05,
             report_title: None,
+            bootstrap: crate::aggregate::Bootstrap::default(),
         }
     }
 }

@@ -12,6 +12,7 @@ use crate::output::write_atomic;
 use crate::plot::plot_results;
 use crate::stats::TTest;
 use crate::task::ResolvedTask;
+use aggregates::{aggregates_section, study_aggregates_section};
 use durations::{durations_section, study_durations_section};
 use gpstps_format::{files, ActionSpace, TaskFacts};
 use std::collections::BTreeMap;
@@ -21,6 +22,7 @@ use std::path::{Component, Path, PathBuf};
 /// File name of the report written into a results folder or a study root.
 pub const REPORT_FILE: &str = files::REPORT;
 
+mod aggregates;
 mod durations;
 
 /// A number in a short form: `n/a` for NaN, `inf` for infinities.
@@ -454,6 +456,9 @@ pub fn report_dir(dir: &Path, opts: &FigureOptions) -> Result<PathBuf, AnalysisE
         comparisons_rows(&mut out, None, &cmps, opts);
     }
 
+    out.push_str("\n## Interquartile means, medians and probabilities of improvement\n\n");
+    aggregates_section(&mut out, &results, opts);
+
     let _ = writeln!(out, "\n## Learned durations of {}\n", opts.reference);
     durations_section(&mut out, &results, opts);
 
@@ -580,6 +585,17 @@ pub fn report_study(
     for (name, r, _) in &loaded {
         comparisons_rows(&mut out, Some(name), &compare_to_reference(r, opts), opts);
     }
+
+    for (name, r, _) in &loaded {
+        let _ = writeln!(
+            out,
+            "\n## Interquartile means, medians and probabilities of improvement: {name}\n"
+        );
+        aggregates_section(&mut out, r, opts);
+    }
+    out.push_str("\n## Across settings: normalised scores and performance profile\n\n");
+    let settings: Vec<(&str, &Results)> = loaded.iter().map(|(n, r, _)| (*n, r)).collect();
+    study_aggregates_section(&mut out, &settings, &methods, opts);
 
     let _ = writeln!(
         out,

@@ -236,3 +236,51 @@ fn study_report() {
     );
     assert!(report_study(&root, &[], &opts).is_err());
 }
+
+#[test]
+fn report_has_interquartile_means_with_intervals() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("small");
+    write_small(&dir);
+    let opts = FigureOptions {
+        render_figures: false,
+        ..FigureOptions::default()
+    };
+    let text = std::fs::read_to_string(report_dir(&dir, &opts).unwrap()).unwrap();
+    assert!(text.contains("## Interquartile means, medians and probabilities of improvement"));
+    // gpstps greedy 2, 4, 6: 3 scores, nothing cut, IQM = median = mean = 4. A resample of
+    // 3 draws is all 2s with probability 1/27 > 2.5% (all 6s likewise), so the 95%
+    // interval of each runs from 2 to 6; stochastic 1, 2, 3 likewise.
+    let row = "| gpstps | 3 | 4.000 [2.000, 6.000] | 4.000 [2.000, 6.000] | \
+               4.000 [2.000, 6.000] | 2.000 [1.000, 3.000] | — |";
+    assert!(text.contains(row), "{text}");
+    // P(gpstps > gpps-d1): {2, 4, 6} against {1, 2, 3}: 2 beats 1 and ties 2 (1.5), 4 and
+    // 6 beat all three (6): 7.5 of 9 pairs.
+    assert!(
+        text.contains("| gpps-d1 | 3 | 2.000 [1.000, 3.000] |"),
+        "{text}"
+    );
+    assert!(text.contains("| 0.833 ["), "{text}");
+    // One seed: its interval is the point.
+    assert!(
+        text.contains("| nn-stps-h10 | 1 | 0.500 [0.500, 0.500] |"),
+        "{text}"
+    );
+    // Deterministic.
+    let again = std::fs::read_to_string(report_dir(&dir, &opts).unwrap()).unwrap();
+    assert_eq!(text, again);
+
+    // A study of two settings: across settings, scores normalised per setting.
+    let other = tmp.path().join("other");
+    write_small(&other);
+    let text = std::fs::read_to_string(
+        report_study(tmp.path(), &[("a", &dir), ("b", &other)], &opts).unwrap(),
+    )
+    .unwrap();
+    assert!(text.contains("## Across settings: normalised scores and performance profile"));
+    // Each setting: lowest 0.5 (nn), highest 6 (gpstps): gpstps's 2, 4, 6 normalise to
+    // 1.5/5.5, 3.5/5.5, 1; pooled over the two settings (6 scores, 1 cut from each end):
+    // IQM = (2 * 3.5/5.5 + 1.5/5.5 + 1) / 4.
+    let iqm = (2.0 * 3.5 / 5.5 + 1.5 / 5.5 + 1.0) / 4.0;
+    assert!(text.contains(&format!("| gpstps | {iqm:.3} [")), "{text}");
+}
