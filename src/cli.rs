@@ -51,6 +51,34 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Run a config at every point of a sweep file (axes of `--set` overrides: grid, zip,
+    /// random), each point a results folder `OUT/<point>/` that resumes like `stps run`,
+    /// then write the table of every point and method (`sweep.md`, `sweep.csv`).
+    Sweep {
+        /// The sweep file (TOML: `config`, `axes`, optional `seeds`, `methods`, `set`,
+        /// `goal`, `base`).
+        sweep: PathBuf,
+        /// Sweep folder (default: results/<sweep file stem>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run only the I-th of N slices of every point's runs (into the same point
+        /// folders); once every shard is done, `stps sweep` without `--shard` writes the
+        /// table.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<ShardSpec>,
+        /// Discard the points' earlier runs and start again.
+        #[arg(long)]
+        restart: bool,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+        /// Run even when the runs would take longer than 24 hours.
+        #[arg(long)]
+        yes: bool,
+    },
     /// Join shard folders (of `stps run --shard`) into one results folder, identical to
     /// the unsharded run's.
     Merge {
@@ -256,6 +284,59 @@ pub fn main() -> Result<ExitCode> {
             restart,
             quiet,
         } => run_command(&config, &select, out, shard, restart, quiet),
+        Command::Sweep {
+            sweep,
+            out,
+            threads,
+            shard,
+            restart,
+            quiet,
+            yes,
+        } => {
+            let req = crate::sweep::SweepRequest {
+                sweep: &sweep,
+                out,
+                threads,
+                shard,
+                restart,
+                quiet,
+                yes,
+            };
+            match crate::sweep::run_sweep(&req)? {
+                crate::sweep::SweepEnd::Interrupted(point) => {
+                    eprintln!(
+                        "interrupted at point {point}: its runs are checkpointed; resume \
+                         with:\n  {}",
+                        crate::sweep::resume_command(&req)
+                    );
+                    Ok(ExitCode::from(EXIT_INTERRUPTED))
+                }
+                crate::sweep::SweepEnd::Finished { files, failures } => {
+                    if let Some(md) = files.first() {
+                        if !quiet {
+                            print!("{}", std::fs::read_to_string(md)?);
+                        }
+                    } else if let Some(s) = shard {
+                        println!(
+                            "shard {s} of every point done; once every shard is, `{}` \
+                             (without --shard) writes the table",
+                            crate::sweep::resume_command(&crate::sweep::SweepRequest {
+                                shard: None,
+                                ..req
+                            })
+                        );
+                    }
+                    for f in &files {
+                        println!("wrote {}", f.display());
+                    }
+                    Ok(if failures {
+                        ExitCode::FAILURE
+                    } else {
+                        ExitCode::SUCCESS
+                    })
+                }
+            }
+        }
         Command::Merge { out, dirs } => {
             let summary = crate::lifecycle::merge(&out, &dirs)?;
             print!("{}", gpstps_core::results::summary_markdown(&summary));
@@ -522,6 +603,7 @@ fn run_command(
         quiet,
         restart,
         write_results: shard.is_none(),
+        command: None,
     };
     match run_in_folder(&req)? {
         RunEnd::AlreadyComplete => {

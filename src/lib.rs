@@ -71,6 +71,7 @@ pub mod reproduce;
 pub mod rollout;
 pub mod signals;
 pub mod slurm;
+pub mod sweep;
 pub mod tradeoff;
 pub mod workers;
 

@@ -132,6 +132,7 @@ pub fn reproduce(
                 quiet,
                 restart: restart && pass == 0,
                 write_results: false,
+                command: None,
             };
             match run_in_folder(&req)? {
                 RunEnd::Interrupted(runs) => {

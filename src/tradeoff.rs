@@ -212,6 +212,7 @@ pub fn run_tradeoff(req: &TradeoffRequest) -> Result<TradeoffEnd> {
             quiet: req.quiet,
             restart: req.restart,
             write_results: true,
+            command: None,
         };
         match run_in_folder(&run)? {
             RunEnd::Interrupted(_) => return Ok(TradeoffEnd::Interrupted(dir)),

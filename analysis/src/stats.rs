@@ -52,6 +52,16 @@ fn t_ratio(diff: f64, se: f64) -> f64 {
     }
 }
 
+/// The largest absolute value of `v`, or 1 when that is 0 or not finite (nothing to scale).
+fn largest_magnitude(v: &[f64]) -> f64 {
+    let m = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if m > 0.0 && m.is_finite() {
+        m
+    } else {
+        1.0
+    }
+}
+
 /// Paired t-test of `a` against `b`, where `a[i]` and `b[i]` form a pair (for instance the same
 /// seed): `t = mean(d) / (sd(d) / sqrt(n))`, `d = a - b`, `df = n - 1`.
 ///
@@ -62,8 +72,13 @@ pub fn paired_t_test(a: &[f64], b: &[f64]) -> Option<TTest> {
         return None;
     }
     let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
-    let (md, sd) = mean_std(&d);
-    let t = t_ratio(md, sd / (n as f64).sqrt());
+    // t does not change when every difference is scaled: scaled to at most 1 in size, tiny
+    // differences (returns of 1e-300) do not underflow to a standard deviation of 0.
+    let scale = largest_magnitude(&d);
+    let scaled: Vec<f64> = d.iter().map(|x| x / scale).collect();
+    let (ms, ss) = mean_std(&scaled);
+    let md = mean_std(&d).0;
+    let t = t_ratio(ms, ss / (n as f64).sqrt());
     let df = n as f64 - 1.0;
     Some(TTest {
         t,
@@ -86,12 +101,15 @@ pub fn welch_t_test(a: &[f64], b: &[f64]) -> Option<TTest> {
     if na < 2 || nb < 2 {
         return None;
     }
-    let ((ma, va), (mb, vb)) = (mean_variance(a), mean_variance(b));
+    let diff = mean_variance(a).0 - mean_variance(b).0;
+    // t and the degrees of freedom do not change when both samples are scaled alike.
+    let scale = largest_magnitude(a).max(largest_magnitude(b));
+    let scaled = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| x / scale).collect() };
+    let ((ma, va), (mb, vb)) = (mean_variance(&scaled(a)), mean_variance(&scaled(b)));
     let qa = va / na as f64;
     let qb = vb / nb as f64;
     let se2 = qa + qb;
-    let diff = ma - mb;
-    let t = t_ratio(diff, se2.sqrt());
+    let t = t_ratio(ma - mb, se2.sqrt());
     let df = if se2 > 0.0 {
         se2 * se2 / (qa * qa / (na as f64 - 1.0) + qb * qb / (nb as f64 - 1.0))
     } else {
@@ -122,5 +140,30 @@ mod tests {
         assert_eq!((shifted.t, shifted.p_value), (f64::INFINITY, 0.0));
         assert!(two_sided_p(f64::NAN, 3.0).is_nan());
         assert!(two_sided_p(1.0, 0.0).is_nan());
+    }
+
+    #[test]
+    fn tiny_values_do_not_underflow_to_a_zero_spread() {
+        // The same samples scaled by 1e-300: their squares underflow, their t does not.
+        let (a, b) = ([1.0, 3.0, 2.5], [0.0, 0.5, 0.25]);
+        let tiny = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| x * 1e-300).collect() };
+        let (p, q) = (
+            paired_t_test(&a, &b).unwrap(),
+            paired_t_test(&tiny(&a), &tiny(&b)).unwrap(),
+        );
+        assert!(
+            (p.t - q.t).abs() < 1e-9 * p.t.abs() && p.t.is_finite(),
+            "{p:?} {q:?}"
+        );
+        assert!((p.p_value - q.p_value).abs() < 1e-9);
+        assert!((q.mean_diff / 1e-300 - p.mean_diff).abs() < 1e-9);
+        let (w, v) = (
+            welch_t_test(&a, &b).unwrap(),
+            welch_t_test(&tiny(&a), &tiny(&b)).unwrap(),
+        );
+        assert!(
+            (w.t - v.t).abs() < 1e-9 * w.t.abs() && (w.df - v.df).abs() < 1e-9,
+            "{w:?} {v:?}"
+        );
     }
 }

@@ -41,6 +41,10 @@ pub struct RunRequest<'a> {
     /// Write the results files when every run is done (off for a shard, and for the
     /// passes of `stps reproduce`, which writes them once at the end).
     pub write_results: bool,
+    /// The command line the manifest records for this invocation (default: this
+    /// process's). A point of `stps sweep` records the `stps run` command that makes the
+    /// same folder, with the point's `--set` overrides.
+    pub command: Option<Vec<String>>,
 }
 
 /// How a [`run_in_folder`] call ended.
@@ -163,9 +167,11 @@ pub fn run_in_folder(req: &RunRequest) -> Result<RunEnd> {
         None => fresh,
     };
     manifest.complete = false;
-    manifest
-        .invocations
-        .push(invocation(pool.current_num_threads()));
+    let mut this = invocation(pool.current_num_threads());
+    if let Some(command) = &req.command {
+        this.command = command.clone();
+    }
+    manifest.invocations.push(this);
     let total = (runs.len() as u64).saturating_mul(cfg.iterations as u64);
     let progress = Arc::new(ProgressObserver::new(total, &name, req.quiet));
     let job = Job {
