@@ -78,6 +78,10 @@ enum Command {
         /// Run even when the runs would take longer than 24 hours.
         #[arg(long)]
         yes: bool,
+        /// Check every point's config and list the points (name, overrides, runs), then
+        /// stop without running anything.
+        #[arg(long)]
+        dry_run: bool,
     },
     /// Join shard folders (of `stps run --shard`) into one results folder, identical to
     /// the unsharded run's.
@@ -292,7 +296,15 @@ pub fn main() -> Result<ExitCode> {
             restart,
             quiet,
             yes,
+            dry_run,
         } => {
+            if dry_run {
+                print!(
+                    "{}",
+                    crate::sweep::plan_listing(&crate::sweep::plan(&sweep)?)
+                );
+                return Ok(ExitCode::SUCCESS);
+            }
             let req = crate::sweep::SweepRequest {
                 sweep: &sweep,
                 out,

@@ -476,6 +476,27 @@ fn point_text(p: &Point) -> String {
         .join(" ")
 }
 
+/// The points of a checked sweep, one line each (name, runs, overrides), then the total.
+pub fn plan_listing(plan: &PlannedSweep) -> String {
+    let mut out = format!("base config {}\n", plan.config.display());
+    let mut total = 0u128;
+    for (i, (p, cfg)) in plan.points.iter().zip(&plan.configs).enumerate() {
+        let runs = plan.selected_runs(cfg);
+        total = total.saturating_add(runs);
+        let base = if i == plan.base { " (base)" } else { "" };
+        out.push_str(&format!(
+            "{}{base}: {runs} runs: {}\n",
+            p.name,
+            point_text(p)
+        ));
+    }
+    out.push_str(&format!(
+        "{} points, {total} runs; every point's config is valid\n",
+        plan.points.len()
+    ));
+    out
+}
+
 /// The default sweep folder: `results/<sweep file stem>`.
 fn default_out(sweep: &Path) -> Result<PathBuf> {
     crate::inputs::default_folder(sweep, "")

@@ -359,3 +359,24 @@ fn bad_set_arguments_are_named_like_config_fields() {
     assert!(!out.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_shipped_sweeps_are_valid() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/sweeps");
+    for (file, points) in [
+        ("crane-setting2-epsilon.toml", 18),
+        ("crane-setting2-schedules.toml", 15),
+        ("crane-setting2-replay.toml", 12),
+    ] {
+        let o = succeeds(stps().arg("sweep").arg(root.join(file)).arg("--dry-run"));
+        let text = String::from_utf8(o.stdout).unwrap();
+        assert!(
+            text.contains(&format!(
+                "{points} points, {} runs; every point's config is valid",
+                points * 20
+            )),
+            "{file}: {text}"
+        );
+        assert_eq!(text.matches("(base)").count(), 1, "{text}");
+    }
+}
