@@ -70,6 +70,10 @@ pub struct SweepFile {
     /// first point).
     #[serde(default)]
     pub base: Option<toml::Table>,
+    /// Swept keys whose points the table pools into one row (e.g. `base_seed`: the seeds
+    /// of every base seed together).
+    #[serde(default)]
+    pub pool: Vec<String>,
     /// The axes.
     pub axes: Vec<Axis>,
 }
@@ -346,8 +350,9 @@ pub fn points(sweep: &SweepFile) -> Result<Vec<Point>> {
         .collect())
 }
 
-/// The index of the base point: the one whose swept values include every value of `base`.
-fn base_index(points: &[Point], base: Option<&toml::Table>) -> Result<usize> {
+/// The index of the base point: the one whose swept values include every value of `base`
+/// (or the first of several that differ only in the `pool` keys, which share a row).
+fn base_index(points: &[Point], base: Option<&toml::Table>, pool: &[String]) -> Result<usize> {
     let Some(base) = base else { return Ok(0) };
     let matches: Vec<usize> = points
         .iter()
@@ -363,8 +368,20 @@ fn base_index(points: &[Point], base: Option<&toml::Table>) -> Result<usize> {
         })
         .map(|(i, _)| i)
         .collect();
+    let unpooled = |i: usize| -> Vec<String> {
+        points[i]
+            .overrides
+            .iter()
+            .filter(|o| !pool.contains(&o.key))
+            .map(Override::argument)
+            .collect()
+    };
+    if let Some(&first) = matches.first() {
+        if matches.iter().all(|&i| unpooled(i) == unpooled(first)) {
+            return Ok(first);
+        }
+    }
     match matches.as_slice() {
-        [i] => Ok(*i),
         [] => bail!("field `base`: no point has these values"),
         many => bail!(
             "field `base`: {} points have these values ({}); name more of the swept keys",
@@ -432,7 +449,18 @@ pub fn plan(path: &Path) -> Result<PlannedSweep> {
         })
         .collect::<Result<_>>()?;
     let points = points(&file).with_context(|| format!("in {}", path.display()))?;
-    let base = base_index(&points, file.base.as_ref())
+    for (i, key) in file.pool.iter().enumerate() {
+        if !points
+            .iter()
+            .any(|p| p.overrides.iter().any(|o| o.key == *key))
+        {
+            bail!(
+                "in {}: field `pool[{i}]`: `{key}` is not a swept key",
+                path.display()
+            );
+        }
+    }
+    let base = base_index(&points, file.base.as_ref(), &file.pool)
         .with_context(|| format!("in {}", path.display()))?;
     if file.seeds == Some(0) {
         bail!("in {}: field `seeds`: must be at least 1", path.display());
@@ -626,28 +654,59 @@ pub fn run_sweep(req: &SweepRequest) -> Result<SweepEnd> {
             failures,
         });
     }
+    let (points, base) = table_rows(&plan, &out);
     let table = SweepTable {
-        points: plan
-            .points
-            .iter()
-            .map(|p| SweepPoint {
-                name: p.name.clone(),
-                dir: out.join(&p.name),
-                settings: p
-                    .overrides
-                    .iter()
-                    .map(|o| (o.key.clone(), inline_value(&o.value)))
-                    .collect(),
-            })
-            .collect(),
-        base: plan.base,
+        points,
+        base,
         goal: plan.file.goal,
         title: format!("Sweep: {}", crate::inputs::config_stem(req.sweep)),
+        pooled: plan.file.pool.clone(),
         ..SweepTable::default()
     };
     let files = write_sweep_table(&out, &table)
         .with_context(|| format!("writing the table of {}", out.display()))?;
     Ok(SweepEnd::Finished { files, failures })
+}
+
+/// The table's rows: one per point, or with `pool`, one per group of points that differ only
+/// in the pooled keys (in order of their first point); and the row of the base point.
+fn table_rows(plan: &PlannedSweep, out: &Path) -> (Vec<SweepPoint>, usize) {
+    let pooled = |o: &Override| plan.file.pool.contains(&o.key);
+    let mut rows: Vec<(Vec<String>, SweepPoint)> = Vec::new();
+    let mut base = 0;
+    for (i, p) in plan.points.iter().enumerate() {
+        let settings: Vec<(String, String)> = p
+            .overrides
+            .iter()
+            .filter(|o| !pooled(o))
+            .map(|o| (o.key.clone(), inline_value(&o.value)))
+            .collect();
+        let key: Vec<String> = settings.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let row = match rows.iter().position(|(k, _)| *k == key) {
+            Some(r) => {
+                let point = &mut rows[r].1;
+                point.name.push('+');
+                point.name.push_str(&p.name);
+                point.dirs.push(out.join(&p.name));
+                r
+            }
+            None => {
+                rows.push((
+                    key,
+                    SweepPoint {
+                        name: p.name.clone(),
+                        dirs: vec![out.join(&p.name)],
+                        settings,
+                    },
+                ));
+                rows.len() - 1
+            }
+        };
+        if i == plan.base {
+            base = row;
+        }
+    }
+    (rows.into_iter().map(|(_, p)| p).collect(), base)
 }
 
 /// The command that resumes an interrupted sweep.
@@ -786,14 +845,19 @@ values = { u = { uniform = [1, 3] }, l = { log_uniform = [0.01, 1.0] }, i = { in
         )
         .unwrap();
         let ps = points(&file).unwrap();
-        let e = base_index(&ps, file.base.as_ref()).unwrap_err().to_string();
+        let e = base_index(&ps, file.base.as_ref(), &[])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("2 points have these values (p02, p03)"), "{e}");
         let mut base = toml::Table::new();
         base.insert("a".into(), toml::Value::Integer(2));
         base.insert("b".into(), toml::Value::Integer(3));
-        assert_eq!(base_index(&ps, Some(&base)).unwrap(), 2);
+        assert_eq!(base_index(&ps, Some(&base), &[]).unwrap(), 2);
+        // Points that differ only in a pooled key share a row: the first is the base.
+        let pool = ["b".to_string()];
+        assert_eq!(base_index(&ps, file.base.as_ref(), &pool).unwrap(), 2);
         base.insert("b".into(), toml::Value::Integer(5));
-        assert!(base_index(&ps, Some(&base)).is_err());
-        assert_eq!(base_index(&ps, None).unwrap(), 0);
+        assert!(base_index(&ps, Some(&base), &[]).is_err());
+        assert_eq!(base_index(&ps, None, &[]).unwrap(), 0);
     }
 }

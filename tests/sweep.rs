@@ -380,3 +380,67 @@ fn the_shipped_sweeps_are_valid() {
         assert_eq!(text.matches("(base)").count(), 1, "{text}");
     }
 }
+
+#[test]
+fn pooled_points_share_a_row() {
+    let dir = temp_dir("pool");
+    let sweep = write_inputs(
+        &dir,
+        r#"
+config = "base.toml"
+pool = ["base_seed"]
+base = { "methods.gpstps.learner.transform.epsilon" = 0.8 }
+[[axes]]
+type = "grid"
+values = { "methods.gpstps.learner.transform.epsilon" = [0.5, 0.8] }
+[[axes]]
+type = "grid"
+values = { base_seed = [0, 1] }
+"#,
+    );
+    let out = dir.join("out");
+    succeeds(&mut sweep_cmd(&sweep, &out));
+    let rows = csv_rows(&read(&out.join("sweep.csv")));
+    // 2 rows of 2 methods, each of both base seeds' 3 seeds.
+    assert_eq!(rows.len(), 1 + 4, "{rows:?}");
+    let col = |name: &str| rows[0].iter().position(|h| h == name).unwrap();
+    assert!(!rows[0].contains(&"base_seed".to_string()));
+    assert_eq!(rows[1][col("point")], "p00+p01");
+    assert_eq!(rows[3][col("point")], "p02+p03");
+    assert_eq!(rows[1][col("seeds")], "6");
+    // The row's mean is over both folders' seeds.
+    let greedy: Vec<f64> = ["p00", "p01"]
+        .iter()
+        .flat_map(|p| {
+            csv_rows(&read(&out.join(p).join("eval.csv")))
+                .into_iter()
+                .filter(|r| r[0] == "gpstps" && r[2] == "greedy")
+                .map(|r| r[3].parse::<f64>().unwrap())
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    assert_eq!(greedy.len(), 6);
+    let mean = greedy.iter().sum::<f64>() / 6.0;
+    let table: f64 = rows[1][col("greedy_mean")].parse().unwrap();
+    assert!(
+        (mean - table).abs() < 1e-12 * mean.abs().max(1.0),
+        "{mean} {table}"
+    );
+    let md = read(&out.join("sweep.md"));
+    assert!(md.contains("base point p02+p03"), "{md}");
+    assert!(
+        md.contains("pools the points that differ only in `base_seed`"),
+        "{md}"
+    );
+    // A pooled key that is not swept is named.
+    let bad = write_inputs(
+        &dir,
+        "config = \"base.toml\"\npool = [\"seeds\"]\n[[axes]]\ntype = \"grid\"\nvalues = { iterations = [1] }\n",
+    );
+    let e = fails(&mut sweep_cmd(&bad, &dir.join("other")));
+    assert!(
+        e.contains("field `pool[0]`: `seeds` is not a swept key"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -17,6 +17,7 @@ use crate::output::write_atomic;
 use crate::stats::{paired_t_test, TTest};
 use gpstps_format::summary::Summary;
 use gpstps_format::{files, json};
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -30,8 +31,10 @@ pub const SWEEP_CSV: &str = "sweep.csv";
 pub struct SweepPoint {
     /// Its name (`p03`).
     pub name: String,
-    /// Its results folder.
-    pub dir: PathBuf,
+    /// Its results folders: one, or several pooled into one row (their seeds together, as
+    /// `(folder, seed)`; a pooled point is tested against the base point folder by folder,
+    /// so the points' folders must be in the same order of the pooled values).
+    pub dirs: Vec<PathBuf>,
     /// Its swept settings: key and value (as TOML), in axis order.
     pub settings: Vec<(String, String)>,
 }
@@ -51,6 +54,8 @@ pub struct SweepTable {
     pub bootstrap: Bootstrap,
     /// The family-wise error rate of the Holm-adjusted tests.
     pub alpha: f64,
+    /// The swept keys whose points are pooled into one row (for the page's text).
+    pub pooled: Vec<String>,
 }
 
 impl Default for SweepTable {
@@ -62,6 +67,7 @@ impl Default for SweepTable {
             title: "Sweep".into(),
             bootstrap: Bootstrap::default(),
             alpha: 0.05,
+            pooled: Vec::new(),
         }
     }
 }
@@ -185,45 +191,89 @@ pub fn sweep_rows(table: &SweepTable) -> Result<Vec<SweepRow>, AnalysisError> {
             table.points.len()
         )));
     }
-    let mut loaded = Vec::new();
+    let mut loaded: Vec<Vec<(Results, Option<Summary>)>> = Vec::new();
     for p in &table.points {
-        let results = load_results(&p.dir)?;
-        results.require_eval()?;
-        let summary: Option<Summary> = json::read_json(&p.dir.join(files::SUMMARY))?;
-        loaded.push((results, summary));
+        if p.dirs.is_empty() {
+            return Err(AnalysisError::InvalidArgument(format!(
+                "point {} has no results folder",
+                p.name
+            )));
+        }
+        let mut members = Vec::new();
+        for dir in &p.dirs {
+            let results = load_results(dir)?;
+            results.require_eval()?;
+            let summary: Option<Summary> = json::read_json(&dir.join(files::SUMMARY))?;
+            members.push((results, summary));
+        }
+        loaded.push(members);
     }
     let boot = &table.bootstrap;
     let mut rows = Vec::new();
-    let base = &loaded[table.base].0;
-    for (point, (results, summary)) in loaded.iter().enumerate() {
-        let wall = wall_seconds(results);
-        for m in &results.methods {
-            let greedy = results.eval_by_seed(m, EvalMode::Greedy);
+    // Per-seed values of a method over a row's folders, keyed by (folder, seed).
+    type BySeed = BTreeMap<(usize, u64), f64>;
+    let values = |members: &[(Results, Option<Summary>)],
+                  m: &str,
+                  mode: EvalMode,
+                  pick: fn(&gpstps_format::rows::EvalRow) -> Option<f64>|
+     -> BySeed {
+        members
+            .iter()
+            .enumerate()
+            .flat_map(|(k, (r, _))| {
+                r.eval_values_by_seed(m, mode, pick)
+                    .into_iter()
+                    .map(move |(seed, v)| ((k, seed), v))
+            })
+            .collect()
+    };
+    let returns = |r: &gpstps_format::rows::EvalRow| Some(r.mean_return);
+    let base = &loaded[table.base];
+    for (point, members) in loaded.iter().enumerate() {
+        let wall = members
+            .iter()
+            .map(|(r, _)| wall_seconds(r))
+            .try_fold(0u64, |sum, w| w.map(|w| sum + w));
+        let mut methods: Vec<&String> = Vec::new();
+        for (r, _) in members {
+            for m in &r.methods {
+                if !methods.contains(&m) {
+                    methods.push(m);
+                }
+            }
+        }
+        for m in methods {
+            let greedy = values(members, m, EvalMode::Greedy, returns);
             let g: Vec<f64> = greedy.values().copied().collect();
-            let s: Vec<f64> = results
-                .eval_by_seed(m, EvalMode::Stochastic)
+            let s: Vec<f64> = values(members, m, EvalMode::Stochastic, returns)
                 .into_values()
                 .collect();
-            let avg = |f: fn(&gpstps_format::rows::EvalRow) -> Option<f64>| {
-                let v: Vec<f64> = results
-                    .eval_values_by_seed(m, EvalMode::Greedy, f)
+            let avg = |pick: fn(&gpstps_format::rows::EvalRow) -> Option<f64>| {
+                mean(&[values(members, m, EvalMode::Greedy, pick)
                     .into_values()
-                    .collect();
-                mean(&[v])
+                    .collect()])
             };
             let against_base = if point == table.base {
                 None
             } else {
-                let theirs = base.eval_by_seed(m, EvalMode::Greedy);
+                let theirs = values(base, m, EvalMode::Greedy, returns);
                 let (a, b): (Vec<f64>, Vec<f64>) = greedy
                     .iter()
-                    .filter_map(|(seed, r)| theirs.get(seed).map(|t| (*r, *t)))
+                    .filter_map(|(key, r)| theirs.get(key).map(|t| (*r, *t)))
                     .unzip();
                 paired_t_test(&a, &b)
             };
-            let method_summary = summary
-                .as_ref()
-                .and_then(|s| s.methods.iter().find(|x| x.method == *m));
+            let fallbacks: Option<usize> = members
+                .iter()
+                .map(|(_, summary)| {
+                    summary.as_ref().map(|s| {
+                        s.methods
+                            .iter()
+                            .find(|x| x.method == *m)
+                            .map_or(0, |x| x.fit_fallbacks)
+                    })
+                })
+                .sum();
             rows.push(SweepRow {
                 point,
                 method: m.clone(),
@@ -234,8 +284,8 @@ pub fn sweep_rows(table: &SweepTable) -> Result<Vec<SweepRow>, AnalysisError> {
                     .map(|goal| g.iter().filter(|&&r| r >= goal).count()),
                 decisions: avg(|r| r.mean_decisions),
                 ticks: avg(|r| r.mean_ticks),
-                fit_fallbacks: method_summary.map(|x| x.fit_fallbacks),
-                failed: results.run_counts(m).failed,
+                fit_fallbacks: fallbacks,
+                failed: members.iter().map(|(r, _)| r.run_counts(m).failed).sum(),
                 wall_seconds: wall,
                 against_base,
                 holm_p: None,
@@ -329,6 +379,19 @@ fn markdown(table: &SweepTable, rows: &[SweepRow]) -> String {
         boot.seed,
         table.alpha
     );
+    if !table.pooled.is_empty() {
+        let _ = writeln!(
+            out,
+            "\nEach row pools the points that differ only in {}: their seeds together (a \
+             point's name lists its folders), tested against the base row folder by folder.",
+            table
+                .pooled
+                .iter()
+                .map(|k| format!("`{k}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     let best = best_points(rows);
     if !best.is_empty() {
         out.push_str("\nBest point (highest greedy IQM):\n\n");
