@@ -197,6 +197,24 @@ fn a_grid_equals_separate_runs_and_its_table_is_written() {
     assert!(table.contains("base point p01"), "{table}");
     assert!(table.contains("Holm"), "{table}");
     assert!(table.contains("| seeds ≥ 1 |"), "{table}");
+    // A figure per swept key, linked from the table.
+    for key in [
+        "methods-gpstps-learner-transform-epsilon",
+        "methods-gpstps-learner-replay_batches",
+    ] {
+        for ext in ["png", "svg"] {
+            let f = out.join(format!("figures/sweep-{key}.{ext}"));
+            assert!(
+                std::fs::metadata(&f).is_ok_and(|m| m.len() > 1000),
+                "{}",
+                f.display()
+            );
+        }
+        assert!(
+            table.contains(&format!("(figures/sweep-{key}.png)")),
+            "{table}"
+        );
+    }
     // 4 points x 2 methods, with the base point's rows marked.
     let rows = csv_rows(&read(&out.join("sweep.csv")));
     assert_eq!(rows.len(), 1 + 8);

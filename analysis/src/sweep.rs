@@ -14,6 +14,7 @@ use crate::aggregate::{iqm, mean, median, Bootstrap, Interval};
 use crate::data::{load_results, EvalMode, Results};
 use crate::error::AnalysisError;
 use crate::output::write_atomic;
+use crate::plot::{palette, Figure, Line};
 use crate::stats::{paired_t_test, TTest};
 use gpstps_format::summary::Summary;
 use gpstps_format::{files, json};
@@ -552,14 +553,135 @@ fn csv_text(table: &SweepTable, rows: &[SweepRow]) -> Result<Vec<u8>, AnalysisEr
         .map_err(|e| AnalysisError::InvalidArgument(format!("writing sweep.csv: {e}")))
 }
 
-/// Write `dir/sweep.md` and `dir/sweep.csv`; returns their paths.
+/// A file name part for a key: its letters, digits and `_`, other characters as `-`.
+fn slug(key: &str) -> String {
+    key.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect()
+}
+
+/// The figures of a sweep: for each swept key whose values are all numbers, the greedy IQM
+/// (with its interval as a band) against the key's value, one line per method and per
+/// combination of the other swept values.
+fn sweep_figures(table: &SweepTable, rows: &[SweepRow]) -> Vec<(String, Figure)> {
+    let mut keys: Vec<&str> = Vec::new();
+    for p in &table.points {
+        for (k, _) in &p.settings {
+            if !keys.contains(&k.as_str()) {
+                keys.push(k);
+            }
+        }
+    }
+    let value_of = |point: usize, key: &str| -> Option<String> {
+        table.points[point]
+            .settings
+            .iter()
+            .rev()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.clone())
+    };
+    let mut figures = Vec::new();
+    for key in keys {
+        let numeric = (0..table.points.len())
+            .all(|p| value_of(p, key).is_some_and(|v| v.parse::<f64>().is_ok()));
+        let distinct: Vec<String> = (0..table.points.len())
+            .filter_map(|p| value_of(p, key))
+            .fold(Vec::new(), |mut acc, v| {
+                if !acc.contains(&v) {
+                    acc.push(v);
+                }
+                acc
+            });
+        if !numeric || distinct.len() < 2 {
+            continue;
+        }
+        // Series: a method and the other swept values, in order of first appearance.
+        let mut series: Vec<(String, Vec<(f64, Interval)>)> = Vec::new();
+        for r in rows {
+            let others: Vec<String> = table.points[r.point]
+                .settings
+                .iter()
+                .filter(|(k, _)| k != key)
+                .map(|(k, v)| format!("{}={v}", k.rsplit('.').next().unwrap_or(k)))
+                .collect();
+            let label = if others.is_empty() {
+                r.method.clone()
+            } else {
+                format!("{}, {}", r.method, others.join(", "))
+            };
+            let x: f64 = value_of(r.point, key)
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(f64::NAN);
+            match series.iter_mut().find(|(l, _)| *l == label) {
+                Some((_, pts)) => pts.push((x, r.greedy.iqm)),
+                None => series.push((label, vec![(x, r.greedy.iqm)])),
+            }
+        }
+        let lines = series
+            .into_iter()
+            .enumerate()
+            .map(|(i, (label, mut pts))| {
+                pts.retain(|(x, v)| x.is_finite() && v.estimate.is_finite());
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Line {
+                    label: Some(label),
+                    color: palette(i),
+                    width: 2,
+                    points: pts.iter().map(|(x, v)| (*x, v.estimate)).collect(),
+                    band: pts.iter().map(|(x, v)| (*x, v.low, v.high)).collect(),
+                    on_top: false,
+                }
+            })
+            .collect();
+        figures.push((
+            format!("sweep-{}", slug(key)),
+            Figure {
+                title: format!("{}: greedy return against {key}", table.title),
+                x_label: key.to_string(),
+                y_label: format!(
+                    "greedy return, IQM over seeds ({:.0}% interval)",
+                    table.bootstrap.confidence * 100.0
+                ),
+                lines,
+                band_notes: Vec::new(),
+                notes: Vec::new(),
+                annotations: Vec::new(),
+                y_range: None,
+            },
+        ));
+    }
+    figures
+}
+
+/// Write `dir/sweep.md`, `dir/sweep.csv` and the figures `dir/figures/sweep-<key>.{png,svg}`
+/// (one per swept key of numbers); returns their paths.
 pub fn write_sweep_table(dir: &Path, table: &SweepTable) -> Result<Vec<PathBuf>, AnalysisError> {
     let rows = sweep_rows(table)?;
+    let figures = sweep_figures(table, &rows);
+    let mut text = markdown(table, &rows);
+    let mut files = Vec::new();
+    if !figures.is_empty() {
+        let fig_dir = dir.join("figures");
+        std::fs::create_dir_all(&fig_dir).map_err(|e| AnalysisError::io(&fig_dir, e))?;
+        text.push_str("\n## Figures\n\n");
+        for (name, figure) in &figures {
+            files.extend(figure.write(&fig_dir.join(name), 1000, 600)?);
+            let _ = writeln!(text, "![{}](figures/{name}.png)\n", figure.title);
+        }
+    }
     let md = dir.join(SWEEP_MD);
-    write_atomic(&md, markdown(table, &rows).as_bytes())?;
+    write_atomic(&md, text.as_bytes())?;
     let csv = dir.join(SWEEP_CSV);
     write_atomic(&csv, &csv_text(table, &rows)?)?;
-    Ok(vec![md, csv])
+    let mut written = vec![md, csv];
+    written.extend(files);
+    Ok(written)
 }
 
 #[cfg(test)]
