@@ -242,6 +242,19 @@ fn entry_index(
     Err(ConfigError::at(at.clone(), message))
 }
 
+/// Whether setting `key` of `items` to `value` adds an entry: `value` is a table without a
+/// different `name`, `key` is not an index, and the entries have names, none of them `key`.
+fn new_named_entry(items: &[toml::Value], key: &str, value: &toml::Value) -> bool {
+    let named = |v: &toml::Value| v.get("name").and_then(|n| n.as_str()).map(str::to_string);
+    value
+        .as_table()
+        .is_some_and(|t| t.get("name").is_none_or(|n| n.as_str() == Some(key)))
+        && key.parse::<usize>().is_err()
+        && !items.is_empty()
+        && items.iter().all(|v| named(v).is_some())
+        && items.iter().all(|v| named(v).as_deref() != Some(key))
+}
+
 fn check_index(
     items: &[toml::Value],
     i: usize,
@@ -278,6 +291,16 @@ fn set(doc: &mut toml::Value, o: &Override) -> Result<FieldPath, ConfigError> {
                 }
                 t.entry(k.clone())
                     .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            }
+            (toml::Value::Array(items), PathSegment::Key(k))
+                if final_step && new_named_entry(items, k, &o.value) =>
+            {
+                // A whole table under a name no entry has: a new entry of that name (a
+                // method added by a sweep point).
+                let mut entry = o.value.as_table().cloned().unwrap_or_default();
+                entry.insert("name".into(), toml::Value::String(k.clone()));
+                items.push(toml::Value::Table(entry));
+                return Ok(resolved.index(items.len() - 1));
             }
             (toml::Value::Array(items), seg) => {
                 let i = match seg {
