@@ -134,7 +134,11 @@ pub fn parse_value(text: &str) -> Result<toml::Value, String> {
         return Err("the value is empty (write a string as `KEY='\"\"'`)".into());
     }
     match format!("value = {text}").parse::<toml::Table>() {
-        Ok(mut t) => Ok(t.remove("value").unwrap_or(toml::Value::Boolean(false))),
+        // Exactly one value: `1\nother = 2` would hide a second key.
+        Ok(mut t) if t.len() == 1 => t
+            .remove("value")
+            .ok_or_else(|| format!("`{text}` is not one TOML value")),
+        Ok(_) => Err(format!("`{text}` is more than one TOML value")),
         Err(e) => {
             let word = text.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
                 && text
@@ -457,6 +461,7 @@ mod tests {
             ("a=", "the value is empty"),
             ("a=[1,", "is not a TOML value"),
             ("a=two words", "is not a TOML value"),
+            ("a=1\nb = 2", "more than one TOML value"),
         ] {
             let e = bad.parse::<Override>().unwrap_err().to_string();
             assert!(

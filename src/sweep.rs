@@ -103,6 +103,9 @@ pub enum Axis {
     },
 }
 
+/// The most points a sweep may have (each is a results folder).
+pub const MAX_POINTS: usize = 100_000;
+
 /// One point of a sweep: its name (its folder's) and its overrides.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Point {
@@ -250,6 +253,13 @@ fn axis_points(index: usize, axis: &Axis) -> Result<Vec<Vec<Override>>> {
             let mut points = vec![Vec::new()];
             for (key, v) in values {
                 let items = list(index, key, v)?;
+                if points.len().saturating_mul(items.len()) > MAX_POINTS {
+                    return Err(axis_error(
+                        index,
+                        None,
+                        format!("the grid makes more than {MAX_POINTS} points"),
+                    ));
+                }
                 points = points
                     .into_iter()
                     .flat_map(|p: Vec<Override>| {
@@ -294,9 +304,9 @@ fn axis_points(index: usize, axis: &Axis) -> Result<Vec<Vec<Override>>> {
             seed,
             values,
         } => {
-            if *draws == 0 {
+            if *draws == 0 || *draws > MAX_POINTS {
                 return Err(anyhow::anyhow!(
-                    "field `axes[{index}].draws`: must be at least 1"
+                    "field `axes[{index}].draws`: must be between 1 and {MAX_POINTS}"
                 ));
             }
             let specs: Vec<(&String, Draw)> = values
@@ -325,8 +335,8 @@ pub fn points(sweep: &SweepFile) -> Result<Vec<Point>> {
     for (i, axis) in sweep.axes.iter().enumerate() {
         let these = axis_points(i, axis)?;
         let count = all.len().checked_mul(these.len());
-        if count.is_none_or(|c| c > 100_000) {
-            bail!("the axes make more than 100000 points");
+        if count.is_none_or(|c| c > MAX_POINTS) {
+            bail!("the axes make more than {MAX_POINTS} points");
         }
         all = all
             .into_iter()
