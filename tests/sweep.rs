@@ -375,6 +375,27 @@ fn bad_set_arguments_are_named_like_config_fields() {
         "{e}"
     );
     assert!(!out.exists());
+    // `stps slurm` writes the config as changed for its shards.
+    succeeds(
+        stps()
+            .arg("slurm")
+            .arg(&base)
+            .args([
+                "--shards",
+                "2",
+                "--set",
+                "iterations=3",
+                "--set",
+                "env.setting=1",
+            ])
+            .arg("--out")
+            .arg(&out),
+    );
+    let config = read(&out.join("slurm/config.toml"));
+    assert!(
+        config.contains("iterations = 3\n") && config.contains("setting = 1\n"),
+        "{config}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
