@@ -681,6 +681,9 @@ fn slurm_command(
     sbatch_args: Vec<String>,
     submit: bool,
 ) -> Result<ExitCode> {
+    if crate::sweep::is_sweep_file(config) {
+        return slurm_sweep_command(config, shards, select, out, sbatch_args, submit);
+    }
     let cfg = config_as_run(config, &select.sets, select.seeds)?;
     let out = match out {
         Some(dir) => dir,
@@ -723,6 +726,56 @@ fn slurm_command(
         stps,
         yes: select.yes,
     })?;
+    announce_scripts(&scripts, shards, submit)
+}
+
+/// `stps slurm SWEEP.toml`: an array of `stps sweep --shard` and the job that writes the
+/// table; every point is checked first, as `stps sweep` does.
+fn slurm_sweep_command(
+    sweep: &Path,
+    shards: usize,
+    select: &RunSelection,
+    out: Option<PathBuf>,
+    sbatch_args: Vec<String>,
+    submit: bool,
+) -> Result<ExitCode> {
+    if !select.sets.is_empty() || select.seeds.is_some() || !select.methods.is_empty() {
+        bail!(
+            "{} is a sweep file: it names its own overrides, seeds and methods (`set`, \
+             `seeds`, `methods`); --set, --seeds and --method are for a config",
+            sweep.display()
+        );
+    }
+    if shards == 0 {
+        bail!("--shards must be at least 1");
+    }
+    let plan = crate::sweep::plan(sweep)?;
+    crate::sweep::check_shard_count(&plan, shards)?;
+    let out = match out {
+        Some(dir) => dir,
+        None => default_folder(sweep, "")?,
+    };
+    let stps = std::env::current_exe().context("finding the stps program")?;
+    let scripts = crate::slurm::write_sweep_scripts(&crate::slurm::SweepSlurmRequest {
+        sweep,
+        config: &plan.config,
+        out,
+        shards,
+        threads: select.threads,
+        sbatch_args,
+        stps,
+        yes: select.yes,
+        name: config_stem(sweep),
+    })?;
+    announce_scripts(&scripts, shards, submit)
+}
+
+/// Print the scripts written, and submit them or print the command that does.
+fn announce_scripts(
+    scripts: &crate::slurm::SlurmScripts,
+    shards: usize,
+    submit: bool,
+) -> Result<ExitCode> {
     println!("wrote {}", scripts.run.display());
     println!("wrote {}", scripts.merge.display());
     if submit {

@@ -514,6 +514,29 @@ fn point_text(p: &Point) -> String {
         .join(" ")
 }
 
+/// Whether `path` is a sweep file (a TOML file with `axes`) rather than a config.
+pub fn is_sweep_file(path: &Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .is_some_and(|t| t.contains_key("axes"))
+}
+
+/// Every point has at least `shards` runs (a shard needs a run of every point).
+pub fn check_shard_count(plan: &PlannedSweep, shards: usize) -> Result<()> {
+    for (p, cfg) in plan.points.iter().zip(&plan.configs) {
+        let runs = plan.selected_runs(cfg);
+        if shards as u128 > runs {
+            bail!(
+                "{shards} shards: point {} has {runs} runs, fewer than the shards (each shard \
+                 needs a run of every point)",
+                p.name
+            );
+        }
+    }
+    Ok(())
+}
+
 /// The points of a checked sweep, one line each (name, runs, overrides), then the total.
 pub fn plan_listing(plan: &PlannedSweep) -> String {
     let mut out = format!("base config {}\n", plan.config.display());
@@ -582,18 +605,11 @@ pub fn run_sweep(req: &SweepRequest) -> Result<SweepEnd> {
     // Everything is checked before the first point runs.
     let threads = worker_threads(req.threads)?;
     let mut workload = Workload::default();
-    for (p, cfg) in plan.points.iter().zip(&plan.configs) {
+    if let Some(s) = req.shard {
+        check_shard_count(&plan, s.count).with_context(|| format!("--shard {s}"))?;
+    }
+    for cfg in &plan.configs {
         let runs = plan.selected_runs(cfg);
-        if let Some(s) = req.shard {
-            if s.count as u128 > runs {
-                bail!(
-                    "--shard {s}: point {} has {runs} runs, fewer than the {} shards (each shard \
-                     needs a run of every point)",
-                    p.name,
-                    s.count
-                );
-            }
-        }
         let share = match req.shard {
             Some(s) => runs.div_ceil(s.count as u128),
             None => runs,

@@ -483,3 +483,58 @@ values = { base_seed = [0, 1] }
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn slurm_scripts_of_a_sweep_run_its_shards_and_table() {
+    let dir = temp_dir("slurm");
+    let sweep = write_inputs(&dir, SWEEP);
+    let whole = dir.join("whole");
+    succeeds(&mut sweep_cmd(&sweep, &whole));
+    let out = dir.join("cluster");
+    succeeds(
+        stps()
+            .arg("slurm")
+            .arg(&sweep)
+            .args(["--shards", "2", "--threads", "2"])
+            .arg("--out")
+            .arg(&out),
+    );
+    // The scripts run as Slurm would run them: each array task, then the merge job.
+    let run = out.join("slurm/run.sbatch");
+    for task in ["1", "2"] {
+        succeeds(
+            std::process::Command::new("bash")
+                .arg(&run)
+                .env("SLURM_ARRAY_TASK_ID", task),
+        );
+    }
+    assert!(!out.join("sweep.csv").exists());
+    succeeds(std::process::Command::new("bash").arg(out.join("slurm/merge.sbatch")));
+    for (name, _, _) in POINTS {
+        assert_same_results(&whole.join(name), &out.join(name));
+    }
+    assert_eq!(table_without_times(&whole), table_without_times(&out));
+    // A sweep names its own settings.
+    let e = fails(
+        stps()
+            .arg("slurm")
+            .arg(&sweep)
+            .args(["--shards", "2", "--seeds", "3"])
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(e.contains("is a sweep file"), "{e}");
+    let e = fails(
+        stps()
+            .arg("slurm")
+            .arg(&sweep)
+            .args(["--shards", "7"])
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(
+        e.contains("point p00 has 6 runs, fewer than the shards"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
