@@ -779,14 +779,14 @@ fn announce_scripts(
     println!("wrote {}", scripts.run.display());
     println!("wrote {}", scripts.merge.display());
     if submit {
-        let (array, merge) = crate::slurm::submit(&scripts)?;
+        let (array, merge) = crate::slurm::submit(scripts)?;
         println!("submitted the array job {array} ({shards} shards) and the merge job {merge}");
         println!(
             "follow with `squeue -j {array},{merge}`; logs in {}",
             scripts.dir.join("logs").display()
         );
     } else {
-        println!("submit with: {}", crate::slurm::submit_command(&scripts));
+        println!("submit with: {}", crate::slurm::submit_command(scripts));
     }
     Ok(ExitCode::SUCCESS)
 }
