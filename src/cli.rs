@@ -2,6 +2,7 @@
 
 use crate::inputs::{config_as_run, default_folder};
 use crate::lifecycle::{run_in_folder, select_runs, RunEnd, RunRequest};
+use crate::overrides::Override;
 use crate::slurm::shell_quote;
 use crate::workers::WorkloadCheck;
 use crate::workers::{check_memory, check_workload, machine_memory, thread_pool, worker_threads};
@@ -49,6 +50,38 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Run a config at every point of a sweep file (axes of `--set` overrides: grid, zip,
+    /// random), each point a results folder `OUT/<point>/` that resumes like `stps run`,
+    /// then write the table of every point and method (`sweep.md`, `sweep.csv`).
+    Sweep {
+        /// The sweep file (TOML: `config`, `axes`, optional `seeds`, `methods`, `set`,
+        /// `goal`, `base`).
+        sweep: PathBuf,
+        /// Sweep folder (default: results/<sweep file stem>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run only the I-th of N slices of every point's runs (into the same point
+        /// folders); once every shard is done, `stps sweep` without `--shard` writes the
+        /// table.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<ShardSpec>,
+        /// Discard the points' earlier runs and start again.
+        #[arg(long)]
+        restart: bool,
+        /// No progress bars.
+        #[arg(long)]
+        quiet: bool,
+        /// Run even when the runs would take longer than 24 hours.
+        #[arg(long)]
+        yes: bool,
+        /// Check every point's config and list the points (name, overrides, runs), then
+        /// stop without running anything.
+        #[arg(long)]
+        dry_run: bool,
     },
     /// Join shard folders (of `stps run --shard`) into one results folder, identical to
     /// the unsharded run's.
@@ -147,6 +180,9 @@ enum Command {
         /// per cost inside, and tradeoff.{csv,md,png,svg}.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Change a setting of the config (repeat for several), as `stps run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<Override>,
         /// Number of seeds (overrides the config's `seeds`).
         #[arg(long)]
         seeds: Option<usize>,
@@ -208,6 +244,12 @@ enum Command {
 /// Which runs of a config, on how many threads (`stps run` and `stps slurm`).
 #[derive(Debug, clap::Args)]
 struct RunSelection {
+    /// Change a setting of the config (repeat for several): a dotted path, methods by name,
+    /// a TOML value, e.g. `--set methods.gpstps.learner.transform.epsilon=0.5`,
+    /// `--set iterations=20`, `--set env.setting=2`. The results folder's config.toml holds
+    /// the config as changed.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<Override>,
     /// Number of seeds (overrides the config's `seeds`).
     #[arg(long)]
     seeds: Option<usize>,
@@ -246,6 +288,67 @@ pub fn main() -> Result<ExitCode> {
             restart,
             quiet,
         } => run_command(&config, &select, out, shard, restart, quiet),
+        Command::Sweep {
+            sweep,
+            out,
+            threads,
+            shard,
+            restart,
+            quiet,
+            yes,
+            dry_run,
+        } => {
+            if dry_run {
+                print!(
+                    "{}",
+                    crate::sweep::plan_listing(&crate::sweep::plan(&sweep)?)
+                );
+                return Ok(ExitCode::SUCCESS);
+            }
+            let req = crate::sweep::SweepRequest {
+                sweep: &sweep,
+                out,
+                threads,
+                shard,
+                restart,
+                quiet,
+                yes,
+            };
+            match crate::sweep::run_sweep(&req)? {
+                crate::sweep::SweepEnd::Interrupted(point) => {
+                    eprintln!(
+                        "interrupted at point {point}: its runs are checkpointed; resume \
+                         with:\n  {}",
+                        crate::sweep::resume_command(&req)
+                    );
+                    Ok(ExitCode::from(EXIT_INTERRUPTED))
+                }
+                crate::sweep::SweepEnd::Finished { files, failures } => {
+                    if let Some(md) = files.first() {
+                        if !quiet {
+                            print!("{}", std::fs::read_to_string(md)?);
+                        }
+                    } else if let Some(s) = shard {
+                        println!(
+                            "shard {s} of every point done; once every shard is, `{}` \
+                             (without --shard) writes the table",
+                            crate::sweep::resume_command(&crate::sweep::SweepRequest {
+                                shard: None,
+                                ..req
+                            })
+                        );
+                    }
+                    for f in &files {
+                        println!("wrote {}", f.display());
+                    }
+                    Ok(if failures {
+                        ExitCode::FAILURE
+                    } else {
+                        ExitCode::SUCCESS
+                    })
+                }
+            }
+        }
         Command::Merge { out, dirs } => {
             let summary = crate::lifecycle::merge(&out, &dirs)?;
             print!("{}", gpstps_core::results::summary_markdown(&summary));
@@ -308,13 +411,14 @@ pub fn main() -> Result<ExitCode> {
             config,
             costs,
             out,
+            sets,
             seeds,
             threads,
             restart,
             quiet,
             yes,
         } => {
-            let cfg = config_as_run(&config, seeds)?;
+            let cfg = config_as_run(&config, &sets, seeds)?;
             let dir = match out {
                 Some(dir) => dir,
                 None => default_folder(&config, "-tradeoff")?,
@@ -341,6 +445,7 @@ pub fn main() -> Result<ExitCode> {
                     let mut again = format!("stps tradeoff {}", quoted(&config));
                     let costs: Vec<String> = req.costs.iter().map(|c| c.to_string()).collect();
                     again.push_str(&format!(" --costs {}", costs.join(",")));
+                    again.push_str(&set_arguments(&sets));
                     if let Some(s) = seeds {
                         again.push_str(&format!(" --seeds {s}"));
                     }
@@ -495,7 +600,7 @@ fn run_command(
     restart: bool,
     quiet: bool,
 ) -> Result<ExitCode> {
-    let cfg = config_as_run(config, select.seeds)?;
+    let cfg = config_as_run(config, &select.sets, select.seeds)?;
     let dir = match out {
         Some(dir) => dir,
         None => default_folder(config, "")?,
@@ -510,6 +615,7 @@ fn run_command(
         quiet,
         restart,
         write_results: shard.is_none(),
+        command: None,
     };
     match run_in_folder(&req)? {
         RunEnd::AlreadyComplete => {
@@ -521,6 +627,7 @@ fn run_command(
         }
         RunEnd::Interrupted(runs) => {
             let mut again = format!("stps run {}", quoted(config));
+            again.push_str(&set_arguments(&select.sets));
             if let Some(s) = select.seeds {
                 again.push_str(&format!(" --seeds {s}"));
             }
@@ -574,7 +681,10 @@ fn slurm_command(
     sbatch_args: Vec<String>,
     submit: bool,
 ) -> Result<ExitCode> {
-    let cfg = config_as_run(config, select.seeds)?;
+    if crate::sweep::is_sweep_file(config) {
+        return slurm_sweep_command(config, shards, select, out, sbatch_args, submit);
+    }
+    let cfg = config_as_run(config, &select.sets, select.seeds)?;
     let out = match out {
         Some(dir) => dir,
         None => default_folder(config, "")?,
@@ -616,19 +726,76 @@ fn slurm_command(
         stps,
         yes: select.yes,
     })?;
+    announce_scripts(&scripts, shards, submit)
+}
+
+/// `stps slurm SWEEP.toml`: an array of `stps sweep --shard` and the job that writes the
+/// table; every point is checked first, as `stps sweep` does.
+fn slurm_sweep_command(
+    sweep: &Path,
+    shards: usize,
+    select: &RunSelection,
+    out: Option<PathBuf>,
+    sbatch_args: Vec<String>,
+    submit: bool,
+) -> Result<ExitCode> {
+    if !select.sets.is_empty() || select.seeds.is_some() || !select.methods.is_empty() {
+        bail!(
+            "{} is a sweep file: it names its own overrides, seeds and methods (`set`, \
+             `seeds`, `methods`); --set, --seeds and --method are for a config",
+            sweep.display()
+        );
+    }
+    if shards == 0 {
+        bail!("--shards must be at least 1");
+    }
+    let plan = crate::sweep::plan(sweep)?;
+    crate::sweep::check_shard_count(&plan, shards)?;
+    let out = match out {
+        Some(dir) => dir,
+        None => default_folder(sweep, "")?,
+    };
+    let stps = std::env::current_exe().context("finding the stps program")?;
+    let scripts = crate::slurm::write_sweep_scripts(&crate::slurm::SweepSlurmRequest {
+        sweep,
+        config: &plan.config,
+        out,
+        shards,
+        threads: select.threads,
+        sbatch_args,
+        stps,
+        yes: select.yes,
+        name: config_stem(sweep),
+    })?;
+    announce_scripts(&scripts, shards, submit)
+}
+
+/// Print the scripts written, and submit them or print the command that does.
+fn announce_scripts(
+    scripts: &crate::slurm::SlurmScripts,
+    shards: usize,
+    submit: bool,
+) -> Result<ExitCode> {
     println!("wrote {}", scripts.run.display());
     println!("wrote {}", scripts.merge.display());
     if submit {
-        let (array, merge) = crate::slurm::submit(&scripts)?;
+        let (array, merge) = crate::slurm::submit(scripts)?;
         println!("submitted the array job {array} ({shards} shards) and the merge job {merge}");
         println!(
             "follow with `squeue -j {array},{merge}`; logs in {}",
             scripts.dir.join("logs").display()
         );
     } else {
-        println!("submit with: {}", crate::slurm::submit_command(&scripts));
+        println!("submit with: {}", crate::slurm::submit_command(scripts));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// ` --set 'KEY=VALUE'` for each override, quoted for a shell.
+fn set_arguments(sets: &[Override]) -> String {
+    sets.iter()
+        .map(|o| format!(" --set {}", shell_quote(&o.argument())))
+        .collect()
 }
 
 /// `path` quoted for a shell, for the command lines `stps` prints to paste.

@@ -64,12 +64,14 @@ pub mod evaluate;
 pub mod exit_codes;
 pub mod inputs;
 pub mod lifecycle;
+pub mod overrides;
 pub mod progress;
 pub mod provenance;
 pub mod reproduce;
 pub mod rollout;
 pub mod signals;
 pub mod slurm;
+pub mod sweep;
 pub mod tradeoff;
 pub mod workers;
 
