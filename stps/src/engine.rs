@@ -169,6 +169,105 @@ pub fn run_episode_from(
     })
 }
 
+/// The ticks of one segment run by [`run_segment`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segment {
+    /// The ticks run, in order: the duration's, or fewer when the episode ended first.
+    pub ticks: Vec<Tick>,
+    /// The observation after the last tick.
+    pub observation: Vec<f64>,
+    /// Sum of the ticks' rewards.
+    pub reward: f64,
+    /// The environment reached a terminal state.
+    pub terminated: bool,
+    /// The environment's limit, or `max_ticks`, cut the episode.
+    pub truncated: bool,
+}
+
+/// Run one segment of an episode whose decisions come from outside the engine (an agent in
+/// another language, through a self-triggered view of the task): hold `action` for
+/// `duration` ticks from tick `first_tick`, telling the environment where in the segment each
+/// tick lies exactly as [`run_episode_from`] does, and stop early when the episode terminates
+/// or is truncated (by the environment, or by reaching `max_ticks` ticks in all).
+///
+/// `observation` is the one the decision was made at (what [`Environment::reset`] or the
+/// previous segment returned). An episode driven segment by segment with the decisions of an
+/// engine episode has that episode's ticks, return and flags. A duration outside
+/// `1..=tau_max`, a start at or beyond `max_ticks`, and what the environment returns are
+/// checked as the engine checks them; `episode` names the episode in errors.
+#[allow(clippy::too_many_arguments)]
+pub fn run_segment(
+    env: &mut dyn Environment,
+    observation: Vec<f64>,
+    action: &crate::env::Action,
+    duration: u32,
+    tau_max: u32,
+    first_tick: usize,
+    max_ticks: usize,
+    episode: usize,
+) -> Result<Segment, EngineError> {
+    if !(1..=tau_max).contains(&duration) {
+        return Err(EngineError::Policy {
+            episode,
+            tick: first_tick,
+            message: format!("duration {duration} is outside 1..={tau_max}"),
+        });
+    }
+    if first_tick >= max_ticks {
+        return Err(EngineError::Config(format!(
+            "episode {episode}: a segment cannot start at tick {first_tick}, the episode's \
+             limit is {max_ticks} ticks"
+        )));
+    }
+    let observation_dim = env.observation_dim();
+    let mut segment = Segment {
+        ticks: Vec::new(),
+        observation,
+        reward: 0.0,
+        terminated: false,
+        truncated: false,
+    };
+    for (k, tick) in (first_tick..max_ticks).take(duration as usize).enumerate() {
+        let remaining = duration - k as u32;
+        let ctx = TickContext {
+            tick,
+            starts_segment: k == 0,
+            remaining,
+            segment_duration: duration,
+        };
+        let step = env.step(action, &ctx).map_err(|source| EngineError::Env {
+            episode,
+            tick,
+            source,
+        })?;
+        if !step.reward.is_finite() {
+            return Err(EngineError::NonFiniteReward {
+                episode,
+                tick,
+                reward: step.reward,
+            });
+        }
+        check_observation(&step.observation, observation_dim, episode, tick)?;
+        segment.ticks.push(Tick {
+            observation: std::mem::replace(&mut segment.observation, step.observation),
+            action: action.clone(),
+            remaining,
+            decision: k == 0,
+            reward: step.reward,
+        });
+        segment.reward += step.reward;
+        segment.terminated = step.terminated;
+        segment.truncated = step.truncated;
+        if step.terminated || step.truncated {
+            break;
+        }
+        if tick + 1 == max_ticks {
+            segment.truncated = true;
+        }
+    }
+    Ok(segment)
+}
+
 fn check_observation(
     obs: &[f64],
     observation_dim: usize,
