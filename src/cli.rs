@@ -236,7 +236,19 @@ enum Mode {
 
 /// Parse the arguments and run.
 pub fn main() -> Result<ExitCode> {
-    let cli = Cli::parse();
+    main_from(std::env::args_os())
+}
+
+/// Parse `args` (the first is the program's name) and run, as [`main`] does with the
+/// process's arguments: the Python package's `python -m gpstps` runs `stps` in its own
+/// process this way. A bad argument, `--help` and `--version` print and exit the process,
+/// as `stps` does.
+pub fn main_from<I, T>(args: I) -> Result<ExitCode>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = Cli::parse_from(args);
     match cli.command {
         Command::Run {
             config,
