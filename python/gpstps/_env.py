@@ -59,7 +59,7 @@ class GpstpsEnv(gym.Env):
     trajectory is `stps rollout`'s for the same actions. `reset(seed=s)` resets the task
     with seed `s` (`stps rollout --seed s`); `reset()` without a seed draws the task's seed
     from the generator the last seeded reset started. Terminated and truncated are the
-    task's own, kept apart. Observations are float64 vectors; actions are `Discrete(n)` or a
+    task's own, kept apart. Observations are float64 vectors (every one finite); actions are `Discrete(n)` or a
     float64 `Box` (the task clips continuous actions, as Gymnasium's do).
     """
 
@@ -73,7 +73,10 @@ class GpstpsEnv(gym.Env):
         self.settings = _normalise(settings)
         self._rust = _gpstps.RustEnv(settings_json(name, settings))
         dim = self._rust.observation_dim
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float64)
+        # The engine refuses observations that are not finite, so every observation lies
+        # within the finite float64 range.
+        largest = np.finfo(np.float64).max
+        self.observation_space = spaces.Box(-largest, largest, shape=(dim,), dtype=np.float64)
         kind, first, second = self._rust.action_space
         if kind == "discrete":
             self.action_space = spaces.Discrete(first)
@@ -86,12 +89,12 @@ class GpstpsEnv(gym.Env):
     def reset(
         self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
     ) -> Tuple[np.ndarray, Dict[str, Any]]:
-        super().reset(seed=seed)
+        if seed is not None and not (isinstance(seed, (int, np.integer)) and 0 <= seed < _SEED_LIMIT):
+            raise ValueError(f"seed {seed!r} is not an integer in 0..2**64")
+        super().reset(seed=None if seed is None else int(seed))
         if seed is None:
             task_seed = int(self.np_random.integers(0, _SEED_LIMIT, dtype=np.uint64))
         else:
-            if not 0 <= int(seed) < _SEED_LIMIT:
-                raise ValueError(f"seed {seed} is outside 0..2**64")
             task_seed = int(seed)
         observation = self._rust.reset(task_seed)
         return observation, {"task_seed": task_seed}

@@ -34,8 +34,9 @@ def _gpstps_env(env: gym.Env) -> GpstpsEnv:
     return inner
 
 
-class SelfTriggered(gym.Wrapper):
-    """The self-triggered view of a gpstps task, for any agent.
+class SelfTriggered(gym.Env):
+    """The self-triggered view of a gpstps task, for any agent: an environment of its own
+    whose steps are segments of the task's ticks (`task` is the task, `unwrapped` this view).
 
     An action is `(strategy, duration)`: the task's own action, held for `duration` ticks in
     `1..=tau_max` by the Rust engine's gate (the task is told where in its segment each tick
@@ -48,8 +49,9 @@ class SelfTriggered(gym.Wrapper):
     `k // tau_max` for `k % tau_max + 1` ticks: the form SB3's PPO and DQN take.
     """
 
+    metadata = {"render_modes": []}
+
     def __init__(self, env: gym.Env, tau_max: int, flat: bool = False) -> None:
-        super().__init__(env)
         if not (isinstance(tau_max, (int, np.integer)) and tau_max >= 1):
             raise ValueError(f"tau_max must be an integer >= 1, not {tau_max!r}")
         self.tau_max = int(tau_max)
@@ -63,7 +65,9 @@ class SelfTriggered(gym.Wrapper):
             self.action_space = spaces.Discrete(self._strategies * self.tau_max)
         else:
             self.action_space = spaces.Tuple((task_space, spaces.Discrete(self.tau_max, start=1)))
-        self.observation_space = env.observation_space
+        self.observation_space = self._task.observation_space
+        self.render_mode = None
+        self.task = env
 
     def split(self, action: Any) -> Tuple[Any, int]:
         """`(strategy, duration)` of an action of this wrapper's space."""
@@ -81,7 +85,8 @@ class SelfTriggered(gym.Wrapper):
     def reset(
         self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
     ) -> Tuple[np.ndarray, Dict[str, Any]]:
-        return self.env.reset(seed=seed, options=options)
+        super().reset(seed=seed)
+        return self.task.reset(seed=seed, options=options)
 
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
         strategy, duration = self.split(action)

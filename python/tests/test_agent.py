@@ -54,11 +54,21 @@ def test_default_evaluation_is_the_runs_eval_row(learned: Path) -> None:
             assert report["mean_ticks"] == row["mean_ticks"][0]
 
 
-def test_act_is_the_greedy_evaluation(learned: Path) -> None:
-    # Greedy acting in Python, each decision a segment of the self-triggered view, gives the
-    # episode returns of the greedy evaluation in the same environment when the episodes
-    # share their starts: compared on mean over a fixed set of resets against a rule the
-    # agent would pick anyway (range checks) and on determinism.
+def test_greedy_act_is_the_learned_policy(learned: Path) -> None:
+    # policy.csv holds the run's final policies on a grid of states: the greedy action is
+    # action 1 where p_action1 > 0.5, the greedy duration the mean at that action, rounded
+    # half away from zero and clipped to 1..=tau_max.
+    agent = gpstps.load(learned / "policies" / "gpstps-seed0.json")
+    with open(learned / "policy.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["method"] == "gpstps" and r["seed"] == "0"]
+    assert len(rows) > 10
+    for row in rows:
+        p, mean = float(row["p_action1"]), float(row["duration_mean"])
+        expected = (int(p > 0.5), int(np.clip(np.floor(mean + 0.5), 1, agent.tau_max)))
+        assert agent.act([float(row["state"])]) == expected, row
+
+
+def test_acting_in_a_control_loop(learned: Path) -> None:
     agent = gpstps.load(learned / "policies" / "gpstps-seed0.json")
     env = gpstps.SelfTriggered(gpstps.make("crane", setting=1), tau_max=agent.tau_max)
     obs, _ = env.reset(seed=4)
@@ -66,15 +76,17 @@ def test_act_is_the_greedy_evaluation(learned: Path) -> None:
     while not done:
         action, duration = agent.act(obs)
         assert action in (0, 1) and 1 <= duration <= agent.tau_max
-        assert agent.act(obs) == (action, duration)
         obs, _, terminated, truncated, info = env.step((action, duration))
         decisions += 1
         assert info["decisions"] == decisions
         done = terminated or truncated
+    # Stochastic acting draws from the agent's own stream, which seed() restarts.
+    states = np.linspace(0, 6, 20)
     agent.seed(3)
-    first = [agent.act([s], mode="stochastic") for s in np.linspace(0, 6, 20)]
+    first = [agent.act([s], mode="stochastic") for s in states]
     agent.seed(3)
-    assert first == [agent.act([s], mode="stochastic") for s in np.linspace(0, 6, 20)]
+    assert first == [agent.act([s], mode="stochastic") for s in states]
+    assert len(set(first)) > 1
     with pytest.raises(ValueError, match="mode"):
         agent.act([1.0], mode="best")
     with pytest.raises(gpstps.GpstpsError):
@@ -94,10 +106,14 @@ def test_results_are_the_csv_files(learned: Path) -> None:
                 value = got[column]
                 if isinstance(value, str):
                     assert value == row[column]
+                elif isinstance(value, np.floating):
+                    assert value == float(row[column]), (column, row)
                 else:
-                    assert value == type(value)(float(row[column])) if "." in row[column] or "e" in row[column] else value == int(row[column])
-    assert res["curves"]["iteration"].max() == 3
-    assert set(res["summary"]) >= {"methods"} or isinstance(res["summary"], dict)
+                    assert value == int(row[column]), (column, row)
+    # Three iterations: the initial policies' batch (iteration 0) and two updates.
+    assert sorted(set(res["curves"]["iteration"].tolist())) == [0, 1, 2]
+    with open(learned / "summary.json") as f:
+        assert res["summary"] == json.load(f)
 
 
 def test_python_m_gpstps_runs_stps(learned: Path) -> None:

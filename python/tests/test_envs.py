@@ -23,9 +23,9 @@ CASES = [(name, {}) for name in TASKS] + [(name, WRAPPER_SETTINGS[name]) for nam
 
 def test_the_registry_is_seen_whole(stps: Path) -> None:
     # Every name `stps envs` lists, and nothing else; every wrapper has check settings here.
-    listed = {line.split()[0] for line in run_stps(stps, "envs").splitlines() if line.strip() and not line.startswith(" ")}
-    names = {name for name, _, _ in ALL}
-    assert names <= listed or listed <= names, (names, listed)
+    lines = run_stps(stps, "envs").splitlines()
+    listed = {line.split()[0] for line in lines[1:] if line.strip() and not line.strip().startswith("defaults:")}
+    assert {name for name, _, _ in ALL} == listed
     for name in ["crane", "crane-bucket", "grid-beacon", "CartPole-v1", "Pendulum-v1"]:
         assert name in TASKS
     for name in ["observation_noise", "quantise", "drop_dims", "sample_and_hold", "decision_cost"]:
@@ -38,6 +38,8 @@ def test_check_env(name: str, settings: dict) -> None:
     env = gpstps.make(name, **settings)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        # Advice, not a defect: Gymnasium's own Pendulum-v1 (actions in [-2, 2]) gets it too.
+        warnings.filterwarnings("ignore", message=".*symmetric and normalized space")
         check_env(env, skip_render_check=True)
     assert env.render_mode is None
 

@@ -23,6 +23,8 @@ def test_check_env(name: str, settings: dict, flat: bool) -> None:
     env = gpstps.SelfTriggered(gpstps.make(name, **settings), tau_max=4, flat=flat)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        # Advice, not a defect: Gymnasium's own Pendulum-v1 (actions in [-2, 2]) gets it too.
+        warnings.filterwarnings("ignore", message=".*symmetric and normalized space")
         check_env(env, skip_render_check=True)
 
 
@@ -70,7 +72,7 @@ def test_durations_outside_the_range_are_refused() -> None:
     with pytest.raises(ValueError, match="discrete task"):
         gpstps.SelfTriggered(gpstps.make("Pendulum-v1"), tau_max=3, flat=True)
     with pytest.raises(TypeError, match="gpstps environment"):
-        gpstps.SelfTriggered(gym.make("CartPole-v1"), tau_max=3)
+        gpstps.SelfTriggered(gym.make("CartPole-v1").unwrapped, tau_max=3)
     with pytest.raises(TypeError, match="TimeLimit"):
         gpstps.SelfTriggered(gym.wrappers.TimeLimit(gpstps.make("crane"), 10), tau_max=3)
 
@@ -108,42 +110,33 @@ def test_reference_rules_reach_their_figures() -> None:
         assert fixed < 0.4, (d, fixed)
 
 
-def cross_entropy(env: gpstps.SelfTriggered, bins: np.ndarray, durations: int, rng: np.random.Generator) -> np.ndarray:
-    """A tabular cross-entropy agent in numpy: per bin of the observed weight, a categorical
-    distribution over (strategy, duration) pairs (`durations` of them for each strategy,
-    1..durations), sharpened towards the pairs of the best-returning episodes."""
-    n = 2 * durations
-    probabilities = np.full((len(bins) + 1, n), 1.0 / n)
-    seed = 0
-    for _ in range(25):
-        episodes = []
-        for _ in range(40):
-            obs, _ = env.reset(seed=seed)
-            seed += 1
-            chosen, total, done = [], 0.0, False
-            while not done:
-                b = int(np.searchsorted(bins, obs[0]))
-                k = int(rng.choice(n, p=probabilities[b]))
-                chosen.append((b, k))
-                obs, reward, terminated, truncated, _ = env.step((k // durations, k % durations + 1))
-                total += reward
-                done = terminated or truncated
-            episodes.append((total, chosen))
-        episodes.sort(key=lambda e: -e[0])
-        counts = np.full_like(probabilities, 0.5)
-        for _, chosen in episodes[:8]:
-            for b, k in chosen:
-                counts[b, k] += 1.0
-        probabilities = 0.5 * probabilities + 0.5 * counts / counts.sum(axis=1, keepdims=True)
-    return probabilities
+def table_return(env: gpstps.SelfTriggered, table: np.ndarray, bins: np.ndarray, durations: int, seeds: range) -> float:
+    """Mean return of the deterministic table policy: per bin of the observed weight, one
+    (strategy, duration) pair `k` (strategy `k // durations`, duration `k % durations + 1`)."""
 
-
-def greedy_return(env: gpstps.SelfTriggered, probabilities: np.ndarray, bins: np.ndarray, durations: int, seeds: range) -> float:
     def rule(obs):
-        k = int(np.argmax(probabilities[int(np.searchsorted(bins, obs[0]))]))
+        k = int(table[int(np.searchsorted(bins, obs[0]))])
         return k // durations, k % durations + 1
 
     return mean_return(env, rule, seeds)
+
+
+def cross_entropy(env: gpstps.SelfTriggered, bins: np.ndarray, durations: int, rng: np.random.Generator) -> np.ndarray:
+    """A cross-entropy agent in numpy: a categorical distribution per bin of the observed
+    weight over (strategy, duration) pairs, durations 1..`durations`; each iteration samples
+    30 table policies, scores them on the same 10 episodes and moves towards the best 6.
+    Returns the most probable table."""
+    n = 2 * durations
+    probabilities = np.full((len(bins) + 1, n), 1.0 / n)
+    for iteration in range(12):
+        seeds = range(iteration * 10, (iteration + 1) * 10)
+        tables = [np.array([rng.choice(n, p=row) for row in probabilities]) for _ in range(30)]
+        scores = [table_return(env, t, bins, durations, seeds) for t in tables]
+        counts = np.full_like(probabilities, 0.1)
+        for i in np.argsort(scores)[::-1][:6]:
+            counts[np.arange(len(bins) + 1), tables[i]] += 1.0
+        probabilities = 0.3 * probabilities + 0.7 * counts / counts.sum(axis=1, keepdims=True)
+    return probabilities.argmax(axis=1)
 
 
 def test_a_numpy_agent_learns_durations() -> None:
@@ -154,6 +147,6 @@ def test_a_numpy_agent_learns_durations() -> None:
     fresh = range(100_000, 101_000)
     learned = cross_entropy(env, bins, 6, np.random.default_rng(0))
     one_tick = cross_entropy(env, bins, 1, np.random.default_rng(0))
-    with_durations = greedy_return(env, learned, bins, 6, fresh)
-    duration_one = greedy_return(env, one_tick, bins, 1, fresh)
-    assert with_durations > duration_one + 0.3, (with_durations, duration_one)
+    with_durations = table_return(env, learned, bins, 6, fresh)
+    duration_one = table_return(env, one_tick, bins, 1, fresh)
+    assert with_durations > duration_one + 0.5, (with_durations, duration_one)
