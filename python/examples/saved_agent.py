@@ -21,7 +21,7 @@ done = False
 while not done:
     action, duration = agent.act(obs, mode="greedy")
     obs, reward, terminated, truncated, info = env.step((action, duration))
-    print(f"weight {obs[0]:5.2f}: {env.unwrapped.action_names[action]} for {duration} ticks")
+    print(f"weight {obs[0]:5.2f}: {env.task.unwrapped.action_names[action]} for {duration} ticks")
     done = terminated or truncated
 
 res = gpstps.results(folder)

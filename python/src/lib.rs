@@ -62,10 +62,9 @@ fn registered_envs() -> Vec<(String, String, bool)> {
     registry::registered(Some(Kind::Env))
         .into_iter()
         .map(|r| {
-            let has_defaults = serde_json::from_value::<Box<dyn EnvSpec>>(
-                serde_json::json!({ "type": r.name }),
-            )
-            .is_ok_and(|spec| spec.make().is_ok());
+            let has_defaults =
+                serde_json::from_value::<Box<dyn EnvSpec>>(serde_json::json!({ "type": r.name }))
+                    .is_ok_and(|spec| spec.make().is_ok());
             (r.name.to_string(), r.description.to_string(), has_defaults)
         })
         .collect()
@@ -353,8 +352,7 @@ impl RustEnv {
         action: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, bool, bool)> {
         let action = self.action(action)?;
-        let (observation, reward, terminated, truncated, _, _) =
-            self.segment(py, action, 1, 1)?;
+        let (observation, reward, terminated, truncated, _, _) = self.segment(py, action, 1, 1)?;
         Ok((observation.into_pyarray(py), reward, terminated, truncated))
     }
 
@@ -519,9 +517,7 @@ impl RustAgent {
         let spec = match env_json {
             Some(json) => env_spec(json)?,
             None => serde_json::from_value::<Box<dyn EnvSpec>>(saved.origin.env.clone())
-                .map_err(|e| {
-                    value_error(&e)
-                })?,
+                .map_err(|e| value_error(&e))?,
         };
         let episodes = episodes.unwrap_or(saved.origin.eval_episodes);
         if episodes == 0 {
@@ -536,9 +532,9 @@ impl RustAgent {
             tau_max: saved.task.tau_max,
             seed: run_seed,
         };
-        saved
-            .check_task(&task)
-            .map_err(|e| PyValueError::new_err(format!("{}: {}", self.path.display(), chain(&e))))?;
+        saved.check_task(&task).map_err(|e| {
+            PyValueError::new_err(format!("{}: {}", self.path.display(), chain(&e)))
+        })?;
         let eval_spec = EvalSpec {
             run_seed,
             mode,

@@ -72,9 +72,13 @@ fn replay(spec: &CounterTask, episode: &Episode, tau_max: u32, max_ticks: usize)
 fn segments_replay_engine_episodes() {
     // Episodes that end by termination, by the task's truncation, by `max_ticks`, and
     // mid-segment in each case.
-    for (terminate_after, truncate_after, max_ticks) in
-        [(23, 0, 100), (0, 17, 100), (0, 0, 31), (40, 40, 40), (5, 0, 100)]
-    {
+    for (terminate_after, truncate_after, max_ticks) in [
+        (23, 0, 100),
+        (0, 17, 100),
+        (0, 0, 31),
+        (40, 40, 40),
+        (5, 0, 100),
+    ] {
         let spec = counter(terminate_after, truncate_after);
         for tau_max in [1, 4] {
             let agent = random_agent(tau_max);
@@ -106,10 +110,26 @@ fn bad_segments_are_refused() {
     let observation = env.reset(0);
     let action = gpstps_core::Action::Discrete(1);
     for duration in [0, 5] {
-        let err = run_segment(env.as_mut(), observation.clone(), &action, duration, 4, 3, 10, 2)
-            .unwrap_err();
+        let err = run_segment(
+            env.as_mut(),
+            observation.clone(),
+            &action,
+            duration,
+            4,
+            3,
+            10,
+            2,
+        )
+        .unwrap_err();
         assert!(
-            matches!(err, EngineError::Policy { episode: 2, tick: 3, .. }),
+            matches!(
+                err,
+                EngineError::Policy {
+                    episode: 2,
+                    tick: 3,
+                    ..
+                }
+            ),
             "{err}"
         );
         assert!(err.to_string().contains("outside 1..=4"), "{err}");
