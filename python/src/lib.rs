@@ -94,6 +94,11 @@ fn env_spec(spec_json: &str) -> PyResult<Box<dyn EnvSpec>> {
     })
 }
 
+/// What `RustEnv::step_segment` returns to Python: the observation after the segment, its
+/// summed reward, terminated, truncated, the ticks it ran and the segments opened so far in
+/// the episode.
+type SegmentTuple<'py> = (Bound<'py, PyArray1<f64>>, f64, bool, bool, usize, usize);
+
 /// What a [`RustEnv`] holds between calls.
 struct EnvState {
     env: Box<dyn Environment>,
@@ -365,7 +370,7 @@ impl RustEnv {
         action: &Bound<'py, PyAny>,
         duration: i64,
         tau_max: u32,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, bool, bool, usize, usize)> {
+    ) -> PyResult<SegmentTuple<'py>> {
         let action = self.action(action)?;
         let duration = u32::try_from(duration)
             .ok()
@@ -572,7 +577,6 @@ impl RustAgent {
 /// `summary.json` as JSON text (`None` for a file the folder does not have). A damaged file
 /// raises ValueError naming it, its row and column.
 #[pyfunction]
-#[allow(clippy::type_complexity)]
 fn read_results<'py>(py: Python<'py>, dir: PathBuf) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     let format_error = |e: gpstps::core::format::FormatError| value_error(&e);
