@@ -179,7 +179,6 @@ impl RustEnv {
     /// Run one segment from the current observation; see [`RustEnv::step_segment`].
     fn segment(
         &self,
-        py: Python<'_>,
         action: Action,
         duration: u32,
         tau_max: u32,
@@ -198,19 +197,19 @@ impl RustEnv {
             )));
         }
         let (tick, episode) = (state.tick, state.episode);
-        let env = &mut state.env;
-        let outcome = py.detach(|| {
-            run_segment(
-                env.as_mut(),
-                observation,
-                &action,
-                duration,
-                tau_max,
-                tick,
-                usize::MAX,
-                episode,
-            )
-        });
+        // The GIL is kept: a segment is at most tau_max ticks, and another Python thread
+        // waiting for this environment's lock while holding the GIL would deadlock with a
+        // segment waiting to take the GIL back.
+        let outcome = run_segment(
+            state.env.as_mut(),
+            observation,
+            &action,
+            duration,
+            tau_max,
+            tick,
+            usize::MAX,
+            episode,
+        );
         match outcome {
             Ok(segment) => {
                 state.tick += segment.ticks.len();
@@ -357,7 +356,7 @@ impl RustEnv {
         action: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, bool, bool)> {
         let action = self.action(action)?;
-        let (observation, reward, terminated, truncated, _, _) = self.segment(py, action, 1, 1)?;
+        let (observation, reward, terminated, truncated, _, _) = self.segment(action, 1, 1)?;
         Ok((observation.into_pyarray(py), reward, terminated, truncated))
     }
 
@@ -379,7 +378,7 @@ impl RustEnv {
                 PyValueError::new_err(format!("duration {duration} is outside 1..={tau_max}"))
             })?;
         let (observation, reward, terminated, truncated, ticks, decisions) =
-            self.segment(py, action, duration, tau_max)?;
+            self.segment(action, duration, tau_max)?;
         Ok((
             observation.into_pyarray(py),
             reward,
