@@ -34,4 +34,4 @@ for label, rule in [
     ("every duration 1", lambda obs: (threshold_rule(obs)[0], 1)),
 ]:
     mean_return, mean_decisions = evaluate(rule)
-    print(f"{label:18} return {mean_return:.3f}, decisions per episode {mean_decisions:.1f}")
+    print(f"{label:18} return {mean_return + 0.0:.3f}, decisions per episode {mean_decisions:.1f}")

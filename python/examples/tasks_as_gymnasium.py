@@ -17,4 +17,4 @@ for task in (env, weak):
         obs, reward, terminated, truncated, info = task.step(task.action_space.sample())
         total += reward
         done = terminated or truncated
-    print(f"{task.unwrapped.describe()}: random actions, return {total:.3f}")
+    print(f"{task.unwrapped.describe()}: random actions, return {total + 0.0:.3f}")
