@@ -150,3 +150,23 @@ def test_a_numpy_agent_learns_durations() -> None:
     with_durations = table_return(env, learned, bins, 6, fresh)
     duration_one = table_return(env, one_tick, bins, 1, fresh)
     assert with_durations > duration_one + 0.5, (with_durations, duration_one)
+
+
+def test_decision_cost_is_charged_once_a_segment() -> None:
+    # decision_cost lowers the reward of every tick that opens a segment: through the gate,
+    # an episode's return is the task's less cost times its decisions.
+    bare = gpstps.SelfTriggered(gpstps.make("crane", setting=2), tau_max=6)
+    priced = gpstps.SelfTriggered(gpstps.make("decision_cost", cost=0.25, inner={"type": "crane", "setting": 2}), tau_max=6)
+    for seed in range(50):
+        returns = []
+        for env in (bare, priced):
+            obs, _ = env.reset(seed=seed)
+            total, done = 0.0, False
+            while not done:
+                obs, reward, terminated, truncated, info = env.step(threshold_rule(obs, 2, 0.5))
+                total += reward
+                done = terminated or truncated
+            returns.append((total, info["decisions"]))
+        (task_return, decisions), (priced_return, priced_decisions) = returns
+        assert decisions == priced_decisions
+        assert priced_return == pytest.approx(task_return - 0.25 * decisions, abs=1e-12)
