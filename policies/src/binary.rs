@@ -5,6 +5,7 @@
 //! as in the paper.
 
 use crate::model::{check_prior_mean, under, GpModel, GpSettings};
+use crate::scaling::TargetScale;
 use gpstps_core::{
     Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, PolicySpec, StpsRng,
     TaskInfo,
@@ -64,7 +65,10 @@ impl PolicySpec for GpBinarySpec {
         Ok(Box::new(GpBinaryPolicy {
             prior_mean: self.prior_mean,
             min_probability: self.min_probability,
-            model: self.gp.build(task.observation_dim).map_err(under("gp"))?,
+            model: self
+                .gp
+                .build(task.observation_dim, TargetScale::indicator(2))
+                .map_err(under("gp"))?,
         }))
     }
 }

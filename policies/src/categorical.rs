@@ -40,6 +40,7 @@
 //! one did.
 
 use crate::model::{under, GpModel, GpSettings};
+use crate::scaling::TargetScale;
 use gpstps_core::{
     Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, PolicySpec, StpsRng,
     TaskInfo,
@@ -94,7 +95,10 @@ impl GpCategoricalSpec {
             });
         }
         // Built once and copied, so that an error names its field only once.
-        let model = self.gp.build(task.observation_dim).map_err(under("gp"))?;
+        let model = self
+            .gp
+            .build(task.observation_dim, TargetScale::indicator(n))
+            .map_err(under("gp"))?;
         Ok(GpCategoricalPolicy {
             min_probability: self.min_probability,
             models: vec![model; n],

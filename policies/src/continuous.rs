@@ -3,6 +3,7 @@
 //! one-dimensional action boxes (every continuous classic-control task).
 
 use crate::model::{check_prior_mean, under, GpModel, GpSettings};
+use crate::scaling::TargetScale;
 use gpstps_core::{
     Action, ActionSpace, DecisionData, FitReport, Policy, PolicyError, PolicySpec, StpsRng,
     TaskInfo,
@@ -21,9 +22,9 @@ pub struct GpContinuousSpec {
     /// The GP's settings, the `gp` table of a config.
     #[serde(default)]
     pub gp: GpSettings,
-    /// Prior mean m_f (default 0).
-    #[serde(default)]
-    pub prior_mean: f64,
+    /// Prior mean m_f; unset: the middle of the action bounds (0 for a symmetric box).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_mean: Option<f64>,
     /// Whether samples include the GP's latent uncertainty as well as sigma_f².
     #[serde(default = "yes")]
     pub sample_latent: bool,
@@ -33,7 +34,7 @@ impl Default for GpContinuousSpec {
     fn default() -> Self {
         GpContinuousSpec {
             gp: GpSettings::default(),
-            prior_mean: 0.0,
+            prior_mean: None,
             sample_latent: true,
         }
     }
@@ -56,12 +57,21 @@ impl PolicySpec for GpContinuousSpec {
                 )))
             }
         };
-        check_prior_mean(self.prior_mean)?;
+        let prior_mean = self
+            .prior_mean
+            .unwrap_or(0.5 * (action_bounds[0] + action_bounds[1]));
+        check_prior_mean(prior_mean)?;
         Ok(Box::new(GpContinuousPolicy {
-            prior_mean: self.prior_mean,
+            prior_mean,
             sample_latent: self.sample_latent,
             action_bounds,
-            model: self.gp.build(task.observation_dim).map_err(under("gp"))?,
+            model: self
+                .gp
+                .build(
+                    task.observation_dim,
+                    TargetScale::interval(action_bounds[0], action_bounds[1]),
+                )
+                .map_err(under("gp"))?,
         }))
     }
 }

@@ -19,12 +19,12 @@
 
 use crate::learner::{fit_policies, state_from_json, state_to_json};
 use crate::model::{GpModel, GpSettings};
+use crate::scaling::TargetScale;
 use gpstps_core::episode::{weighted_decisions, Decision};
 use gpstps_core::{
     Agent, Episode, LearnError, LearnReport, Learner, LearnerSpec, PolicyError, ReturnTransform,
     TaskInfo,
 };
-use gpstps_kernels::SquaredExponentialArd;
 use ndarray::Array2;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -37,15 +37,14 @@ fn default_gamma() -> f64 {
     0.99
 }
 
-/// The value function's default model: 20 pseudo-inputs on standardised returns-to-go (unit
-/// prior variance), noise 0.1 of their variance.
+/// The value function's default model: data-driven (standardised observations, initial
+/// values from the standardised returns-to-go), 20 pseudo-inputs, a noise floor of 1e-4 of
+/// the returns' variance.
 fn default_baseline() -> GpSettings {
     GpSettings {
-        kernel: Box::new(SquaredExponentialArd::new(1.0, vec![1.0]).expect("positive defaults")),
         inducing_points: 20,
-        noise_variance: 0.1,
-        noise_floor: 1e-4,
-        ..GpSettings::default()
+        noise_floor: Some(1e-4),
+        ..GpSettings::data_driven()
     }
 }
 
@@ -205,7 +204,7 @@ impl LearnerSpec for AdvantageSpec {
         }
         let value_model = self
             .baseline
-            .build(task.observation_dim)
+            .build(task.observation_dim, TargetScale::default())
             .map_err(baseline_error)?;
         Ok(Box::new(AdvantageLearner {
             settings: self.clone(),
@@ -462,8 +461,9 @@ mod tests {
         assert!(err.contains("baseline.inducing_points"), "{err}");
         // One lengthscale per observation dimension suits that observation length only.
         let mut spec = AdvantageSpec::default();
-        spec.baseline.kernel =
-            Box::new(SquaredExponentialArd::new(1.0, vec![1.0, 0.5, 2.0]).unwrap());
+        spec.baseline.kernel = Some(Box::new(
+            gpstps_kernels::SquaredExponentialArd::new(1.0, vec![1.0, 0.5, 2.0]).unwrap(),
+        ));
         assert!(spec.build(&task(3)).is_ok());
         let err = build_error(&spec, 2);
         assert!(err.contains("baseline.kernel"), "{err}");

@@ -3,6 +3,7 @@
 //! [1, tau_max]. Conditions on s (the paper) or on (s, a) (its Discussion).
 
 use crate::model::{check_prior_mean, under, GpModel, GpSettings};
+use crate::scaling::TargetScale;
 use gpstps_core::policy::{round_duration, task_tau_max};
 use gpstps_core::{
     Action, DecisionData, DurationInput, DurationPolicy, DurationSpec, FitReport, PolicyError,
@@ -11,9 +12,6 @@ use gpstps_core::{
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-fn default_prior_mean() -> f64 {
-    3.5
-}
 fn yes() -> bool {
     true
 }
@@ -28,11 +26,11 @@ pub struct GpDurationSpec {
     /// Inputs: `state` (pi_tau(tau | s), the paper) or `state_action` (pi_tau(tau | s, a)).
     #[serde(default)]
     pub input: DurationInput,
-    /// Prior mean m_g. The paper uses 0; the default, 3.5 = (1 + tau_max) / 2 for
-    /// tau_max = 6, makes the untrained policy explore all durations instead of
+    /// Prior mean m_g. The paper uses 0; unset, it is the middle duration
+    /// `(1 + tau_max) / 2`, so that the untrained policy explores all durations instead of
     /// rounding almost every sample down to 1.
-    #[serde(default = "default_prior_mean")]
-    pub prior_mean: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_mean: Option<f64>,
     /// Whether samples include the GP's latent uncertainty (tau ~ N(mu, var_f + sigma²),
     /// the marginal under q) or only the likelihood noise (N(mu, sigma²)).
     #[serde(default = "yes")]
@@ -44,7 +42,7 @@ impl Default for GpDurationSpec {
         GpDurationSpec {
             gp: GpSettings::default(),
             input: DurationInput::State,
-            prior_mean: default_prior_mean(),
+            prior_mean: None,
             sample_latent: true,
         }
     }
@@ -55,15 +53,17 @@ gpstps_core::register!(Duration GpDurationSpec as "gp_duration": "GP regression 
 #[typetag::serde(name = "gp_duration")]
 impl DurationSpec for GpDurationSpec {
     fn build(&self, task: &TaskInfo) -> Result<Box<dyn DurationPolicy>, PolicyError> {
-        check_prior_mean(self.prior_mean)?;
+        let tau_max = task_tau_max(task)?;
+        let prior_mean = self.prior_mean.unwrap_or(0.5 * (1.0 + f64::from(tau_max)));
+        check_prior_mean(prior_mean)?;
         Ok(Box::new(GpDurationPolicy {
             input: self.input,
-            prior_mean: self.prior_mean,
+            prior_mean,
             sample_latent: self.sample_latent,
-            tau_max: task_tau_max(task)?,
+            tau_max,
             model: self
                 .gp
-                .build(self.input.input_dim(task))
+                .build(self.input.input_dim(task), TargetScale::durations(tau_max))
                 .map_err(under("gp"))?,
         }))
     }

@@ -4,7 +4,8 @@
 //! - [`sgp`]: the weighted collapsed sparse-GP bound (docs/method.md), its analytic
 //!   gradients, the optimal q(u) and predictions; [`linalg`]: Cholesky with
 //!   jitter escalation; [`optimise`]: L-BFGS (argmin) on the bound.
-//! - [`model`]: the GP shared by every GP policy; [`binary`], [`duration`],
+//! - [`model`]: the GP shared by every GP policy, and [`scaling`]: the input standardisation,
+//!   initial values and relative bounds of its data-driven form; [`binary`], [`duration`],
 //!   [`continuous`], [`categorical`]: the policies (`gp_binary`, `gp_duration`,
 //!   `gp_continuous`, `gp_categorical`).
 //! - [`learner`]: return-weighted variational policy search (`variational`); [`credit`]:
@@ -27,6 +28,7 @@ pub mod learner;
 pub mod linalg;
 pub mod model;
 pub mod optimise;
+pub mod scaling;
 pub mod sgp;
 
 pub use binary::{GpBinaryPolicy, GpBinarySpec};
@@ -39,6 +41,7 @@ pub use inspect::evaluate_json;
 pub use learner::{VariationalLearner, VariationalSpec};
 pub use model::{FittedGp, GpModel, GpSettings};
 pub use optimise::{fit_sparse_gp, FitOptions, FitOutcome};
+pub use scaling::{DataScales, InputScaling, TargetScale};
 pub use sgp::{BoundGrad, Posterior, Prediction, SparseGp, WeightedData, Workspace};
 
 /// Does nothing; calling it makes sure this crate (and its `typetag`

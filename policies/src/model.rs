@@ -6,42 +6,49 @@
 //! how a prediction becomes an action; everything else is here, once.
 
 use crate::optimise::{fit_sparse_gp, FitOptions};
+use crate::scaling::{DataScales, TargetScale};
 use crate::sgp::{Posterior, SparseGp, WeightedData};
 use gpstps_core::{FitReport, PolicyError};
 use gpstps_kernels::{Kernel, SquaredExponentialArd};
 use ndarray::{Array1, Array2};
 use serde::{Deserialize, Serialize};
 
-fn default_kernel() -> Box<dyn Kernel> {
-    Box::new(SquaredExponentialArd::new(1.0, vec![1.0]).expect("positive defaults"))
-}
 fn default_inducing() -> usize {
     5
-}
-fn default_noise() -> f64 {
-    1.0
 }
 fn default_jitter() -> f64 {
     1e-6
 }
+/// Initial noise of a configured model (one whose kernel is set) that sets none.
+const CONFIGURED_NOISE: f64 = 1.0;
 
 /// The settings of one sparse GP policy model: the `gp` table of a config.
+///
+/// A model whose `kernel` is left unset is **data-driven** (docs/method.md, "Scaling and
+/// initial values", and [`crate::scaling`]): its inputs are standardised by its first fit's
+/// data, it starts from an SE-ARD kernel whose lengthscales, variance and noise come from that
+/// data, and every bound it does not set is relative to those initial values. Its
+/// lengthscale settings (`optimiser.lengthscale_bounds`) are then in standardised units. A
+/// model whose `kernel` is set is **configured**: raw inputs, the kernel's values as given,
+/// noise 1, noise floor 0 and no bounds unless set.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GpSettings {
-    /// The kernel and its initial hyperparameters (a single lengthscale is
-    /// broadcast to every input dimension).
-    #[serde(default = "default_kernel")]
-    pub kernel: Box<dyn Kernel>,
+    /// The kernel and its initial hyperparameters in the inputs' own units (a single
+    /// lengthscale is broadcast to every input dimension); unset: data-driven.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kernel: Option<Box<dyn Kernel>>,
     /// Number of pseudo-inputs M (paper: 5).
     #[serde(default = "default_inducing", alias = "m")]
     pub inducing_points: usize,
-    /// Initial likelihood noise variance sigma² (greater than `noise_floor`).
-    #[serde(default = "default_noise")]
-    pub noise_variance: f64,
-    /// Floor of the noise variance: keeps exploration from collapsing.
-    #[serde(default)]
-    pub noise_floor: f64,
+    /// Initial likelihood noise variance sigma² (greater than the noise floor); unset: the
+    /// targets' variance (data-driven) or 1 (configured).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_variance: Option<f64>,
+    /// Floor of the noise variance: keeps exploration from collapsing; unset: the policy's
+    /// share of its target variance (data-driven) or 0 (configured).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_floor: Option<f64>,
     /// Jitter added to K_mm's diagonal before its Cholesky factorisation.
     #[serde(default = "default_jitter")]
     pub jitter: f64,
@@ -60,15 +67,36 @@ pub struct GpSettings {
 
 impl Default for GpSettings {
     fn default() -> Self {
+        GpSettings::data_driven()
+    }
+}
+
+impl GpSettings {
+    /// The settings of a data-driven model with every other setting at its default.
+    pub fn data_driven() -> Self {
         GpSettings {
-            kernel: default_kernel(),
+            kernel: None,
             inducing_points: default_inducing(),
-            noise_variance: default_noise(),
-            noise_floor: 0.0,
+            noise_variance: None,
+            noise_floor: None,
             jitter: default_jitter(),
             optimiser: FitOptions::default(),
             reinit_inducing: false,
             optimise_mean: false,
+        }
+    }
+
+    /// Whether the model takes its scales from the data (its kernel is unset).
+    pub fn is_data_driven(&self) -> bool {
+        self.kernel.is_none()
+    }
+
+    /// The noise floor in force for targets of scale `target`.
+    pub fn effective_noise_floor(&self, target: &TargetScale) -> f64 {
+        match (self.noise_floor, self.is_data_driven()) {
+            (Some(floor), _) => floor,
+            (None, true) => target.noise_floor(),
+            (None, false) => 0.0,
         }
     }
 }
@@ -103,25 +131,46 @@ pub fn check_prior_mean(prior_mean: f64) -> Result<(), PolicyError> {
 
 impl GpSettings {
     /// Check the settings and build the untrained model for inputs of length `input_dim`
-    /// (the kernel sized for them). Errors name the field of these settings
-    /// (`noise_variance`); see [`under`] for the path from a policy's table.
-    pub fn build(&self, input_dim: usize) -> Result<GpModel, PolicyError> {
+    /// (the kernel sized for them) and targets of scale `target`. Errors name the field of
+    /// these settings (`noise_variance`); see [`under`] for the path from a policy's table.
+    pub fn build(&self, input_dim: usize, target: TargetScale) -> Result<GpModel, PolicyError> {
         if input_dim == 0 {
             return Err(PolicyError::Incompatible(
                 "a GP needs inputs of at least one dimension".into(),
             ));
         }
+        if !target.is_valid() {
+            return Err(PolicyError::Incompatible(format!(
+                "the targets' scale must have a positive finite variance and a noise floor \
+                 share in [0, 1), not {target:?}"
+            )));
+        }
         if self.inducing_points == 0 {
             return Err(bad("inducing_points", "must be at least 1"));
         }
-        if !(self.noise_variance.is_finite() && self.noise_variance > 0.0) {
-            return Err(bad("noise_variance", "must be a positive number"));
+        if let Some(noise) = self.noise_variance {
+            if !(noise.is_finite() && noise > 0.0) {
+                return Err(bad("noise_variance", "must be a positive number"));
+            }
         }
-        if !(self.noise_floor.is_finite() && self.noise_floor >= 0.0) {
-            return Err(bad("noise_floor", "must be a non-negative number"));
+        if let Some(floor) = self.noise_floor {
+            if !(floor.is_finite() && floor >= 0.0) {
+                return Err(bad("noise_floor", "must be a non-negative number"));
+            }
         }
-        if self.noise_variance <= self.noise_floor {
-            return Err(bad("noise_variance", "must be greater than noise_floor"));
+        let floor = self.effective_noise_floor(&target);
+        let noise = match (self.noise_variance, self.is_data_driven()) {
+            (Some(noise), _) => Some(noise),
+            (None, false) => Some(CONFIGURED_NOISE),
+            (None, true) => None,
+        };
+        if let Some(noise) = noise {
+            if noise <= floor {
+                return Err(bad(
+                    "noise_variance",
+                    &format!("is {noise}; it must be greater than the noise floor {floor}"),
+                ));
+            }
         }
         if !(self.jitter.is_finite() && self.jitter >= 0.0) {
             return Err(bad("jitter", "must be a non-negative number"));
@@ -130,27 +179,33 @@ impl GpSettings {
             .validate()
             .map_err(|e| bad("optimiser", &e.to_string()))?;
         let mut settings = self.clone();
-        settings
-            .kernel
-            .resize(input_dim)
-            .map_err(|e| bad("kernel", &e.to_string()))?;
+        if let Some(kernel) = settings.kernel.as_mut() {
+            kernel
+                .resize(input_dim)
+                .map_err(|e| bad("kernel", &e.to_string()))?;
+        }
         Ok(GpModel {
             settings,
             input_dim,
+            target,
             fitted: None,
         })
     }
 }
 
 /// What a fit learned: the GP's hyperparameters, noise and pseudo-inputs, and q(u), ready for
-/// prediction.
+/// prediction, and for a data-driven model the scales it took from its first fit.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FittedGp {
-    /// The learned GP.
+    /// The learned GP (on standardised inputs if `scales` is present).
     pub gp: SparseGp,
     /// The learned q(u).
     pub posterior: Posterior,
+    /// A data-driven model's input standardisation and initial values, fixed at its first
+    /// fit (absent for a configured model, whose GP works on the raw inputs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scales: Option<DataScales>,
 }
 
 /// One sparse GP policy model, built for inputs of one length: its checked settings and, after
@@ -163,57 +218,98 @@ pub struct GpModel {
     pub settings: GpSettings,
     /// Length of the inputs.
     pub input_dim: usize,
+    /// The scale of the targets before any data (used by a data-driven model).
+    #[serde(default)]
+    pub target: TargetScale,
     /// What the last successful fit learned (absent before the first).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fitted: Option<FittedGp>,
 }
 
 impl GpModel {
-    /// The latent predictive mean and variance at one input; the prior (`prior_mean`, kernel
-    /// variance) before the first fit. Fails on an input of the wrong length, on a saved model
+    /// The latent predictive mean and variance at one input; the prior (`prior_mean` and the
+    /// kernel variance: the configured one, or half the target variance for a data-driven
+    /// model) before the first fit. Fails on an input of the wrong length, on a saved model
     /// whose learned GP has another input length, or if the prediction fails.
     pub fn predict(&self, x: &[f64], prior_mean: f64) -> Result<(f64, f64), PolicyError> {
         gpstps_core::policy::check_input_len("the GP input", self.input_dim, x.len())?;
         match &self.fitted {
             Some(f) => {
-                if f.gp.input_dim() != self.input_dim {
+                let scaled_len = f.scales.as_ref().map_or(self.input_dim, |s| s.inputs.len());
+                if f.gp.input_dim() != self.input_dim || scaled_len != self.input_dim {
                     return Err(PolicyError::Act {
                         message: format!(
-                            "the learned GP has inputs of length {}, the model {}",
+                            "the learned GP has inputs of length {} (standardised: {}), the \
+                             model {}",
                             f.gp.input_dim(),
+                            scaled_len,
                             self.input_dim
                         ),
                         source: None,
                     });
                 }
-                f.posterior.predict_point(x).map_err(|e| PolicyError::Act {
+                let prediction = match &f.scales {
+                    Some(s) => f.posterior.predict_point(&s.inputs.apply(x)),
+                    None => f.posterior.predict_point(x),
+                };
+                prediction.map_err(|e| PolicyError::Act {
                     message: "the GP prediction failed".into(),
                     source: Some(Box::new(e)),
                 })
             }
-            None => Ok((prior_mean, self.settings.kernel.variance())),
+            None => Ok((prior_mean, self.untrained_variance())),
         }
     }
 
-    /// The learned kernel's lengthscale per input; `None` before the first fit (the initial
-    /// lengthscales say nothing about the task).
+    /// The kernel variance before the first fit.
+    fn untrained_variance(&self) -> f64 {
+        match &self.settings.kernel {
+            Some(k) => k.variance(),
+            None => 0.5 * self.target.variance,
+        }
+    }
+
+    /// The learned kernel's lengthscale per input, in the inputs' own units; `None` before
+    /// the first fit (the initial lengthscales say nothing about the task).
     pub fn lengthscales(&self) -> Option<Vec<f64>> {
-        self.fitted
-            .as_ref()
-            .map(|f| f.gp.kernel().lengthscales().to_vec())
+        self.fitted.as_ref().map(|f| {
+            let ls = f.gp.kernel().lengthscales();
+            match &f.scales {
+                Some(s) => ls.iter().zip(&s.inputs.scale).map(|(l, s)| l * s).collect(),
+                None => ls.to_vec(),
+            }
+        })
     }
 
     /// The current likelihood noise variance.
     pub fn noise(&self) -> f64 {
         match &self.fitted {
             Some(f) => f.gp.noise_variance(),
-            None => self.settings.noise_variance,
+            None => match (self.settings.noise_variance, self.settings.is_data_driven()) {
+                (Some(noise), _) => noise,
+                (None, true) => 0.5 * self.target.variance,
+                (None, false) => CONFIGURED_NOISE,
+            },
         }
+    }
+
+    /// The scales a first fit to `x`, `y`, `w` takes (data-driven models only).
+    fn first_scales(&self, x: &Array2<f64>, y: &Array1<f64>, w: &Array1<f64>) -> DataScales {
+        let s = &self.settings;
+        DataScales::from_data(
+            x,
+            y,
+            w,
+            &self.target,
+            s.effective_noise_floor(&self.target),
+            s.noise_variance,
+        )
     }
 
     /// Fit to weighted targets: rows with zero weight are dropped (they carry no
     /// information about the policy), pseudo-inputs are placed on the data at the
-    /// first fit, and later fits warm-start from the previous optimum.
+    /// first fit (a data-driven model also fixes its scales then), and later fits
+    /// warm-start from the previous optimum.
     pub fn fit(
         &mut self,
         inputs: &Array2<f64>,
@@ -233,24 +329,59 @@ impl GpModel {
         let y: Array1<f64> = keep.iter().map(|&i| targets[i]).collect();
         let w: Array1<f64> = keep.iter().map(|&i| weights[i]).collect();
         let s = &self.settings;
+        let scales = match &self.fitted {
+            Some(f) => f.scales.clone(),
+            None => s.is_data_driven().then(|| self.first_scales(&x, &y, &w)),
+        };
+        if let Some(sc) = &scales {
+            if !sc.inputs.is_valid() || sc.inputs.len() != x.ncols() {
+                return Ok(FitReport {
+                    note: "the inputs cannot be standardised (a non-finite input); policy \
+                           unchanged"
+                        .into(),
+                    fell_back: true,
+                    points: x.nrows(),
+                    ..FitReport::default()
+                });
+            }
+        }
+        let x = match &scales {
+            Some(sc) => sc.inputs.apply_rows(&x),
+            None => x,
+        };
+        let options = fit_options(&s.optimiser, scales.as_ref());
         let z = initial_inducing(&x, &w, s.inducing_points);
         let data = WeightedData::new(x, y, w).map_err(fit_error("the weighted data"))?;
         let fresh = || {
-            SparseGp::new(
-                s.kernel.clone(),
-                z.clone(),
-                s.noise_variance,
-                s.noise_floor,
-                prior_mean,
-                s.jitter,
-            )
-            .map(|mut gp| {
+            let (kernel, noise, floor): (Box<dyn Kernel>, f64, f64) = match (&s.kernel, &scales) {
+                (Some(k), _) => (
+                    k.clone(),
+                    s.noise_variance.unwrap_or(CONFIGURED_NOISE),
+                    s.noise_floor.unwrap_or(0.0),
+                ),
+                (None, Some(sc)) => (
+                    Box::new(SquaredExponentialArd::new(
+                        sc.variance,
+                        vec![sc.lengthscale; self.input_dim],
+                    )?),
+                    sc.noise_variance,
+                    sc.noise_floor,
+                ),
+                (None, None) => {
+                    return Err(crate::sgp::GpError::InvalidValue {
+                        name: "kernel".into(),
+                        value: f64::NAN,
+                        reason: "a data-driven model has no scales before its first fit",
+                    })
+                }
+            };
+            SparseGp::new(kernel, z.clone(), noise, floor, prior_mean, s.jitter).map(|mut gp| {
                 gp.set_optimise_mean(s.optimise_mean);
                 gp
             })
         };
         let attempt = |mut gp: SparseGp| -> Result<(FittedGp, FitReport), crate::sgp::GpError> {
-            let outcome = fit_sparse_gp(&mut gp, &data, &s.optimiser)?;
+            let outcome = fit_sparse_gp(&mut gp, &data, &options)?;
             let posterior = gp.posterior(&data)?;
             let report = FitReport {
                 objective: Some(outcome.bound),
@@ -259,7 +390,14 @@ impl GpModel {
                 note: outcome.termination,
                 fell_back: false,
             };
-            Ok((FittedGp { gp, posterior }, report))
+            Ok((
+                FittedGp {
+                    gp,
+                    posterior,
+                    scales: scales.clone(),
+                },
+                report,
+            ))
         };
         // Warm start from the previous optimum; if that point cannot even be
         // evaluated on the new data, start afresh from the configured values.
@@ -299,6 +437,19 @@ impl GpModel {
             }),
         }
     }
+}
+
+/// The optimiser's options for a fit: a data-driven model's unset bounds relative to its
+/// initial values (`scales`), every other option as configured.
+fn fit_options(configured: &FitOptions, scales: Option<&DataScales>) -> FitOptions {
+    let mut options = configured.clone();
+    if let Some(sc) = scales {
+        options
+            .lengthscale_bounds
+            .get_or_insert(sc.lengthscale_bounds());
+        options.variance_bounds.get_or_insert(sc.variance_bounds());
+    }
+    options
 }
 
 /// A GP error as a failed fit of `what`, keeping the error as its source.

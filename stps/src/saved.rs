@@ -14,9 +14,15 @@ use crate::policy::{DurationInput, TaskInfo};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Format version of a saved agent file. Format 2 keeps each policy's settings apart from
-/// its learned state; format 1 files (which mixed them) cannot be loaded.
-pub const AGENT_FORMAT: u32 = 2;
+/// Format version of a saved agent file. Format 3 adds what a data-driven GP model learns
+/// from its first fit (its input standardisation and initial values) and the targets' scale;
+/// format 2 files, which have neither (their models are all configured), load as they are.
+/// Format 2 keeps each policy's settings apart from its learned state; format 1 files (which
+/// mixed them) cannot be loaded.
+pub const AGENT_FORMAT: u32 = 3;
+
+/// The oldest saved agent format this stps loads.
+pub const OLDEST_AGENT_FORMAT: u32 = 2;
 
 /// The task facts a saved agent was built for.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -117,13 +123,14 @@ impl SavedAgent {
         let value: serde_json::Value = serde_json::from_str(text)
             .map_err(|e| ExperimentError::format(path, "not a JSON file", Some(Box::new(e))))?;
         match value.get("format").and_then(|f| f.as_u64()) {
-            Some(f) if f == u64::from(AGENT_FORMAT) => {}
+            Some(f) if (u64::from(OLDEST_AGENT_FORMAT)..=u64::from(AGENT_FORMAT)).contains(&f) => {}
             Some(1) => {
                 return Err(ExperimentError::format(
                     path,
                     format!(
                         "a saved agent of format 1, whose policies mix their settings with their \
-                         learned state; this stps reads format {AGENT_FORMAT} and cannot convert \
+                         learned state; this stps reads formats {OLDEST_AGENT_FORMAT} to {AGENT_FORMAT} \
+                         and cannot convert \
                          it: learn the agent again (`stps run CONFIG --restart`) or load it with \
                          the gpstps that wrote it"
                     ),
@@ -133,15 +140,18 @@ impl SavedAgent {
             Some(f) => {
                 return Err(ExperimentError::format(
                     path,
-                    format!("a saved agent of format {f}; this stps reads format {AGENT_FORMAT}"),
+                    format!(
+                        "a saved agent of format {f}; this stps reads formats \
+                         {OLDEST_AGENT_FORMAT} to {AGENT_FORMAT}"
+                    ),
                     None,
                 ))
             }
             None => {
                 let message = match value.get("format") {
                     Some(f) => format!(
-                        "its `format` is {f}, not a format number (this stps reads format \
-                         {AGENT_FORMAT})"
+                        "its `format` is {f}, not a format number (this stps reads formats \
+                         {OLDEST_AGENT_FORMAT} to {AGENT_FORMAT})"
                     ),
                     None => "not a saved agent (it has no `format` field; files written before \
                              format 1 cannot be loaded)"
