@@ -255,17 +255,17 @@ fn bad_policy_files_and_mismatched_tasks_are_refused() {
     std::fs::write(&corrupt, &text[..text.len() / 2]).unwrap();
     refused(&corrupt, &[], "not a JSON file");
     let future = dir.join("future.json");
-    std::fs::write(&future, text.replacen("\"format\": 2", "\"format\": 99", 1)).unwrap();
-    refused(&future, &[], "format 99; this stps reads format 2");
+    std::fs::write(&future, text.replacen("\"format\": 3", "\"format\": 99", 1)).unwrap();
+    refused(&future, &[], "format 99; this stps reads formats 2 to 3");
     // A file of the format before settings and learned state were apart: named as such.
     let old = dir.join("format1.json");
-    std::fs::write(&old, text.replacen("\"format\": 2", "\"format\": 1", 1)).unwrap();
+    std::fs::write(&old, text.replacen("\"format\": 3", "\"format\": 1", 1)).unwrap();
     refused(&old, &[], "a saved agent of format 1");
     // A format that is not a number is named as it is, not as missing.
     let quoted = dir.join("quoted.json");
     std::fs::write(
         &quoted,
-        text.replacen("\"format\": 2", "\"format\": \"2\"", 1),
+        text.replacen("\"format\": 3", "\"format\": \"2\"", 1),
     )
     .unwrap();
     refused(&quoted, &[], "its `format` is \"2\", not a format number");
@@ -298,4 +298,62 @@ fn bad_policy_files_and_mismatched_tasks_are_refused() {
         "tau_max 6, the task has tau_max 4",
     );
     refused(&good, &["--episodes", "0"], "at least 1");
+}
+
+/// A crane agent whose GP models are all configured (every kernel set), as the files of the
+/// format before data-driven models were.
+const CONFIGURED: &str = r#"
+seeds = 1
+iterations = 2
+episodes_per_iteration = 6
+eval_episodes = 5
+tau_max = 6
+[env]
+type = "crane"
+setting = 1
+[[methods]]
+name = "gpstps"
+action = { type = "gp_binary", gp = { kernel = { type = "se_ard", variance = 0.25, lengthscales = [1.0] } } }
+duration = { type = "gp_duration", gp = { kernel = { type = "se_ard", variance = 1.0, lengthscales = [1.0] } } }
+learner = { type = "variational" }
+"#;
+
+/// Removes every `key` of the objects in `value`, at any depth.
+fn strip(value: &mut serde_json::Value, key: &str) -> usize {
+    match value {
+        serde_json::Value::Object(map) => {
+            let mut removed = usize::from(map.remove(key).is_some());
+            for v in map.values_mut() {
+                removed += strip(v, key);
+            }
+            removed
+        }
+        serde_json::Value::Array(items) => items.iter_mut().map(|v| strip(v, key)).sum(),
+        _ => 0,
+    }
+}
+
+#[test]
+fn saved_agents_of_the_previous_format_still_load_and_act_the_same() {
+    let dir = temp_dir("format2");
+    let cfg = dir.join("configured.toml");
+    std::fs::write(&cfg, CONFIGURED).unwrap();
+    let out = dir.join("out");
+    succeeds(&mut stps_run(&cfg, &out));
+    let current = out.join("policies/gpstps-seed0.json");
+    let mut value: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&current).unwrap()).unwrap();
+    assert_eq!(value["format"], 3);
+    // Format 2 had neither the targets' scale nor a data-driven model's scales.
+    assert_eq!(strip(&mut value, "scales"), 0, "configured models have no scales");
+    assert_eq!(strip(&mut value, "target"), 2, "one per GP model");
+    value["format"] = 2.into();
+    let previous = dir.join("format2.json");
+    std::fs::write(&previous, serde_json::to_string_pretty(&value).unwrap()).unwrap();
+    for mode in ["greedy", "stochastic"] {
+        let a = eval_json(&current, &["--mode", mode]);
+        let b = eval_json(&previous, &["--mode", mode]);
+        assert_eq!(a["mean_return"], b["mean_return"], "{mode}");
+        assert_eq!(a["mean_decisions"], b["mean_decisions"], "{mode}");
+    }
 }
