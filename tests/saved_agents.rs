@@ -345,7 +345,11 @@ fn saved_agents_of_the_previous_format_still_load_and_act_the_same() {
         serde_json::from_str(&std::fs::read_to_string(&current).unwrap()).unwrap();
     assert_eq!(value["format"], 3);
     // Format 2 had neither the targets' scale nor a data-driven model's scales.
-    assert_eq!(strip(&mut value, "scales"), 0, "configured models have no scales");
+    assert_eq!(
+        strip(&mut value, "scales"),
+        0,
+        "configured models have no scales"
+    );
     assert_eq!(strip(&mut value, "target"), 2, "one per GP model");
     value["format"] = 2.into();
     let previous = dir.join("format2.json");
