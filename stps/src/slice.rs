@@ -156,10 +156,16 @@ fn input_range(range: Option<&(Vec<f64>, Vec<f64>)>, i: usize, values: &[f64]) -
     }
 }
 
-/// `points` evenly spaced values from `lo` to `hi`, as `policy.csv`'s grid is spaced.
+/// `points` evenly spaced values from `lo` to `hi`, both ends exactly (interpolated as
+/// `lo (1 - t) + hi t`: `lo + 24 step` can miss `hi` by a rounding).
 fn axis(lo: f64, hi: f64, points: usize) -> Vec<f64> {
-    let step = (hi - lo) / (points - 1) as f64;
-    (0..points).map(|k| lo + step * k as f64).collect()
+    let last = (points - 1) as f64;
+    (0..points)
+        .map(|k| {
+            let t = k as f64 / last;
+            lo * (1.0 - t) + hi * t
+        })
+        .collect()
 }
 
 /// The learned policies of `agent` on a slice of `points` x `points` through the two inputs
@@ -225,6 +231,20 @@ pub fn tabulate_slice(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_axis_ends_exactly_at_its_range() {
+        // CartPole's angle limit: lo + 24 * step rounds to one ulp above hi.
+        let hi = 12.0 * 2.0 * std::f64::consts::PI / 360.0;
+        let a = axis(-hi, hi, 25);
+        assert_eq!((a.len(), a[0], a[24]), (25, -hi, hi));
+        assert!(a.windows(2).all(|w| w[0] < w[1]), "{a:?}");
+        let step = 2.0 * hi / 24.0;
+        assert!(a
+            .iter()
+            .enumerate()
+            .all(|(k, v)| (v - (-hi + step * k as f64)).abs() < 1e-15));
+    }
 
     #[test]
     fn lengthscales_count_relative_to_the_spread() {
