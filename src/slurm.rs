@@ -138,25 +138,45 @@ fn job_name(name: &str) -> String {
     format!("stps-{name}")
 }
 
+/// Checks what a script is made of (shards, threads, every `#SBATCH` argument, the output
+/// folder and the stps program, so that nothing but the generated lines reaches the scripts'
+/// shell) and makes `OUT/slurm/logs`; gives the absolute `OUT` and `OUT/slurm`.
+fn prepare_script_folder(
+    shards: usize,
+    threads: Option<usize>,
+    sbatch_args: &[String],
+    out: &Path,
+    stps: &Path,
+) -> Result<(PathBuf, PathBuf)> {
+    if shards == 0 {
+        bail!("--shards must be at least 1");
+    }
+    if threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    for arg in sbatch_args {
+        check_sbatch_arg(arg)?;
+    }
+    let out = absolute(out)?;
+    check_script_path("--out", &out)?;
+    check_script_path("the stps program", stps)?;
+    let dir = out.join("slurm");
+    std::fs::create_dir_all(dir.join("logs"))
+        .with_context(|| format!("creating {}", dir.join("logs").display()))?;
+    Ok((out, dir))
+}
+
 /// Write `OUT/slurm/config.toml`, `run.sbatch` (the array) and `merge.sbatch`. Every
 /// `#SBATCH` argument and path is checked first: nothing but the generated lines reaches
 /// the scripts' shell.
 pub fn write_scripts(req: &SlurmRequest) -> Result<SlurmScripts> {
-    if req.shards == 0 {
-        bail!("--shards must be at least 1");
-    }
-    if req.threads == Some(0) {
-        bail!("--threads must be at least 1");
-    }
-    for arg in &req.sbatch_args {
-        check_sbatch_arg(arg)?;
-    }
-    let out = absolute(&req.out)?;
-    check_script_path("--out", &out)?;
-    check_script_path("the stps program", &req.stps)?;
-    let dir = out.join("slurm");
-    std::fs::create_dir_all(dir.join("logs"))
-        .with_context(|| format!("creating {}", dir.join("logs").display()))?;
+    let (out, dir) = prepare_script_folder(
+        req.shards,
+        req.threads,
+        &req.sbatch_args,
+        &req.out,
+        &req.stps,
+    )?;
     let config = dir.join("config.toml");
     write_atomic(&config, req.cfg.to_toml()?.as_bytes())?;
     let stps = shell_quote(&req.stps.display().to_string());
@@ -248,21 +268,13 @@ pub struct SweepSlurmRequest<'a> {
 /// in each point's folder); and `merge.sbatch`, the unsharded `stps sweep` that loads the
 /// shards' runs, writes every point's results files and the table.
 pub fn write_sweep_scripts(req: &SweepSlurmRequest) -> Result<SlurmScripts> {
-    if req.shards == 0 {
-        bail!("--shards must be at least 1");
-    }
-    if req.threads == Some(0) {
-        bail!("--threads must be at least 1");
-    }
-    for arg in &req.sbatch_args {
-        check_sbatch_arg(arg)?;
-    }
-    let out = absolute(&req.out)?;
-    check_script_path("--out", &out)?;
-    check_script_path("the stps program", &req.stps)?;
-    let dir = out.join("slurm");
-    std::fs::create_dir_all(dir.join("logs"))
-        .with_context(|| format!("creating {}", dir.join("logs").display()))?;
+    let (out, dir) = prepare_script_folder(
+        req.shards,
+        req.threads,
+        &req.sbatch_args,
+        &req.out,
+        &req.stps,
+    )?;
     let base =
         std::fs::read(req.config).with_context(|| format!("reading {}", req.config.display()))?;
     write_atomic(&dir.join("base.toml"), &base)?;
