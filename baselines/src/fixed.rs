@@ -115,6 +115,7 @@ impl DurationPolicy for FixedDuration {
             points: data.weights.iter().filter(|w| **w > 0.0).count(),
             note: format!("fixed duration {}: nothing to fit", self.duration),
             fell_back: false,
+            ..FitReport::default()
         })
     }
 }

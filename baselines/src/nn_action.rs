@@ -545,6 +545,7 @@ impl Policy for NnActionPolicy {
                 points: 0,
                 note: "no positive weights: unchanged".into(),
                 fell_back: true,
+                ..FitReport::default()
             });
         }
         let spec = &self.settings;
@@ -569,6 +570,7 @@ impl Policy for NnActionPolicy {
                 outcome.steps, self.settings.epochs, outcome.before, outcome.after
             ),
             fell_back: false,
+            ..FitReport::default()
         })
     }
 }

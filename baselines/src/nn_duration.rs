@@ -390,6 +390,7 @@ impl DurationPolicy for NnDurationPolicy {
                 points: 0,
                 note: "no positive weights: unchanged".into(),
                 fell_back: true,
+                ..FitReport::default()
             });
         }
         let settings = spec.net_settings();
@@ -413,6 +414,7 @@ impl DurationPolicy for NnDurationPolicy {
                 outcome.steps, epochs, outcome.before, outcome.after
             ),
             fell_back: false,
+            ..FitReport::default()
         })
     }
 }

@@ -19,6 +19,7 @@
 
 pub mod error;
 pub mod files;
+pub mod fits;
 pub mod json;
 pub mod manifest;
 mod number;
@@ -29,6 +30,7 @@ pub mod summary;
 pub mod task;
 
 pub use error::FormatError;
+pub use fits::{FitOutcomes, FitStop};
 pub use manifest::{
     Invocation, Manifest, MethodFacts, MethodRole, RunRecord, Selection, ShardSpec, StoredManifest,
     MANIFEST_FORMAT, OLDEST_MANIFEST_FORMAT,

@@ -11,6 +11,7 @@
 //! never existed, is an error naming the file and the format.
 
 use crate::error::FormatError;
+use crate::fits::FitOutcomes;
 use crate::json::{parse_json, read_bytes};
 use crate::run::RunStatus;
 use crate::task::TaskFacts;
@@ -138,6 +139,10 @@ pub struct RunRecord {
     /// Policy fits that fell back (kept the previous policy).
     #[serde(default)]
     pub fit_fallbacks: usize,
+    /// How the run's GP fits stopped, and the evaluations they took (absent in manifests
+    /// written before these counts, and for runs not finished: read as none).
+    #[serde(default, skip_serializing_if = "FitOutcomes::is_empty")]
+    pub fit_outcomes: FitOutcomes,
     /// Policies of the run that never fitted (`action`, `duration`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub never_fitted: Vec<String>,
@@ -338,6 +343,7 @@ mod tests {
             seed: 0,
             status: RunStatus::Incomplete { iterations_done: 2 },
             fit_fallbacks: 0,
+            fit_outcomes: FitOutcomes::default(),
             never_fitted: Vec::new(),
         });
         m

@@ -1,10 +1,11 @@
 //! `summary.json`: per method, the spread over seeds of the final returns, decisions and
-//! ticks, the failed runs and the fit fallbacks.
+//! ticks, the failed runs, the fit fallbacks and how the fits stopped.
 //!
 //! Read leniently: only the summary's `name` and each method's `method` are required, so that
 //! hand-made summaries (and those of older versions, which had fewer fields) still read;
 //! absent counts and spreads read as `None`, absent lists as empty.
 
+use crate::fits::FitOutcomes;
 use crate::run::RunFailure;
 use crate::stats::mean_std;
 use serde::{Deserialize, Serialize};
@@ -61,6 +62,10 @@ pub struct MethodSummary {
     /// Policy fits that fell back, all runs together.
     #[serde(default)]
     pub fit_fallbacks: usize,
+    /// How the GP fits of all runs stopped, and the evaluations they took (absent in
+    /// summaries written before these counts: read as none).
+    #[serde(default)]
+    pub fit_outcomes: FitOutcomes,
     /// Seeds whose action or duration policy never fitted.
     #[serde(default)]
     pub never_fitted: Vec<usize>,
@@ -113,6 +118,7 @@ mod tests {
         let bare: Summary =
             serde_json::from_str(r#"{"name":"x","methods":[{"method":"a"}]}"#).unwrap();
         assert_eq!((bare.methods[0].runs, bare.methods[0].failed), (None, None));
+        assert!(bare.methods[0].fit_outcomes.is_empty());
         assert!(serde_json::from_str::<Summary>(r#"{"methods":[]}"#).is_err());
     }
 }

@@ -224,6 +224,7 @@ impl Policy for GpCategoricalPolicy {
                 _ => None,
             };
             total.iterations += report.iterations;
+            total.outcomes.add(&report.outcomes);
             total.fell_back |= report.fell_back;
             total.points = total.points.max(report.points);
             if !report.note.is_empty() {

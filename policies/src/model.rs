@@ -389,6 +389,7 @@ impl GpModel {
                 points: data.len(),
                 note: outcome.termination,
                 fell_back: false,
+                outcomes: gpstps_core::FitOutcomes::one(outcome.stop, outcome.evaluations),
             };
             Ok((
                 FittedGp {

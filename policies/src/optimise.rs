@@ -23,10 +23,13 @@
 //! line-search failure that still improved on the best point, L-BFGS is restarted from the best
 //! point with an empty memory, at most `max_restarts` times (iterations are shared). The best
 //! finite point seen during the whole fit (lowest `J`) is always what the model is left at,
-//! even if argmin reports an error; [`FitOutcome`] says what happened.
+//! even if argmin reports an error; [`FitOutcome`] says what happened and [`FitStop`] how it
+//! ended: converged (one of the two tolerances held), at `max_iters`, or by the line search.
 
 use crate::sgp::{GpError, SparseGp, WeightedData, Workspace};
-use argmin::core::{CostFunction, Error as ArgminError, Executor, Gradient, State};
+use argmin::core::{
+    CostFunction, Error as ArgminError, Executor, Gradient, State, TerminationReason,
+};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
 use serde::{Deserialize, Serialize};
@@ -122,6 +125,9 @@ impl FitOptions {
     }
 }
 
+/// How a fit's optimiser stopped (counted per fit in results).
+pub use gpstps_core::FitStop;
+
 /// What [`fit_sparse_gp`] did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitOutcome {
@@ -135,7 +141,10 @@ pub struct FitOutcome {
     pub evaluations: u64,
     /// Restarts after line-search failures.
     pub restarts: usize,
-    /// Why the last run stopped (argmin's reason, or its error message).
+    /// How the last run stopped: converged by a tolerance, at `max_iters`, or by the line
+    /// search.
+    pub stop: FitStop,
+    /// Why the last run stopped, in words (argmin's reason, or its error message).
     pub termination: String,
     /// Whether the penalised objective improved on the starting point.
     pub improved: bool,
@@ -322,23 +331,26 @@ pub fn fit_sparse_gp(
 
     let mut iterations = 0u64;
     let mut restarts = 0usize;
-    let termination = loop {
+    let (stop, termination) = loop {
         let before = tracker.borrow().best_cost;
         let from: Vec<f64> = {
             let t = tracker.borrow();
             free.iter().map(|&i| t.best_full[i]).collect()
         };
         let remaining = opts.max_iters.saturating_sub(iterations);
-        let (reason, restartable) = run_lbfgs(&objective, from, remaining, opts, &mut iterations);
+        let (stop, reason) = run_lbfgs(&objective, from, remaining, opts, &mut iterations);
         let after = tracker.borrow().best_cost;
         let progressed = after < before - opts.tolerance_cost;
-        if restartable && progressed && restarts < opts.max_restarts && iterations < opts.max_iters
+        if stop == FitStop::LineSearch
+            && progressed
+            && restarts < opts.max_restarts
+            && iterations < opts.max_iters
         {
             restarts += 1;
             tracker.borrow_mut().cache = None;
             continue;
         }
-        break reason;
+        break (stop, reason);
     };
 
     let t = tracker.into_inner();
@@ -349,28 +361,39 @@ pub fn fit_sparse_gp(
         iterations,
         evaluations: t.evaluations,
         restarts,
+        stop,
         termination,
         improved: t.best_cost < initial_cost,
     })
 }
 
-/// One L-BFGS run; returns the termination text and whether a restart may help.
+/// One L-BFGS run of at most `max_iters` iterations (added to `iterations`); returns how it
+/// stopped and why, in words. Only a run the line search ended may gain from a restart.
 fn run_lbfgs(
     objective: &Objective<'_>,
     from: Vec<f64>,
     max_iters: u64,
     opts: &FitOptions,
     iterations: &mut u64,
-) -> (String, bool) {
+) -> (FitStop, String) {
     if max_iters == 0 {
-        return ("Maximum number of iterations reached".into(), false);
+        return (
+            FitStop::MaxIters,
+            "Maximum number of iterations reached".into(),
+        );
     }
     let solver = LBFGS::new(MoreThuenteLineSearch::new(), opts.lbfgs_memory)
         .with_tolerance_grad(opts.tolerance_grad)
         .and_then(|s| s.with_tolerance_cost(opts.tolerance_cost));
     let solver = match solver {
         Ok(s) => s,
-        Err(e) => return (format!("L-BFGS configuration error: {e}"), false),
+        // `FitOptions::validate` refuses the tolerances argmin would refuse.
+        Err(e) => {
+            return (
+                FitStop::LineSearch,
+                format!("L-BFGS configuration error: {e}"),
+            )
+        }
     };
     let problem = Objective {
         data: objective.data,
@@ -390,12 +413,22 @@ fn run_lbfgs(
             let state = res.state();
             *iterations += state.get_iter();
             match state.get_termination_reason() {
-                Some(argmin::core::TerminationReason::SolverExit(msg)) => (msg.clone(), true),
-                Some(reason) => (reason.text().to_string(), false),
-                None => ("not terminated".into(), false),
+                Some(TerminationReason::SolverConverged) => (
+                    FitStop::Converged,
+                    TerminationReason::SolverConverged.text().into(),
+                ),
+                Some(TerminationReason::MaxItersReached) => (
+                    FitStop::MaxIters,
+                    TerminationReason::MaxItersReached.text().into(),
+                ),
+                // argmin's L-BFGS exits when the line search finds no better point.
+                Some(TerminationReason::SolverExit(msg)) => (FitStop::LineSearch, msg.clone()),
+                Some(reason) => (FitStop::LineSearch, reason.text().to_string()),
+                None => (FitStop::LineSearch, "not terminated".into()),
             }
         }
-        Err(e) => (format!("argmin error: {e}"), true),
+        // A line search that cannot bracket a step ends in an argmin error.
+        Err(e) => (FitStop::LineSearch, format!("argmin error: {e}")),
     }
 }
 
@@ -560,6 +593,52 @@ mod tests {
         let mut gp = start_gp(0.01, 10);
         let out = fit_sparse_gp(&mut gp, &data, &FitOptions::default()).unwrap();
         assert!(out.bound >= out.initial_bound, "{out:?}");
+    }
+
+    /// The 2-norm of the gradient of the per-point objective `-F / N` (no bounds, so no
+    /// penalty) with respect to every packed parameter but the mean, computed afresh from the
+    /// model rather than taken from the optimiser.
+    fn per_point_gradient_norm(gp: &SparseGp, data: &WeightedData) -> f64 {
+        let (_, grad) = gp.bound_and_grad(data).unwrap();
+        let norm = gp
+            .packed_gradient(&grad)
+            .iter()
+            .map(|v| v * v)
+            .sum::<f64>()
+            .sqrt();
+        norm / data.len() as f64
+    }
+
+    #[test]
+    fn a_fit_out_of_iterations_stops_at_max_iters() {
+        let data = sine_data(60, 4);
+        let mut gp = start_gp(4.0, 8);
+        let opts = FitOptions {
+            max_iters: 3,
+            ..FitOptions::default()
+        };
+        let out = fit_sparse_gp(&mut gp, &data, &opts).unwrap();
+        assert_eq!(out.stop, FitStop::MaxIters, "{out:?}");
+        assert_eq!(out.iterations, 3);
+        assert!(per_point_gradient_norm(&gp, &data) > opts.tolerance_grad);
+    }
+
+    #[test]
+    fn a_converged_fit_meets_the_gradient_test() {
+        let data = sine_data(60, 4);
+        let mut gp = start_gp(4.0, 8);
+        // The gradient test alone, so that "converged" can be checked from the model.
+        let opts = FitOptions {
+            max_iters: 1000,
+            tolerance_cost: 0.0,
+            tolerance_grad: 1e-4,
+            ..FitOptions::default()
+        };
+        let out = fit_sparse_gp(&mut gp, &data, &opts).unwrap();
+        assert_eq!(out.stop, FitStop::Converged, "{out:?}");
+        assert!(out.iterations < 1000, "{out:?}");
+        let norm = per_point_gradient_norm(&gp, &data);
+        assert!(norm < 1e-4, "gradient norm {norm}, {out:?}");
     }
 
     #[test]

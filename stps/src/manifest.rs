@@ -50,6 +50,7 @@ pub fn run_record(result: &RunResult) -> RunRecord {
         seed: result.seed,
         status: RunStatus::Done,
         fit_fallbacks: result.fits.fell_back(),
+        fit_outcomes: result.fits.outcomes.clone(),
         never_fitted: result
             .fits
             .never_fitted()
@@ -108,6 +109,7 @@ impl ManifestExt for Manifest {
                         seed: id.seed,
                         status: store.status(id)?,
                         fit_fallbacks: 0,
+                        fit_outcomes: Default::default(),
                         never_fitted: Vec::new(),
                     },
                 })

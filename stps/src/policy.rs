@@ -11,6 +11,7 @@ use crate::env::{Action, ActionSpace};
 use crate::error::PolicyError;
 use crate::rng::StpsRng;
 use dyn_clone::DynClone;
+use gpstps_format::FitOutcomes;
 use ndarray::{Array2, ArrayView1};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -113,6 +114,11 @@ pub struct FitReport {
     pub points: usize,
     /// A short note (e.g. why the optimiser stopped).
     pub note: String,
+    /// How the fit's optimisations stopped (one per GP fitted; a policy of several GPs
+    /// counts each) and the evaluations they took; empty for a fit without an optimiser or
+    /// one that fell back.
+    #[serde(default, skip_serializing_if = "FitOutcomes::is_empty")]
+    pub outcomes: FitOutcomes,
 }
 
 /// The settings of an action policy: what a config's `action` table deserialises into.

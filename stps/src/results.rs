@@ -27,7 +27,7 @@ use crate::run::{ExperimentResults, RunResult};
 use crate::saved::SavedAgent;
 use crate::store::{to_json, write_json};
 use gpstps_format::manifest::{folder_of_manifest, parse_manifest};
-use gpstps_format::{files, rows, FormatError};
+use gpstps_format::{files, rows, FitOutcomes, FormatError};
 use std::fs;
 use std::path::{Path, PathBuf};
 
@@ -292,6 +292,10 @@ pub fn summarise(name: &str, results: &ExperimentResults) -> Summary {
                 stochastic_decisions: Spread::of(&of(&|r| r.eval_stochastic.mean_decisions)),
                 greedy_ticks: Spread::of(&of(&|r| r.eval_greedy.mean_ticks)),
                 fit_fallbacks: runs.iter().map(|r| r.fits.fell_back()).sum(),
+                fit_outcomes: runs.iter().fold(FitOutcomes::default(), |mut total, r| {
+                    total.add(&r.fits.outcomes);
+                    total
+                }),
                 never_fitted: runs
                     .iter()
                     .filter(|r| !r.fits.never_fitted().is_empty())
@@ -348,6 +352,51 @@ pub fn summary_markdown(summary: &Summary) -> String {
             cell(&m.greedy_ticks, failed),
             m.fit_fallbacks
         ));
+    }
+    if summary.methods.iter().any(|m| !m.fit_outcomes.is_empty()) {
+        s.push_str(
+            "\n## GP fits\n\nHow every GP fit of the runs stopped (action, duration and value \
+             function together; fallbacks are counted above), and the bound evaluations per fit.\n\n\
+             | method | fits | converged | at max_iters | stopped by the line search | evaluations per fit |\n\
+             |---|---|---|---|---|---|\n",
+        );
+        for m in &summary.methods {
+            let o = &m.fit_outcomes;
+            let per_fit = o
+                .evaluations_per_fit()
+                .map_or_else(|| "-".to_string(), |e| format!("{e:.1}"));
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {} | {} |\n",
+                m.method,
+                o.fits(),
+                o.converged,
+                o.max_iters,
+                o.line_search,
+                per_fit
+            ));
+        }
+        let budget_bound: Vec<String> = summary
+            .methods
+            .iter()
+            .filter(|m| m.fit_outcomes.mostly_at_max_iters())
+            .map(|m| {
+                format!(
+                    "- {}: {} of {} fits",
+                    m.method,
+                    m.fit_outcomes.max_iters,
+                    m.fit_outcomes.fits()
+                )
+            })
+            .collect();
+        if !budget_bound.is_empty() {
+            s.push_str(
+                "\n**Most fits stopped at `max_iters`**, not by the stopping rule: their \
+                 iteration budget ended them before they converged (raise `max_iters`, or \
+                 loosen `tolerance_grad`/`tolerance_cost`, in the GP's `optimiser` table):\n\n",
+            );
+            s.push_str(&budget_bound.join("\n"));
+            s.push('\n');
+        }
     }
     let never: Vec<String> = summary
         .methods
@@ -540,4 +589,66 @@ pub fn stale_results_files(
         }
     }
     Ok(stale)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use gpstps_format::{FitStop, MethodSummary};
+
+    fn method(name: &str, stops: &[(FitStop, u64)]) -> MethodSummary {
+        let mut fit_outcomes = FitOutcomes::default();
+        for &(stop, evaluations) in stops {
+            fit_outcomes.add(&FitOutcomes::one(stop, evaluations));
+        }
+        MethodSummary {
+            method: name.into(),
+            runs: Some(1),
+            failed: Some(0),
+            greedy: None,
+            stochastic: None,
+            final_curve: None,
+            greedy_decisions: None,
+            stochastic_decisions: None,
+            greedy_ticks: None,
+            fit_fallbacks: 0,
+            fit_outcomes,
+            never_fitted: Vec::new(),
+            greedy_per_seed: Vec::new(),
+            stochastic_per_seed: Vec::new(),
+            greedy_decisions_per_seed: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_summary_counts_fit_outcomes_and_flags_budget_bound_methods() {
+        use FitStop::*;
+        let summary = Summary {
+            name: "x".into(),
+            methods: vec![
+                method(
+                    "budget",
+                    &[(MaxIters, 110), (MaxIters, 104), (Converged, 30)],
+                ),
+                method(
+                    "settled",
+                    &[(Converged, 20), (Converged, 10), (LineSearch, 6)],
+                ),
+            ],
+            failures: Vec::new(),
+        };
+        let md = summary_markdown(&summary);
+        assert!(md.contains("| budget | 3 | 1 | 2 | 0 | 81.3 |"), "{md}");
+        assert!(md.contains("| settled | 3 | 2 | 0 | 1 | 12.0 |"), "{md}");
+        assert!(md.contains("Most fits stopped at `max_iters`"), "{md}");
+        assert!(md.contains("- budget: 2 of 3 fits"), "{md}");
+        assert!(!md.contains("- settled:"), "{md}");
+        // Without outcomes (a summary of fits that have no optimiser) no table is drawn.
+        let none = Summary {
+            name: "x".into(),
+            methods: vec![method("fixed", &[])],
+            failures: Vec::new(),
+        };
+        assert!(!summary_markdown(&none).contains("## GP fits"));
+    }
 }

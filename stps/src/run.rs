@@ -4,6 +4,7 @@
 use crate::episode::Episode;
 use crate::learner::{Agent, LearnReport};
 use crate::stats::mean_std;
+use gpstps_format::FitOutcomes;
 use serde::{Deserialize, Serialize};
 
 /// A run's name, how it failed and where it stands are defined by the results format (the
@@ -128,6 +129,17 @@ impl FitFallback {
     }
 }
 
+/// The fit outcomes of one iteration's report: the action policy's, the duration policy's
+/// and the value function's together.
+pub fn report_outcomes(report: &LearnReport) -> FitOutcomes {
+    let mut total = report.action.outcomes.clone();
+    total.add(&report.duration.outcomes);
+    if let Some(value) = &report.value {
+        total.add(&value.outcomes);
+    }
+    total
+}
+
 /// How often each policy of a run was fitted and how often a fit fell back.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FitTally {
@@ -145,6 +157,10 @@ pub struct FitTally {
     /// Fits of a learner's value function that fell back (the previous one kept).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub value_fell_back: usize,
+    /// How every GP fit of the run stopped (action, duration and value function together)
+    /// and the evaluations they took.
+    #[serde(default, skip_serializing_if = "FitOutcomes::is_empty")]
+    pub outcomes: FitOutcomes,
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -174,6 +190,7 @@ impl FitTally {
         if let Some(value) = &report.value {
             count(value, &mut self.value_fitted, &mut self.value_fell_back);
         }
+        self.outcomes.add(&report_outcomes(report));
     }
 
     /// The policies that tried to fit and never did (`action`, `duration`).
@@ -240,4 +257,48 @@ pub struct ExperimentResults {
     pub failures: Vec<RunFailure>,
     /// Runs stopped by the stop flag before they finished (resumable).
     pub interrupted: Vec<RunId>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::policy::FitReport;
+    use gpstps_format::FitStop;
+
+    fn fit(stop: FitStop, evaluations: u64) -> FitReport {
+        FitReport {
+            objective: Some(1.0),
+            outcomes: FitOutcomes::one(stop, evaluations),
+            ..FitReport::default()
+        }
+    }
+
+    #[test]
+    fn the_tally_sums_every_fits_outcome() {
+        let mut tally = FitTally::default();
+        tally.add(&LearnReport {
+            action: fit(FitStop::MaxIters, 105),
+            duration: fit(FitStop::Converged, 40),
+            value: Some(fit(FitStop::LineSearch, 9)),
+            ..LearnReport::default()
+        });
+        tally.add(&LearnReport {
+            action: fit(FitStop::Converged, 20),
+            duration: FitReport {
+                fell_back: true,
+                ..FitReport::default()
+            },
+            ..LearnReport::default()
+        });
+        assert_eq!(
+            tally.outcomes,
+            FitOutcomes {
+                converged: 2,
+                max_iters: 1,
+                line_search: 1,
+                evaluations: 174,
+            }
+        );
+        assert_eq!((tally.action_fitted, tally.duration_fell_back), (2, 1));
+    }
 }

@@ -40,7 +40,10 @@
 use crate::error::ExperimentError;
 use crate::learner::{Agent, LearnReport};
 use crate::run::RunStatus;
-use crate::run::{CurvePoint, FitFallback, FitTally, RunFailure, RunId, RunResult};
+use crate::run::{
+    report_outcomes, CurvePoint, FitFallback, FitTally, RunFailure, RunId, RunResult,
+};
+use gpstps_format::FitOutcomes;
 use run_file::{read_sealed, sealed_json, Older};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -377,6 +380,7 @@ impl RunStore {
             }
         }
         let mut fallbacks = Vec::new();
+        let mut outcomes = FitOutcomes::default();
         let mut last_report = None;
         for (i, point) in cp.curve.iter().enumerate() {
             let record_path = self.iteration_path(id, i);
@@ -398,6 +402,7 @@ impl RunStore {
                 ));
             }
             fallbacks.extend(FitFallback::of_report(i, &record.report));
+            outcomes.add(&report_outcomes(&record.report));
             last_report = Some(record.report);
         }
         if last_report != cp.last_report {
@@ -411,6 +416,9 @@ impl RunStore {
         ];
         if fallbacks != cp.fallbacks || counts.iter().any(|(p, n)| fell_back(p) != *n) {
             return disagrees("its fit fallbacks differ from its iteration records".into());
+        }
+        if outcomes != cp.fits.outcomes {
+            return disagrees("its fit outcomes differ from its iteration records".into());
         }
         Ok(None)
     }

@@ -214,6 +214,7 @@ impl DurationPolicy for BinnedDuration {
             points,
             note: "weighted counts".into(),
             fell_back: false,
+            ..FitReport::default()
         })
     }
 }

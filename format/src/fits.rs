@@ -1,0 +1,114 @@
+//! How the GP fits of a run ended: the counts that iteration records, the manifest and the
+//! summary carry beside the fallbacks.
+
+use serde::{Deserialize, Serialize};
+
+/// How one fit's optimiser stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FitStop {
+    /// The stopping rule held (a tolerance on the gradient or on the change of the
+    /// objective): the fit has converged.
+    Converged,
+    /// The iteration budget (`max_iters`) ran out first.
+    MaxIters,
+    /// The line search could not find a better point (and no restart was left or useful).
+    LineSearch,
+}
+
+/// GP fits counted by how they stopped, and the bound evaluations they took. Fits that fell
+/// back (kept the previous model) are not among them: they are counted as fallbacks.
+///
+/// Every field reads as 0 when absent, so that records written before these counts existed
+/// still read.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FitOutcomes {
+    /// Fits whose stopping rule held.
+    pub converged: u64,
+    /// Fits stopped at `max_iters`.
+    pub max_iters: u64,
+    /// Fits stopped by the line search.
+    pub line_search: u64,
+    /// Bound evaluations (value and gradient together) of all these fits.
+    pub evaluations: u64,
+}
+
+impl FitOutcomes {
+    /// The counts of one fit that stopped as `stop` after `evaluations` evaluations.
+    pub fn one(stop: FitStop, evaluations: u64) -> Self {
+        let mut out = FitOutcomes {
+            evaluations,
+            ..FitOutcomes::default()
+        };
+        match stop {
+            FitStop::Converged => out.converged = 1,
+            FitStop::MaxIters => out.max_iters = 1,
+            FitStop::LineSearch => out.line_search = 1,
+        }
+        out
+    }
+
+    /// Add `other`'s counts to these.
+    pub fn add(&mut self, other: &FitOutcomes) {
+        self.converged += other.converged;
+        self.max_iters += other.max_iters;
+        self.line_search += other.line_search;
+        self.evaluations += other.evaluations;
+    }
+
+    /// Fits counted.
+    pub fn fits(&self) -> u64 {
+        self.converged + self.max_iters + self.line_search
+    }
+
+    /// Whether no fit is counted (and so no evaluation).
+    pub fn is_empty(&self) -> bool {
+        *self == FitOutcomes::default()
+    }
+
+    /// Mean evaluations per fit (`None` without fits).
+    pub fn evaluations_per_fit(&self) -> Option<f64> {
+        let fits = self.fits();
+        (fits > 0).then(|| self.evaluations as f64 / fits as f64)
+    }
+
+    /// Whether more than half of the fits stopped at `max_iters`: their budget, not the
+    /// stopping rule, ended them.
+    pub fn mostly_at_max_iters(&self) -> bool {
+        2 * self.max_iters > self.fits()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn counts_add_and_read_leniently() {
+        let mut total = FitOutcomes::one(FitStop::Converged, 12);
+        total.add(&FitOutcomes::one(FitStop::MaxIters, 110));
+        total.add(&FitOutcomes::one(FitStop::MaxIters, 105));
+        total.add(&FitOutcomes::one(FitStop::LineSearch, 7));
+        assert_eq!(
+            total,
+            FitOutcomes {
+                converged: 1,
+                max_iters: 2,
+                line_search: 1,
+                evaluations: 234,
+            }
+        );
+        assert_eq!(total.fits(), 4);
+        assert_eq!(total.evaluations_per_fit(), Some(58.5));
+        assert!(!total.mostly_at_max_iters(), "2 of 4 is not more than half");
+        total.add(&FitOutcomes::one(FitStop::MaxIters, 100));
+        assert!(total.mostly_at_max_iters());
+        assert_eq!(FitOutcomes::default().evaluations_per_fit(), None);
+        assert!(!FitOutcomes::default().mostly_at_max_iters());
+        let old: FitOutcomes = serde_json::from_str("{}").unwrap();
+        assert!(old.is_empty());
+        let text = serde_json::to_string(&FitStop::MaxIters).unwrap();
+        assert_eq!(text, "\"max_iters\"");
+    }
+}
