@@ -225,19 +225,27 @@ fn a_one_input_folder_is_what_it_was() {
     let dir = temp_dir("one-input");
     let out = dir.join("out");
     succeeds(&mut stps_run(&fixture.join("config.toml"), &out));
-    for file in [
-        "config.toml",
-        "curves.csv",
-        "eval.csv",
-        "policy.csv",
-        "summary.json",
-    ] {
+    for file in ["config.toml", "curves.csv", "eval.csv", "policy.csv"] {
         assert_eq!(
             read(&out.join(file)),
             read(&fixture.join(file)),
             "{file} differs from the earlier stps's"
         );
     }
+    // The summary adds the fits' outcomes, which the earlier stps did not count; every
+    // other value is the same.
+    let mut summary: serde_json::Value =
+        serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    for method in summary["methods"].as_array_mut().unwrap() {
+        let outcomes = method.as_object_mut().unwrap().remove("fit_outcomes");
+        assert!(outcomes.is_some_and(|o| o["evaluations"].as_u64() > Some(0)));
+    }
+    let earlier: serde_json::Value =
+        serde_json::from_str(&read(&fixture.join("summary.json"))).unwrap();
+    assert_eq!(
+        summary, earlier,
+        "summary.json differs from the earlier stps's"
+    );
     assert!(!out.join("policy-slice.csv").exists());
     let result = read(&out.join("runs/gpstps-seed0/result.json"));
     assert!(!result.contains("policy_slice"), "{result}");

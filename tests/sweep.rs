@@ -239,6 +239,31 @@ fn a_grid_equals_separate_runs_and_its_table_is_written() {
     let mean: f64 = greedy.iter().sum::<f64>() / 3.0;
     let table_mean: f64 = rows[1][col("greedy_mean")].parse().unwrap();
     assert!((mean - table_mean).abs() < 1e-12, "{mean} {table_mean}");
+    // The fit counts are the summary's: p00's gpstps fits, at max_iters and evaluations.
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&out.join("p00/summary.json"))).unwrap();
+    let outcomes = &summary["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["method"] == "gpstps")
+        .unwrap()["fit_outcomes"];
+    let count = |key: &str| outcomes[key].as_u64().unwrap();
+    let fits = count("converged") + count("max_iters") + count("line_search");
+    assert!(fits > 0, "{outcomes}");
+    assert_eq!(rows[1][col("fits")], fits.to_string());
+    assert_eq!(
+        rows[1][col("fits_at_max_iters")],
+        count("max_iters").to_string()
+    );
+    assert_eq!(
+        rows[1][col("fit_evaluations")],
+        count("evaluations").to_string()
+    );
+    assert!(
+        table.contains(&format!(" {} of {fits} |", count("max_iters"))),
+        "{table}"
+    );
     // A finished sweep run again does nothing and writes the same table.
     let before = table_without_times(&out);
     succeeds(&mut sweep_cmd(&sweep, &out));

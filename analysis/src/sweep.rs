@@ -4,7 +4,8 @@
 //! Per row: the greedy and stochastic final returns over seeds as mean, interquartile mean
 //! and median, each with its stratified-bootstrap interval ([`crate::aggregate`]); the seeds
 //! whose greedy return reaches the sweep's goal; the greedy evaluation's decisions and ticks
-//! per episode (mean over seeds); the fit fallbacks (`summary.json`); the wall time of the
+//! per episode (mean over seeds); the fit fallbacks and the GP fits that stopped at
+//! `max_iters`, with the evaluations per fit (`summary.json`); the wall time of the
 //! point's invocations (`manifest.json`); and a paired t-test of the greedy returns against
 //! the same method at the base point (pairs by seed: every point runs seed k with the same
 //! streams), its p-value adjusted by Holm's step-down method over every test of the table.
@@ -17,7 +18,7 @@ use crate::output::write_atomic;
 use crate::plot::{palette, Figure, Line};
 use crate::stats::{paired_t_test, TTest};
 use gpstps_format::summary::Summary;
-use gpstps_format::{files, json};
+use gpstps_format::{files, json, FitOutcomes};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -117,6 +118,9 @@ pub struct SweepRow {
     pub ticks: f64,
     /// Fits that kept the previous policy, over the method's runs.
     pub fit_fallbacks: Option<usize>,
+    /// How the GP fits of the method's runs stopped, and their evaluations (none when a
+    /// point's summary is missing).
+    pub fit_outcomes: Option<FitOutcomes>,
     /// Failed runs.
     pub failed: usize,
     /// Seconds between the start and the end of the point's invocations, summed.
@@ -275,6 +279,16 @@ pub fn sweep_rows(table: &SweepTable) -> Result<Vec<SweepRow>, AnalysisError> {
                     })
                 })
                 .sum();
+            let outcomes: Option<FitOutcomes> =
+                members
+                    .iter()
+                    .try_fold(FitOutcomes::default(), |mut total, (_, summary)| {
+                        let summary = summary.as_ref()?;
+                        if let Some(x) = summary.methods.iter().find(|x| x.method == *m) {
+                            total.add(&x.fit_outcomes);
+                        }
+                        Some(total)
+                    });
             rows.push(SweepRow {
                 point,
                 method: m.clone(),
@@ -286,6 +300,7 @@ pub fn sweep_rows(table: &SweepTable) -> Result<Vec<SweepRow>, AnalysisError> {
                 decisions: avg(|r| r.mean_decisions),
                 ticks: avg(|r| r.mean_ticks),
                 fit_fallbacks: fallbacks,
+                fit_outcomes: outcomes,
                 failed: members.iter().map(|(r, _)| r.run_counts(m).failed).sum(),
                 wall_seconds: wall,
                 against_base,
@@ -416,9 +431,10 @@ fn markdown(table: &SweepTable, rows: &[SweepRow]) -> String {
         out,
         "\n| point | settings | method | seeds | greedy mean | greedy IQM | greedy median | \
          stochastic mean | stochastic IQM | stochastic median{goal} | decisions | ticks | \
-         fit fallbacks | wall time | against base: diff | p | p (Holm) |"
+         fit fallbacks | fits at max_iters | evaluations per fit | wall time | \
+         against base: diff | p | p (Holm) |"
     );
-    let columns = 17 + usize::from(table.goal.is_some());
+    let columns = 19 + usize::from(table.goal.is_some());
     let _ = writeln!(out, "|{}", "---|".repeat(columns));
     for r in rows {
         let p = &table.points[r.point];
@@ -447,7 +463,7 @@ fn markdown(table: &SweepTable, rows: &[SweepRow]) -> String {
         let _ = writeln!(
             out,
             "| {} | {} | {} | {seeds} | {} | {} | {} | {} | {} | {}{goal} | {} | {} | {} | {} | \
-             {diff} | {p_raw} | {p_holm} |",
+             {} | {} | {diff} | {p_raw} | {p_holm} |",
             p.name,
             settings_text(p),
             r.method,
@@ -462,6 +478,13 @@ fn markdown(table: &SweepTable, rows: &[SweepRow]) -> String {
             r.fit_fallbacks
                 .map(|f| f.to_string())
                 .unwrap_or_else(|| "n/a".into()),
+            r.fit_outcomes
+                .as_ref()
+                .map_or_else(|| "n/a".into(), at_max_iters_text),
+            r.fit_outcomes
+                .as_ref()
+                .and_then(FitOutcomes::evaluations_per_fit)
+                .map_or_else(|| "n/a".into(), |e| format!("{e:.1}")),
             duration_text(r.wall_seconds),
         );
     }
@@ -471,6 +494,15 @@ fn markdown(table: &SweepTable, rows: &[SweepRow]) -> String {
         table.alpha
     );
     out
+}
+
+/// `k of n` fits at `max_iters` (`-` without GP fits: no optimiser).
+fn at_max_iters_text(o: &FitOutcomes) -> String {
+    if o.fits() == 0 {
+        "-".into()
+    } else {
+        format!("{} of {}", o.max_iters, o.fits())
+    }
 }
 
 /// A number at full precision, in exponent form when it is very small or large (`1e-300`
@@ -505,6 +537,9 @@ fn csv_text(table: &SweepTable, rows: &[SweepRow]) -> Result<Vec<u8>, AnalysisEr
             "mean_decisions",
             "mean_ticks",
             "fit_fallbacks",
+            "fits",
+            "fits_at_max_iters",
+            "fit_evaluations",
             "wall_seconds",
             "diff_vs_base",
             "p_vs_base",
@@ -540,6 +575,10 @@ fn csv_text(table: &SweepTable, rows: &[SweepRow]) -> Result<Vec<u8>, AnalysisEr
         rec.push(csv_number(r.decisions));
         rec.push(csv_number(r.ticks));
         rec.push(opt(r.fit_fallbacks.map(|n| n.to_string())));
+        let outcomes = r.fit_outcomes.as_ref();
+        rec.push(opt(outcomes.map(|o| o.fits().to_string())));
+        rec.push(opt(outcomes.map(|o| o.max_iters.to_string())));
+        rec.push(opt(outcomes.map(|o| o.evaluations.to_string())));
         rec.push(opt(r.wall_seconds.map(|n| n.to_string())));
         rec.push(opt(r
             .against_base
