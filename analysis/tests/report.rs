@@ -110,6 +110,64 @@ fn tables_and_tests() {
 }
 
 #[test]
+fn the_report_counts_the_fits_of_the_manifests_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("fits");
+    write_small(&dir);
+    let methods: Vec<(String, f64)> = ["gpstps", "gpps-d1", "nn-stps-h10"]
+        .iter()
+        .map(|m| (m.to_string(), 0.0))
+        .collect();
+    let manifest = common::manifest_json("fits", &common::crane_task(), &methods);
+    // gpstps: 3 runs, 10 GP fits, 7 at max_iters; gpps-d1: one run with a fallback and 2
+    // converged fits; nn-stps-h10: no GP fit.
+    let runs = r#"[
+        {"method":"gpstps","seed":0,"status":"done","fit_fallbacks":0,
+         "fit_outcomes":{"converged":1,"max_iters":3,"line_search":0,"evaluations":400}},
+        {"method":"gpstps","seed":1,"status":"done","fit_fallbacks":0,
+         "fit_outcomes":{"converged":0,"max_iters":3,"line_search":1,"evaluations":310}},
+        {"method":"gpstps","seed":2,"status":"done","fit_fallbacks":0,
+         "fit_outcomes":{"converged":1,"max_iters":1,"line_search":0,"evaluations":190}},
+        {"method":"gpps-d1","seed":0,"status":"done","fit_fallbacks":1,
+         "fit_outcomes":{"converged":2,"max_iters":0,"line_search":0,"evaluations":50}},
+        {"method":"nn-stps-h10","seed":0,"status":"done","fit_fallbacks":0}
+    ]"#;
+    let manifest = manifest.replace(r#""runs":[]"#, &format!(r#""runs":{runs}"#));
+    std::fs::write(dir.join("manifest.json"), manifest).unwrap();
+    let opts = FigureOptions {
+        render_figures: false,
+        ..FigureOptions::default()
+    };
+    let text = std::fs::read_to_string(report_dir(&dir, &opts).unwrap()).unwrap();
+    let rows = common::table_after(&text, "## Fits");
+    assert!(
+        rows.contains(&"| gpstps | 3 | 0 | 10 | 2 | 7 | 1 | 90.0 |"),
+        "{text}"
+    );
+    assert!(
+        rows.contains(&"| gpps-d1 | 1 | 1 | 2 | 2 | 0 | 0 | 25.0 |"),
+        "{text}"
+    );
+    assert!(
+        rows.contains(&"| nn-stps-h10 | 1 | 0 | 0 | 0 | 0 | 0 | - |"),
+        "{text}"
+    );
+    assert!(
+        text.contains("Most GP fits of gpstps (7 of 10) stopped at `max_iters`"),
+        "{text}"
+    );
+    // A manifest whose runs record no fit (one of an earlier stps) adds no section.
+    write_small(&dir);
+    std::fs::write(
+        dir.join("manifest.json"),
+        common::manifest_json("fits", &common::crane_task(), &methods),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(report_dir(&dir, &opts).unwrap()).unwrap();
+    assert!(!text.contains("## Fits"), "{text}");
+}
+
+#[test]
 fn report_dir_contents() {
     let (_keep, base) = common::figure_root();
     let dir = base.join("small");
