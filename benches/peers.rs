@@ -6,6 +6,10 @@
 //! - `--bound`: the bound plus its full gradient, `K` timed calls after two warm-up calls, in
 //!   rayon pools of 1 and 2 threads;
 //! - `--fit`: a fresh `fit_sparse_gp` (default options) from the file's values, one thread;
+//! - `--serve FILE`: the objective `fit_sparse_gp` minimises (default options) on the file's
+//!   problem, served for another optimiser: the start as `{"start": [...]}`, then for each
+//!   line of stdin (a JSON array of free parameters) `{"cost": c, "grad": [...]}`, and at end
+//!   of input `{"bound": F, "evaluations": n}` of the best point;
 //! - `--envs`: `STEPS` random steps of each classic-control environment (the loop of
 //!   `benches/envs.rs`).
 //!
@@ -17,8 +21,10 @@ use common::{pool, Lcg};
 use gpstps_core::{Action, ActionSpace, EnvSpec, TickContext};
 use gpstps_kernels::{Kernel, SquaredExponentialArd};
 use gpstps_policies::inspect::InspectInput;
+use gpstps_policies::optimise::FitObjective;
 use gpstps_policies::{fit_sparse_gp, FitOptions, SparseGp, WeightedData, Workspace};
 use ndarray::{Array1, Array2};
+use std::io::BufRead;
 use std::time::Instant;
 
 fn load(path: &str) -> (SparseGp, WeightedData) {
@@ -84,12 +90,31 @@ fn fit(path: &str, reps: usize) {
         })
     });
     println!(
-        r#"{{"kind":"fit","N":{n},"M":{m},"D":{d},"threads":1,"times":{},"iterations":{},"evaluations":{},"bound":{}}}"#,
+        r#"{{"kind":"fit","N":{n},"M":{m},"D":{d},"threads":1,"times":{},"iterations":{},"evaluations":{},"bound":{},"stop":{}}}"#,
         times_json(&times),
         out.iterations,
         out.evaluations,
-        out.bound
+        out.bound,
+        serde_json::to_string(&out.stop).unwrap()
     );
+}
+
+fn serve(path: &str) {
+    let (gp, data) = load(path);
+    // One thread, like `--fit`; the objective lives inside the pool (it is not `Sync`).
+    pool(1).install(|| {
+        let objective = FitObjective::new(&gp, &data, &FitOptions::default()).unwrap();
+        println!(r#"{{"start":{}}}"#, times_json(&objective.start()));
+        for line in std::io::stdin().lock().lines() {
+            let params: Vec<f64> = serde_json::from_str(&line.unwrap()).expect("a JSON array");
+            let (cost, grad) = objective.evaluate(&params);
+            // Points that cannot be evaluated go out as the largest finite cost.
+            let cost = if cost.is_finite() { cost } else { f64::MAX };
+            println!(r#"{{"cost":{cost},"grad":{}}}"#, times_json(&grad));
+        }
+        let (bound, evaluations) = objective.best();
+        println!(r#"{{"bound":{bound},"evaluations":{evaluations}}}"#);
+    });
 }
 
 fn envs(steps: usize, reps: usize) {
@@ -157,7 +182,7 @@ fn main() {
                 i += 1;
                 reps = args[i].parse().expect("--reps K");
             }
-            "--bound" | "--fit" => mode = a,
+            "--bound" | "--fit" | "--serve" => mode = a,
             "--envs" => {
                 i += 1;
                 envs(args[i].parse().expect("--envs STEPS"), reps);
@@ -167,6 +192,7 @@ fn main() {
             path => match mode {
                 "--bound" => bound(path, reps),
                 "--fit" => fit(path, reps),
+                "--serve" => serve(path),
                 _ => {}
             },
         }

@@ -259,22 +259,9 @@ impl Gradient for Objective<'_> {
     }
 }
 
-/// Maximises the bound of `gp` on `data` (see the module docs for the objective and the
-/// stopping rule), warm-starting from the model's current parameters and leaving it at the
-/// best point found.
-///
-/// Errors: invalid options, or a model that cannot be evaluated at its starting point (e.g.
-/// shape mismatch, [`GpError::NotPositiveDefinite`]). Failures during the search are not
-/// errors.
-pub fn fit_sparse_gp(
-    gp: &mut SparseGp,
-    data: &WeightedData,
-    opts: &FitOptions,
-) -> Result<FitOutcome, GpError> {
-    opts.validate()?;
-    let initial_bound = gp.bound(data)?;
-
-    let base = gp.packed_params();
+/// The free entries of the packed vector (the kernel's, then the noise, the pseudo-inputs
+/// and the mean as `opts` and the model say) and the soft bounds on them.
+fn layout(gp: &SparseGp, opts: &FitOptions) -> (Vec<usize>, Vec<Penalty>) {
     let nk = gp.kernel().n_params();
     let mut free: Vec<usize> = (0..nk).collect();
     if opts.optimise_noise {
@@ -303,6 +290,99 @@ pub fn fit_sparse_gp(
             hi: hi.ln(),
         });
     }
+    (free, penalties)
+}
+
+/// The objective [`fit_sparse_gp`] minimises, on the scale of `-F` (`N J`: minus the bound
+/// plus `N` times the penalty), as a function of the free packed parameters: the same
+/// problem, for another optimiser to drive (the peer harness runs SciPy's L-BFGS-B on it,
+/// `scripts/peers/same_objective.py`).
+pub struct FitObjective {
+    data: WeightedData,
+    free: Vec<usize>,
+    base: Vec<f64>,
+    penalties: Vec<Penalty>,
+    strength: f64,
+    scale: f64,
+    tracker: RefCell<Tracker>,
+}
+
+impl FitObjective {
+    /// The objective of fitting `gp` to `data` with `opts`, from the model's parameters.
+    ///
+    /// Errors: invalid options, or a model that cannot be evaluated at its parameters.
+    pub fn new(gp: &SparseGp, data: &WeightedData, opts: &FitOptions) -> Result<Self, GpError> {
+        opts.validate()?;
+        let initial_bound = gp.bound(data)?;
+        let base = gp.packed_params();
+        let (free, penalties) = layout(gp, opts);
+        Ok(FitObjective {
+            data: data.clone(),
+            tracker: RefCell::new(Tracker {
+                gp: gp.clone(),
+                ws: Workspace::new(),
+                cache: None,
+                best_cost: f64::INFINITY,
+                best_full: base.clone(),
+                best_bound: initial_bound,
+                evaluations: 0,
+            }),
+            free,
+            base,
+            penalties,
+            strength: opts.penalty_strength,
+            scale: data.len().max(1) as f64,
+        })
+    }
+
+    /// The free parameters at the start.
+    pub fn start(&self) -> Vec<f64> {
+        self.free.iter().map(|&i| self.base[i]).collect()
+    }
+
+    /// `N J` and its gradient at `free_params` (`(inf, 0)` where the model cannot be
+    /// evaluated).
+    pub fn evaluate(&self, free_params: &[f64]) -> (f64, Vec<f64>) {
+        let objective = Objective {
+            data: &self.data,
+            free: &self.free,
+            base: &self.base,
+            penalties: &self.penalties,
+            strength: self.strength,
+            scale: self.scale,
+            tracker: &self.tracker,
+        };
+        let (cost, grad) = objective.evaluate(free_params);
+        (
+            cost * self.scale,
+            grad.iter().map(|g| g * self.scale).collect(),
+        )
+    }
+
+    /// The bound `F` at the best point evaluated so far, and the evaluations made.
+    pub fn best(&self) -> (f64, u64) {
+        let t = self.tracker.borrow();
+        (t.best_bound, t.evaluations)
+    }
+}
+
+/// Maximises the bound of `gp` on `data` (see the module docs for the objective and the
+/// stopping rule), warm-starting from the model's current parameters and leaving it at the
+/// best point found.
+///
+/// Errors: invalid options, or a model that cannot be evaluated at its starting point (e.g.
+/// shape mismatch, [`GpError::NotPositiveDefinite`]). Failures during the search are not
+/// errors.
+pub fn fit_sparse_gp(
+    gp: &mut SparseGp,
+    data: &WeightedData,
+    opts: &FitOptions,
+) -> Result<FitOutcome, GpError> {
+    opts.validate()?;
+    let initial_bound = gp.bound(data)?;
+
+    let base = gp.packed_params();
+    let (free, penalties) = layout(gp, opts);
 
     let tracker = RefCell::new(Tracker {
         gp: gp.clone(),
@@ -639,6 +719,39 @@ mod tests {
         assert!(out.iterations < 1000, "{out:?}");
         let norm = per_point_gradient_norm(&gp, &data);
         assert!(norm < 1e-4, "gradient norm {norm}, {out:?}");
+    }
+
+    #[test]
+    fn the_served_objective_is_minus_the_bound_with_its_gradient() {
+        let data = sine_data(40, 2);
+        let gp = start_gp(2.0, 6);
+        let objective = FitObjective::new(&gp, &data, &FitOptions::default()).unwrap();
+        let start = objective.start();
+        let (cost, grad) = objective.evaluate(&start);
+        let bound = gp.bound(&data).unwrap();
+        assert!(
+            (cost + bound).abs() <= 1e-12 * bound.abs(),
+            "{cost} {bound}"
+        );
+        assert_eq!(grad.len(), start.len());
+        // Central differences on a kernel parameter, the log-noise and one pseudo-input.
+        for i in [0, 2, 3] {
+            let h = 1e-5;
+            let at = |delta: f64| {
+                let mut p = start.clone();
+                p[i] += delta;
+                objective.evaluate(&p).0
+            };
+            let fd = (at(h) - at(-h)) / (2.0 * h);
+            assert!(
+                (fd - grad[i]).abs() <= 1e-5 * (1.0 + fd.abs()),
+                "entry {i}: {fd} against {}",
+                grad[i]
+            );
+        }
+        let (best, evaluations) = objective.best();
+        assert_eq!(evaluations, 7);
+        assert!(best >= bound, "{best} {bound}");
     }
 
     #[test]
