@@ -204,10 +204,12 @@ fn killed_runs_resume_to_identical_results() {
     for ms in [40, 90, 15, 150] {
         kill_after(spawn_run(&cfg, &out, 2, None), ms);
     }
-    // A checkpoint lost to a crash (truncated): reported, and its run starts again.
+    // A checkpoint lost to a crash (truncated): reported, and its run starts again. Only an
+    // unfinished run's: a kill between a result's write and its checkpoint's removal leaves
+    // a finished run's checkpoint, which a resume never reads.
     let truncated = walk(&out.join("runs"))
         .into_iter()
-        .find(|p| p.ends_with("checkpoint.json"));
+        .find(|p| p.ends_with("checkpoint.json") && !p.with_file_name("result.json").exists());
     if let Some(p) = &truncated {
         std::fs::write(p, "{\"format\": 1, \"meth").unwrap();
     }
