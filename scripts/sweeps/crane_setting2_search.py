@@ -10,12 +10,10 @@ base seeds), since the best of many candidates on the same 10 seeds is partly ch
 
     cargo build --release
     python3 scripts/sweeps/crane_setting2_search.py [--candidates 90] [--top 3] [--out DIR]
-    python3 scripts/sweeps/crane_setting2_search.py --grid schedules|replay|epsilon
 
-`--grid` runs a fixed grid around the shipped config instead, each point on base seeds 0, 1
-and 2 (30 seeds): `schedules` splits the 1,000 episodes into more, smaller iterations with
-more replay; `replay` goes further that way (100 or 200 episodes in each fit); `epsilon`
-tries REPS bounds above the search's range.
+The fixed grids around the shipped config (more, smaller iterations with more replay; 100 or
+200 episodes in each fit; REPS bounds above this search's range) are sweep files:
+`stps sweep experiments/sweeps/crane-setting2-{schedules,replay,epsilon}.toml`.
 
 Prints one line per run: the greedy mean, the seeds at 1.44 and at 1.28 (80%), and each
 seed's greedy return. Uses the Python standard library only.
@@ -101,33 +99,6 @@ SPACE = dict(
 
 BAR, BAR80 = 1.44, 1.28
 
-# (iterations, episodes per iteration) and the replays tried with each, per grid.
-SCHEDULE_GRIDS = {
-    "schedules": (((100, 10), (2, 4)), ((200, 5), (4, 9)), ((40, 25), (1,))),
-    "replay": (((100, 10), (9, 19)), ((200, 5), (19, 39))),
-}
-
-LEARNERS = ['type = "variational"', 'type = "advantage"\ngamma = 1.0']
-
-
-def grid(name):
-    """The points of a fixed grid around the shipped config (see the module docs)."""
-    points = []
-    if name in SCHEDULE_GRIDS:
-        for schedule, replays in SCHEDULE_GRIDS[name]:
-            for replay in replays:
-                for learner in LEARNERS:
-                    points.append(dict(SHIPPED, schedule=schedule, replay=replay, learner=learner))
-    elif name == "epsilon":
-        for epsilon in (1.5, 2.0, 3.0):
-            for learner in LEARNERS:
-                for replay in (1, 3):
-                    points.append(dict(SHIPPED, epsilon=epsilon, learner=learner, replay=replay))
-    else:
-        raise SystemExit(f"unknown grid {name!r}: schedules, replay or epsilon")
-    return points
-
-
 def describe(p):
     learner = "advantage" if "advantage" in p["learner"] else "variational"
     keys = [k for k in SPACE if k not in ("learner", "schedule")]
@@ -172,17 +143,8 @@ def main():
     ap.add_argument("--seed", type=int, default=42, help="of the random search itself")
     ap.add_argument("--stps", default="target/release/stps")
     ap.add_argument("--out", default="results/crane-setting2-search")
-    ap.add_argument("--grid", help="run a fixed grid (schedules, replay or epsilon) instead")
     ap.add_argument("--threads", help="passed to stps run (default: all cores)")
     args = ap.parse_args()
-    if args.grid:
-        for i, params in enumerate(grid(args.grid)):
-            total = sum(
-                run(args.stps, args.out, f"{args.grid[0]}{i:02d}-b{b}", params, b, args.threads)[0]
-                for b in (0, 1, 2)
-            )
-            print(f"== {args.grid[0]}{i:02d}: {total}/30 seeds at {BAR}", flush=True)
-        return
     rng = random.Random(args.seed)
     scored = []
     run(args.stps, args.out, "shipped", SHIPPED, 0, args.threads)
