@@ -123,7 +123,7 @@ fn the_report_counts_the_fits_of_the_manifests_runs() {
     // converged fits; nn-stps-h10: no GP fit.
     let runs = r#"[
         {"method":"gpstps","seed":0,"status":"done","fit_fallbacks":0,
-         "fit_outcomes":{"converged":1,"max_iters":3,"line_search":0,"evaluations":400}},
+         "fit_outcomes":{"converged":1,"max_iters":3,"line_search":0,"evaluations":400,"at_bound":2}},
         {"method":"gpstps","seed":1,"status":"done","fit_fallbacks":0,
          "fit_outcomes":{"converged":0,"max_iters":3,"line_search":1,"evaluations":310}},
         {"method":"gpstps","seed":2,"status":"done","fit_fallbacks":0,
@@ -141,15 +141,15 @@ fn the_report_counts_the_fits_of_the_manifests_runs() {
     let text = std::fs::read_to_string(report_dir(&dir, &opts).unwrap()).unwrap();
     let rows = common::table_after(&text, "## Fits");
     assert!(
-        rows.contains(&"| gpstps | 3 | 0 | 10 | 2 | 7 | 1 | 90.0 |"),
+        rows.contains(&"| gpstps | 3 | 0 | 10 | 2 | 7 | 1 | 90.0 | 2 |"),
         "{text}"
     );
     assert!(
-        rows.contains(&"| gpps-d1 | 1 | 1 | 2 | 2 | 0 | 0 | 25.0 |"),
+        rows.contains(&"| gpps-d1 | 1 | 1 | 2 | 2 | 0 | 0 | 25.0 | 0 |"),
         "{text}"
     );
     assert!(
-        rows.contains(&"| nn-stps-h10 | 1 | 0 | 0 | 0 | 0 | 0 | - |"),
+        rows.contains(&"| nn-stps-h10 | 1 | 0 | 0 | 0 | 0 | 0 | - | 0 |"),
         "{text}"
     );
     assert!(

@@ -32,13 +32,18 @@ pub struct FitOutcomes {
     pub line_search: u64,
     /// Bound evaluations (value and gradient together) of all these fits.
     pub evaluations: u64,
+    /// Fits that ended with a bounded hyperparameter (a lengthscale, the kernel variance) at
+    /// one of its bounds or beyond: the data pull it past what the bounds allow.
+    pub at_bound: u64,
 }
 
 impl FitOutcomes {
-    /// The counts of one fit that stopped as `stop` after `evaluations` evaluations.
-    pub fn one(stop: FitStop, evaluations: u64) -> Self {
+    /// The counts of one fit that stopped as `stop` after `evaluations` evaluations, with a
+    /// hyperparameter at a bound or not.
+    pub fn one(stop: FitStop, evaluations: u64, at_bound: bool) -> Self {
         let mut out = FitOutcomes {
             evaluations,
+            at_bound: u64::from(at_bound),
             ..FitOutcomes::default()
         };
         match stop {
@@ -55,6 +60,7 @@ impl FitOutcomes {
         self.max_iters += other.max_iters;
         self.line_search += other.line_search;
         self.evaluations += other.evaluations;
+        self.at_bound += other.at_bound;
     }
 
     /// Fits counted.
@@ -86,10 +92,10 @@ mod tests {
 
     #[test]
     fn counts_add_and_read_leniently() {
-        let mut total = FitOutcomes::one(FitStop::Converged, 12);
-        total.add(&FitOutcomes::one(FitStop::MaxIters, 110));
-        total.add(&FitOutcomes::one(FitStop::MaxIters, 105));
-        total.add(&FitOutcomes::one(FitStop::LineSearch, 7));
+        let mut total = FitOutcomes::one(FitStop::Converged, 12, false);
+        total.add(&FitOutcomes::one(FitStop::MaxIters, 110, true));
+        total.add(&FitOutcomes::one(FitStop::MaxIters, 105, false));
+        total.add(&FitOutcomes::one(FitStop::LineSearch, 7, false));
         assert_eq!(
             total,
             FitOutcomes {
@@ -97,12 +103,13 @@ mod tests {
                 max_iters: 2,
                 line_search: 1,
                 evaluations: 234,
+                at_bound: 1,
             }
         );
         assert_eq!(total.fits(), 4);
         assert_eq!(total.evaluations_per_fit(), Some(58.5));
         assert!(!total.mostly_at_max_iters(), "2 of 4 is not more than half");
-        total.add(&FitOutcomes::one(FitStop::MaxIters, 100));
+        total.add(&FitOutcomes::one(FitStop::MaxIters, 100, false));
         assert!(total.mostly_at_max_iters());
         assert_eq!(FitOutcomes::default().evaluations_per_fit(), None);
         assert!(!FitOutcomes::default().mostly_at_max_iters());

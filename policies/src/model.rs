@@ -389,7 +389,11 @@ impl GpModel {
                 points: data.len(),
                 note: outcome.termination,
                 fell_back: false,
-                outcomes: gpstps_core::FitOutcomes::one(outcome.stop, outcome.evaluations),
+                outcomes: gpstps_core::FitOutcomes::one(
+                    outcome.stop,
+                    outcome.evaluations,
+                    outcome.at_bound,
+                ),
             };
             Ok((
                 FittedGp {

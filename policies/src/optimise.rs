@@ -35,6 +35,9 @@ use argmin::solver::quasinewton::LBFGS;
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
 
+/// How near (in log space: 1%) to one of its bounds a bounded parameter counts as at it.
+pub const AT_BOUND_MARGIN: f64 = 0.01;
+
 /// Options of [`fit_sparse_gp`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -146,6 +149,10 @@ pub struct FitOutcome {
     pub stop: FitStop,
     /// Why the last run stopped, in words (argmin's reason, or its error message).
     pub termination: String,
+    /// Whether a bounded parameter (a lengthscale, the kernel variance) ended at one of its
+    /// bounds or beyond (within [`AT_BOUND_MARGIN`] in log space): the data pull it past
+    /// the range the bounds allow.
+    pub at_bound: bool,
     /// Whether the penalised objective improved on the starting point.
     pub improved: bool,
 }
@@ -435,6 +442,10 @@ pub fn fit_sparse_gp(
 
     let t = tracker.into_inner();
     gp.set_packed_params(&t.best_full)?;
+    let at_bound = penalties.iter().any(|p| {
+        let v = t.best_full[p.index];
+        v <= p.lo + AT_BOUND_MARGIN || v >= p.hi - AT_BOUND_MARGIN
+    });
     Ok(FitOutcome {
         initial_bound,
         bound: t.best_bound,
@@ -443,6 +454,7 @@ pub fn fit_sparse_gp(
         restarts,
         stop,
         termination,
+        at_bound,
         improved: t.best_cost < initial_cost,
     })
 }
@@ -611,11 +623,22 @@ mod tests {
             variance_bounds: Some([0.5, 2.0]),
             ..FitOptions::default()
         };
-        fit_sparse_gp(&mut gp, &data, &opts).unwrap();
+        let out = fit_sparse_gp(&mut gp, &data, &opts).unwrap();
         let l = gp.kernel().lengthscales()[0];
         assert!(l < 0.55, "lengthscale {l}");
+        assert!(l > 0.5 * (-AT_BOUND_MARGIN).exp(), "lengthscale {l}");
+        assert!(out.at_bound, "{out:?}");
         let v = gp.kernel().variance();
         assert!(v > 0.45 && v < 2.2, "variance {v}");
+        // Bounds wide enough for what the data want: nothing ends at one.
+        let mut gp = start_gp(0.3, 10);
+        let opts = FitOptions {
+            lengthscale_bounds: Some([0.05, 20.0]),
+            variance_bounds: Some([0.01, 100.0]),
+            ..FitOptions::default()
+        };
+        let out = fit_sparse_gp(&mut gp, &data, &opts).unwrap();
+        assert!(!out.at_bound, "{out:?}");
         // Noise and pseudo-inputs fixed.
         let mut gp = start_gp(1.0, 6);
         let z0 = gp.inducing().to_owned();

@@ -77,6 +77,7 @@ fn a_converged_fit_is_counted_as_converged_and_its_warm_start_at_once() {
         FitOutcomes {
             converged: 1,
             evaluations: again.outcomes.evaluations,
+            at_bound: again.outcomes.at_bound,
             ..FitOutcomes::default()
         },
         "{again:?}"

@@ -356,9 +356,11 @@ pub fn summary_markdown(summary: &Summary) -> String {
     if summary.methods.iter().any(|m| !m.fit_outcomes.is_empty()) {
         s.push_str(
             "\n## GP fits\n\nHow every GP fit of the runs stopped (action, duration and value \
-             function together; fallbacks are counted above), and the bound evaluations per fit.\n\n\
-             | method | fits | converged | at max_iters | stopped by the line search | evaluations per fit |\n\
-             |---|---|---|---|---|---|\n",
+             function together; fallbacks are counted above), the bound evaluations per fit, and \
+             the fits that ended with a lengthscale or the kernel variance at one of its bounds \
+             (the data pull it past what the bounds allow).\n\n\
+             | method | fits | converged | at max_iters | stopped by the line search | evaluations per fit | at a bound |\n\
+             |---|---|---|---|---|---|---|\n",
         );
         for m in &summary.methods {
             let o = &m.fit_outcomes;
@@ -366,13 +368,14 @@ pub fn summary_markdown(summary: &Summary) -> String {
                 .evaluations_per_fit()
                 .map_or_else(|| "-".to_string(), |e| format!("{e:.1}"));
             s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} |\n",
                 m.method,
                 o.fits(),
                 o.converged,
                 o.max_iters,
                 o.line_search,
-                per_fit
+                per_fit,
+                o.at_bound
             ));
         }
         let budget_bound: Vec<String> = summary
@@ -598,8 +601,9 @@ mod tests {
 
     fn method(name: &str, stops: &[(FitStop, u64)]) -> MethodSummary {
         let mut fit_outcomes = FitOutcomes::default();
-        for &(stop, evaluations) in stops {
-            fit_outcomes.add(&FitOutcomes::one(stop, evaluations));
+        for (i, &(stop, evaluations)) in stops.iter().enumerate() {
+            // The first fit of each method ends at a bound.
+            fit_outcomes.add(&FitOutcomes::one(stop, evaluations, i == 0));
         }
         MethodSummary {
             method: name.into(),
@@ -638,8 +642,11 @@ mod tests {
             failures: Vec::new(),
         };
         let md = summary_markdown(&summary);
-        assert!(md.contains("| budget | 3 | 1 | 2 | 0 | 81.3 |"), "{md}");
-        assert!(md.contains("| settled | 3 | 2 | 0 | 1 | 12.0 |"), "{md}");
+        assert!(md.contains("| budget | 3 | 1 | 2 | 0 | 81.3 | 1 |"), "{md}");
+        assert!(
+            md.contains("| settled | 3 | 2 | 0 | 1 | 12.0 | 1 |"),
+            "{md}"
+        );
         assert!(md.contains("Most fits stopped at `max_iters`"), "{md}");
         assert!(md.contains("- budget: 2 of 3 fits"), "{md}");
         assert!(!md.contains("- settled:"), "{md}");

@@ -268,7 +268,7 @@ mod tests {
     fn fit(stop: FitStop, evaluations: u64) -> FitReport {
         FitReport {
             objective: Some(1.0),
-            outcomes: FitOutcomes::one(stop, evaluations),
+            outcomes: FitOutcomes::one(stop, evaluations, stop == FitStop::MaxIters),
             ..FitReport::default()
         }
     }
@@ -297,6 +297,7 @@ mod tests {
                 max_iters: 1,
                 line_search: 1,
                 evaluations: 174,
+                at_bound: 1,
             }
         );
         assert_eq!((tally.action_fitted, tally.duration_fell_back), (2, 1));

@@ -36,9 +36,10 @@ pub(super) fn fits_section(out: &mut String, results: &Results) {
     out.push_str(
         "\n## Fits\n\nEvery policy fit of the runs: those that fell back (kept the previous \
          policy), and how the GP fits stopped (action, duration and value function together), \
-         from `manifest.json`.\n\n\
+         from `manifest.json`; \"at a bound\": fits that ended with a lengthscale or the kernel \
+         variance at one of its bounds.\n\n\
          | method | runs | fallbacks | GP fits | converged | at max_iters | stopped by the line \
-         search | evaluations per fit |\n|---|---|---|---|---|---|---|---|\n",
+         search | evaluations per fit | at a bound |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     let order = results
         .methods
@@ -53,13 +54,14 @@ pub(super) fn fits_section(out: &mut String, results: &Results) {
             .map_or_else(|| "-".to_string(), |e| format!("{e:.1}"));
         let _ = writeln!(
             out,
-            "| {method} | {} | {} | {} | {} | {} | {} | {per_fit} |",
+            "| {method} | {} | {} | {} | {} | {} | {} | {per_fit} | {} |",
             m.runs,
             m.fallbacks,
             o.fits(),
             o.converged,
             o.max_iters,
-            o.line_search
+            o.line_search,
+            o.at_bound
         );
     }
     let budget_bound: Vec<String> = per_method
