@@ -6,8 +6,8 @@
 use crate::data::Results;
 use crate::options::FigureOptions;
 use crate::output::{write_figure, Drawable};
-use crate::plot::{format_tick, palette, title_prefix, titled, FONT};
 use crate::slices::{input_name, policy_slices, PolicySlice};
+use crate::style::{format_tick, palette, title_prefix, titled, FONT};
 use crate::task::{action_name, ResolvedTask};
 use crate::AnalysisError;
 use gpstps_format::ActionSpace;

@@ -39,6 +39,7 @@ pub mod plot;
 pub mod report;
 pub mod slices;
 pub mod stats;
+mod style;
 pub mod sweep;
 pub mod task;
 pub mod tradeoff;

@@ -63,7 +63,7 @@ pub(crate) fn write_figure(
     width: u32,
     height: u32,
 ) -> Result<Vec<PathBuf>, AnalysisError> {
-    crate::plot::ensure_font()?;
+    crate::style::ensure_font()?;
     let png = base.with_extension("png");
     let svg = base.with_extension("svg");
     let plot_err = |path: &Path, message: String| AnalysisError::Plot {
