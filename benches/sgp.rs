@@ -13,7 +13,7 @@ use faer::{Accum, Mat, Par};
 use gpstps_policies::{fit_sparse_gp, FitOptions, Workspace};
 use std::time::Duration;
 
-/// (N, M, D) of issue 9's bound-plus-gradient targets.
+/// (N, M, D) of the bound-plus-gradient speed goals against GPflow (BENCHMARKS.md, 2.1).
 pub const BOUND_SIZES: [(usize, usize, usize); 3] =
     [(1_000, 20, 2), (10_000, 50, 2), (100_000, 200, 2)];
 

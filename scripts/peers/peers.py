@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[2]
 OUT = ROOT / "target" / "peers"
 DATA = OUT / "data"
 
-# (N, M, D): issue 9's bound-plus-gradient targets, and policy-search fit sizes.
+# (N, M, D): the bound-plus-gradient speed goals (BENCHMARKS.md, 2.1), and policy-search fit sizes.
 BOUND_SIZES = [(1_000, 20, 2), (10_000, 50, 2), (100_000, 200, 2)]
 FIT_SIZES = [(100, 5, 1), (300, 10, 2), (1_000, 20, 3), (1_000, 5, 1), (100, 20, 3)]
 ENVS = ["CartPole-v1", "Pendulum-v1", "MountainCarContinuous-v0", "MountainCar-v0", "Acrobot-v1"]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Random search over the learning settings of crane setting 2, for the issue-11 goal
+"""Random search over the learning settings of crane setting 2, for its learning goal
 (greedy return >= 1.44, 90% of the reference 1.6, in 9 of 10 seeds within 1,000 episodes).
 
 Each candidate is experiments/crane-setting2.toml with some settings changed (learner,
