@@ -79,6 +79,12 @@ impl FitOutcomes {
         (fits > 0).then(|| self.evaluations as f64 / fits as f64)
     }
 
+    /// Mean evaluations per fit as a table cell: one decimal, `-` without fits.
+    pub fn evaluations_per_fit_text(&self) -> String {
+        self.evaluations_per_fit()
+            .map_or_else(|| "-".to_string(), |e| format!("{e:.1}"))
+    }
+
     /// Whether more than half of the fits stopped at `max_iters`: their budget, not the
     /// stopping rule, ended them.
     pub fn mostly_at_max_iters(&self) -> bool {
@@ -112,6 +118,8 @@ mod tests {
         total.add(&FitOutcomes::one(FitStop::MaxIters, 100, false));
         assert!(total.mostly_at_max_iters());
         assert_eq!(FitOutcomes::default().evaluations_per_fit(), None);
+        assert_eq!(total.evaluations_per_fit_text(), "66.8");
+        assert_eq!(FitOutcomes::default().evaluations_per_fit_text(), "-");
         assert!(!FitOutcomes::default().mostly_at_max_iters());
         let old: FitOutcomes = serde_json::from_str("{}").unwrap();
         assert!(old.is_empty());

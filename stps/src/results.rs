@@ -364,9 +364,7 @@ pub fn summary_markdown(summary: &Summary) -> String {
         );
         for m in &summary.methods {
             let o = &m.fit_outcomes;
-            let per_fit = o
-                .evaluations_per_fit()
-                .map_or_else(|| "-".to_string(), |e| format!("{e:.1}"));
+            let per_fit = o.evaluations_per_fit_text();
             s.push_str(&format!(
                 "| {} | {} | {} | {} | {} | {} | {} |\n",
                 m.method,

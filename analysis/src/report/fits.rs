@@ -49,9 +49,7 @@ pub(super) fn fits_section(out: &mut String, results: &Results) {
     for method in order {
         let m = &per_method[method];
         let o = &m.outcomes;
-        let per_fit = o
-            .evaluations_per_fit()
-            .map_or_else(|| "-".to_string(), |e| format!("{e:.1}"));
+        let per_fit = o.evaluations_per_fit_text();
         let _ = writeln!(
             out,
             "| {method} | {} | {} | {} | {} | {} | {} | {per_fit} | {} |",
