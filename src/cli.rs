@@ -290,7 +290,21 @@ where
     I: IntoIterator<Item = T>,
     T: Into<std::ffi::OsString> + Clone,
 {
-    let cli = Cli::parse_from(args);
+    dispatch(Cli::parse_from(args))
+}
+
+/// [`main_from`] for a host that must not exit: a bad argument is an error (clap's message,
+/// `--help`'s text included) instead of an exit.
+pub fn try_main_from<I, T>(args: I) -> Result<ExitCode>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    dispatch(Cli::try_parse_from(args)?)
+}
+
+/// Run the command `cli` names.
+fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Run {
             config,

@@ -55,7 +55,9 @@ pub fn rollout(
         .enumerate()
         .map(|(i, v)| parse(i, v))
         .collect::<Result<_>>()?;
-    environment.reset(seed);
+    environment
+        .try_reset(seed)
+        .with_context(|| format!("resetting `{env}` with seed {seed}"))?;
     if let Some(state) = init_state {
         environment
             .set_state(state)

@@ -99,6 +99,10 @@ impl Environment for DecisionCost {
         self.inner.reset(seed)
     }
 
+    fn try_reset(&mut self, seed: u64) -> Result<Vec<f64>, EnvError> {
+        self.inner.try_reset(seed)
+    }
+
     fn step(&mut self, action: &Action, ctx: &TickContext) -> Result<Step, EnvError> {
         let mut step = self.inner.step(action, ctx)?;
         if ctx.starts_segment {

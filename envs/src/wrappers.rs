@@ -417,6 +417,11 @@ impl Environment for ObservationWrapper {
         self.transform.reset(seed, obs)
     }
 
+    fn try_reset(&mut self, seed: u64) -> Result<Vec<f64>, EnvError> {
+        let obs = self.inner.try_reset(seed)?;
+        Ok(self.transform.reset(seed, obs))
+    }
+
     fn step(&mut self, action: &Action, ctx: &TickContext) -> Result<Step, EnvError> {
         let step = self.inner.step(action, ctx)?;
         Ok(Step {

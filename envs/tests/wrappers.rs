@@ -439,3 +439,24 @@ fn bad_fields_are_named() {
         assert!(toml::from_str::<Config>(text).is_err(), "{text}");
     }
 }
+
+/// Every wrapper passes on a failing reset of the task inside it (a Python environment that
+/// raises), rather than wrapping the infallible `reset`'s observation.
+#[test]
+fn wrappers_pass_on_a_failing_reset() {
+    let inner = r#"inner = { type = "counter", fail_reset = true }"#;
+    for wrapper in [
+        format!("[env]\ntype = \"observation_noise\"\nstd = 0.1\n{inner}"),
+        format!("[env]\ntype = \"quantise\"\nstep = [1.0, 1.0, 1.0, 1.0, 1.0]\n{inner}"),
+        format!("[env]\ntype = \"drop_dims\"\nkeep = [0]\n{inner}"),
+        format!("[env]\ntype = \"sample_and_hold\"\nevery = 2\n{inner}"),
+        format!("[env]\ntype = \"decision_cost\"\ncost = 0.5\n{inner}"),
+    ] {
+        let mut env = parse(&wrapper).make().unwrap();
+        let error = env.try_reset(3).expect_err(&wrapper);
+        assert!(
+            error.to_string().contains("reset(3) fails"),
+            "{wrapper}: {error}"
+        );
+    }
+}

@@ -7,6 +7,9 @@
 - `gpstps.load(path)`: a saved agent that acts (`act`) and is evaluated as `stps eval` does
   (`evaluate`);
 - `gpstps.results(dir)`: a results folder's curves, evaluations and summary;
+- `gpstps.run(config, env=...)`: a config's methods learned by the Rust learners, on a Rust
+  task or on a Python Gymnasium environment, into a results folder (`gpstps.register_env`
+  names a Python environment for a config that wraps it);
 - `python -m gpstps ...`: the `stps` command line.
 """
 
@@ -18,6 +21,7 @@ from . import _gpstps
 from ._agent import Agent, load
 from ._env import GpstpsEnv, envs, make
 from ._results import CURVE_DTYPE, EVAL_DTYPE, results
+from ._run import register_env, run
 from ._wrapper import SelfTriggered
 
 GpstpsError = _gpstps.GpstpsError
@@ -33,8 +37,10 @@ __all__ = [
     "envs",
     "load",
     "make",
+    "register_env",
     "register_envs",
     "results",
+    "run",
 ]
 
 

@@ -21,6 +21,8 @@ use std::error::Error;
 use std::path::PathBuf;
 use std::sync::{Mutex, MutexGuard};
 
+mod pyenv;
+
 create_exception!(
     _gpstps,
     GpstpsError,
@@ -54,13 +56,17 @@ fn value_error(error: &dyn Error) -> PyErr {
     PyValueError::new_err(chain(error))
 }
 
-/// Every registered environment as `(name, description, has_defaults)`: `has_defaults` is
+/// The `[env]` types that run a Python environment: not Rust tasks to offer to Python.
+const PYTHON_ENV_TYPES: [&str; 2] = ["gymnasium", "python"];
+
+/// Every registered Rust environment as `(name, description, has_defaults)`: `has_defaults` is
 /// whether it builds with no settings (tasks do; wrappers need `inner` and their own).
 #[pyfunction]
 fn registered_envs() -> Vec<(String, String, bool)> {
     gpstps::link_all();
     registry::registered(Some(Kind::Env))
         .into_iter()
+        .filter(|r| !PYTHON_ENV_TYPES.contains(&r.name))
         .map(|r| {
             let has_defaults =
                 serde_json::from_value::<Box<dyn EnvSpec>>(serde_json::json!({ "type": r.name }))
@@ -305,10 +311,21 @@ impl RustEnv {
     /// Start an episode from `seed` (the task's own seed, as `stps rollout --seed` gives it).
     fn reset<'py>(&self, py: Python<'py>, seed: u64) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let mut state = self.lock();
-        let observation = state.env.reset(seed);
+        let reset = state.env.try_reset(seed);
         if state.observation.is_some() {
             state.episode += 1;
         }
+        let observation = match reset {
+            Ok(observation) => observation,
+            Err(e) => {
+                state.ended = true;
+                return Err(GpstpsError::new_err(format!(
+                    "episode {}: {}",
+                    state.episode,
+                    chain(&e)
+                )));
+            }
+        };
         state.tick = 0;
         state.decisions = 0;
         if observation.len() != self.observation_dim {
@@ -626,20 +643,61 @@ fn read_results<'py>(py: Python<'py>, dir: PathBuf) -> PyResult<Bound<'py, PyDic
 }
 
 /// Run the `stps` command line with `args` (the first is the program's name) and return its
-/// exit code; the GIL is released while it runs.
+/// exit code, the GIL released while it runs (so that the engine's threads can step Python
+/// environments). A stop request of an earlier command is withdrawn first. A bad argument,
+/// `--help` and `--version` print as `stps` does and give clap's exit code; an error of the
+/// command raises GpstpsError with its message and causes.
 #[pyfunction]
-fn cli(py: Python<'_>, args: Vec<String>) -> u8 {
+fn stps(py: Python<'_>, args: Vec<String>) -> PyResult<u8> {
     gpstps::link_all();
-    let code = py.detach(|| match gpstps::cli::main_from(args) {
+    gpstps::signals::clear_stop_request();
+    let code = match py.detach(|| gpstps::cli::try_main_from(args)) {
         Ok(code) => code,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    });
-    (0..=u8::MAX)
+        Err(e) => match e.downcast_ref::<clap::Error>() {
+            Some(clap_error) => {
+                let _ = clap_error.print();
+                return Ok(u8::try_from(clap_error.exit_code()).unwrap_or(2));
+            }
+            None => return Err(GpstpsError::new_err(format!("{e:#}"))),
+        },
+    };
+    Ok((0..=u8::MAX)
         .find(|&k| std::process::ExitCode::from(k) == code)
-        .unwrap_or(1)
+        .unwrap_or(1))
+}
+
+/// Ask a command under way (`stps` on another thread) to stop at its next checkpoint, as a
+/// first Ctrl-C stops `stps run`.
+#[pyfunction]
+fn request_stop() {
+    gpstps::signals::request_stop();
+}
+
+/// Make `factory` (a zero-argument callable returning a `gymnasium.Env`) the environment of
+/// `[env] type = "python", factory = name` in this process.
+#[pyfunction]
+fn register_env_factory(name: String, factory: Py<PyAny>) {
+    pyenv::register_factory(name, factory);
+}
+
+/// `json` (a JSON value) as TOML: a document for a table, an inline value otherwise (as
+/// `--set KEY=VALUE` takes it). A JSON null, which TOML cannot hold, raises ValueError.
+#[pyfunction]
+#[pyo3(signature = (json, inline=false))]
+fn toml_text(json: &str, inline: bool) -> PyResult<String> {
+    let value: toml::Value = serde_json::from_str(json).map_err(|e| {
+        PyValueError::new_err(format!("cannot be written as TOML (a None in it?): {e}"))
+    })?;
+    if inline {
+        return Ok(gpstps::overrides::inline_value(&value));
+    }
+    match value {
+        toml::Value::Table(table) => toml::to_string(&table).map_err(|e| value_error(&e)),
+        other => Err(PyValueError::new_err(format!(
+            "a config is a table, not {}",
+            other.type_str()
+        ))),
+    }
 }
 
 /// The extension module.
@@ -649,7 +707,13 @@ fn _gpstps(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<RustAgent>()?;
     m.add_function(wrap_pyfunction!(registered_envs, m)?)?;
     m.add_function(wrap_pyfunction!(read_results, m)?)?;
-    m.add_function(wrap_pyfunction!(cli, m)?)?;
+    m.add_function(wrap_pyfunction!(stps, m)?)?;
+    m.add_function(wrap_pyfunction!(request_stop, m)?)?;
+    m.add_function(wrap_pyfunction!(register_env_factory, m)?)?;
+    m.add_function(wrap_pyfunction!(toml_text, m)?)?;
+    // Python keeps its own SIGINT handler (KeyboardInterrupt); `gpstps.run` turns a
+    // Ctrl-C into a stop request.
+    gpstps::signals::leave_signals_to_host();
     m.add("GpstpsError", m.py().get_type::<GpstpsError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -69,7 +69,13 @@ pub fn run_episode_from(
         return Err(EngineError::Config("tau_max must be at least 1".into()));
     }
     let observation_dim = env.observation_dim();
-    let mut observation = env.reset(reset_seed);
+    let mut observation = env
+        .try_reset(reset_seed)
+        .map_err(|source| EngineError::Env {
+            episode,
+            tick: 0,
+            source,
+        })?;
     check_observation(&observation, observation_dim, episode, 0)?;
     let mut ticks = Vec::new();
     let mut decisions = Vec::new();

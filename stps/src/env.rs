@@ -98,6 +98,11 @@ pub trait Environment: Send {
     fn action_space(&self) -> ActionSpace;
     /// Start a new episode; all randomness of the episode comes from `seed`.
     fn reset(&mut self, seed: u64) -> Vec<f64>;
+    /// [`Environment::reset`] for environments whose reset can fail (one written in Python
+    /// raises): the engine calls this one. The default calls `reset`, which cannot fail.
+    fn try_reset(&mut self, seed: u64) -> Result<Vec<f64>, EnvError> {
+        Ok(self.reset(seed))
+    }
     /// Advance one tick with `action`.
     fn step(&mut self, action: &Action, ctx: &TickContext) -> Result<Step, EnvError>;
     /// Set the full internal state (for replaying recorded trajectories, e.g.

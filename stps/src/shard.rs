@@ -35,7 +35,9 @@ pub use gpstps_format::ShardSpec;
 pub fn method_costs(cfg: &ExperimentConfig) -> Result<Vec<f64>, ExperimentError> {
     let task = cfg.task()?;
     let mut env = cfg.env.make().map_err(crate::config::env_config_error)?;
-    let obs = env.reset(derive_seed(cfg.base_seed, &[u64::MAX]));
+    let obs = env
+        .try_reset(derive_seed(cfg.base_seed, &[u64::MAX]))
+        .map_err(crate::config::env_config_error)?;
     cfg.methods
         .iter()
         .map(|m| {

@@ -167,7 +167,8 @@ impl Learner for NoLearning {
 
 /// A task for testing engines: the observation is
 /// `[tick, starts_segment, remaining, segment_duration, action]` of the tick
-/// just run, the reward is 1 a tick (or `nan_at` gives NaN), and the episode
+/// just run, the reward is 1 a tick (or `nan_at` gives NaN; `fail_reset` fails every
+/// [`Environment::try_reset`]), and the episode
 /// terminates after `terminate_after` ticks or is truncated after `truncate_after`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -181,6 +182,10 @@ pub struct CounterTask {
     /// Tick whose reward is NaN (to test error handling), if any.
     #[serde(default)]
     pub nan_at: Option<usize>,
+    /// Every [`Environment::try_reset`] fails (to test error handling; the infallible
+    /// `reset` does not).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub fail_reset: bool,
     /// Number of discrete actions.
     #[serde(default = "two")]
     pub actions: usize,
@@ -209,6 +214,14 @@ impl Environment for CounterEnv {
     fn reset(&mut self, _seed: u64) -> Vec<f64> {
         self.ticks = 0;
         vec![0.0; 5]
+    }
+    fn try_reset(&mut self, seed: u64) -> Result<Vec<f64>, EnvError> {
+        if self.task.fail_reset {
+            return Err(EnvError::Other(format!(
+                "counter: reset({seed}) fails (fail_reset = true)"
+            )));
+        }
+        Ok(self.reset(seed))
     }
     fn step(&mut self, action: &Action, ctx: &TickContext) -> Result<Step, EnvError> {
         let a = action.index().ok_or_else(|| EnvError::BadAction {
@@ -282,6 +295,7 @@ mod tests {
             terminate_after,
             truncate_after,
             nan_at: None,
+            fail_reset: false,
             actions: 3,
         }
     }
@@ -441,6 +455,7 @@ mod tests {
         let agent = agent();
         let spec = CounterTask {
             nan_at: Some(3),
+            fail_reset: false,
             ..counter(0, 10)
         };
         let batch = BatchSpec {

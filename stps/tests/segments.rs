@@ -14,6 +14,7 @@ fn counter(terminate_after: usize, truncate_after: usize) -> CounterTask {
         terminate_after,
         truncate_after,
         nan_at: None,
+        fail_reset: false,
         actions: 3,
     }
 }
@@ -136,4 +137,38 @@ fn bad_segments_are_refused() {
     }
     let err = run_segment(env.as_mut(), observation, &action, 2, 4, 10, 10, 2).unwrap_err();
     assert!(matches!(err, EngineError::Config(_)), "{err}");
+}
+
+/// A reset that fails (as a Python environment's raising) is the episode's error, at tick 0,
+/// with the environment's message.
+#[test]
+fn a_failed_reset_is_the_episodes_error() {
+    let spec = CounterTask {
+        fail_reset: true,
+        ..counter(0, 10)
+    };
+    let mut env = spec.make().unwrap();
+    let agent = random_agent(3);
+    let mut rng = stream_rng(1, &[2]);
+    let error = run_episode(
+        env.as_mut(),
+        &agent,
+        3,
+        10,
+        EpisodeMode::Stochastic,
+        &mut rng,
+        7,
+    )
+    .expect_err("the reset fails");
+    match &error {
+        EngineError::Env {
+            episode: 7,
+            tick: 0,
+            source,
+        } => assert!(
+            source.to_string().contains("fails (fail_reset = true)"),
+            "{source}"
+        ),
+        other => panic!("not the environment's error: {other:?}"),
+    }
 }

@@ -138,7 +138,7 @@ pub const ENV_CHECKS: [&str; 21] = [
 /// use gpstps_core::check::{check_env, EnvCheckOptions};
 /// use gpstps_core::simple::CounterTask;
 ///
-/// let spec = CounterTask { terminate_after: 0, truncate_after: 20, nan_at: None, actions: 2 };
+/// let spec = CounterTask { terminate_after: 0, truncate_after: 20, nan_at: None, fail_reset: false, actions: 2 };
 /// let report = check_env(&spec, &EnvCheckOptions::default());
 /// // The counter is a test double: it accepts steps after its end.
 /// assert!(!report.get("step after the end").unwrap().passed, "{report}");
@@ -234,10 +234,14 @@ impl EnvChecker<'_> {
 
     /// `env.reset(seed)`, its observation checked; `None` on a panic (recorded under `check`).
     fn reset(&mut self, check: &str, env: &mut dyn Environment, seed: u64) -> Option<Vec<f64>> {
-        match guarded(&format!("reset({seed})"), || env.reset(seed)) {
-            Ok(obs) => {
+        match guarded(&format!("reset({seed})"), || env.try_reset(seed)) {
+            Ok(Ok(obs)) => {
                 self.observation(&format!("reset({seed})"), &obs);
                 Some(obs)
+            }
+            Ok(Err(e)) => {
+                self.r.fail(check, format!("reset({seed}) failed: {e}"));
+                None
             }
             Err(p) => {
                 self.r.fail(check, p);
