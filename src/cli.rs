@@ -72,9 +72,12 @@ enum Command {
         /// Discard the points' earlier runs and start again.
         #[arg(long)]
         restart: bool,
-        /// No progress bars.
+        /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// A line for each point as it starts and each run as it ends, above the bar.
+        #[arg(long)]
+        verbose: bool,
         /// Run even when the runs would take longer than 24 hours.
         #[arg(long)]
         yes: bool,
@@ -321,6 +324,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             shard,
             restart,
             quiet,
+            verbose,
             yes,
             dry_run,
         } => {
@@ -338,6 +342,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                 shard,
                 restart,
                 quiet,
+                verbose,
                 yes,
             };
             match crate::sweep::run_sweep(&req)? {
@@ -642,6 +647,7 @@ fn run_command(
         restart,
         write_results: shard.is_none(),
         command: None,
+        progress: None,
     };
     match run_in_folder(&req)? {
         RunEnd::AlreadyComplete => {

@@ -133,6 +133,7 @@ pub fn reproduce(
                 restart: restart && pass == 0,
                 write_results: false,
                 command: None,
+                progress: None,
             };
             match run_in_folder(&req)? {
                 RunEnd::Interrupted(runs) => {

@@ -37,6 +37,7 @@
 use crate::inputs::config_as_run;
 use crate::lifecycle::{check_methods, run_in_folder, RunEnd, RunRequest};
 use crate::overrides::{inline_value, Override};
+use crate::progress::ProgressObserver;
 use crate::slurm::shell_quote;
 use crate::workers::{check_workload, worker_threads, WorkloadCheck};
 use anyhow::{bail, Context, Result};
@@ -47,6 +48,7 @@ use gpstps_core::StpsRng;
 use rand::{RngExt, SeedableRng};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A sweep file (see the module documentation).
 #[derive(Clone, Debug, Deserialize)]
@@ -127,8 +129,10 @@ pub struct SweepRequest<'a> {
     pub shard: Option<ShardSpec>,
     /// `--restart`.
     pub restart: bool,
-    /// No progress bars.
+    /// No progress bar.
     pub quiet: bool,
+    /// A line per point and per finished run (`--verbose`).
+    pub verbose: bool,
     /// `--yes`.
     pub yes: bool,
 }
@@ -608,6 +612,8 @@ pub fn run_sweep(req: &SweepRequest) -> Result<SweepEnd> {
     if let Some(s) = req.shard {
         check_shard_count(&plan, s.count).with_context(|| format!("--shard {s}"))?;
     }
+    // Each point's runs (this shard's share) and their iterations, for the bar.
+    let mut shares = Vec::with_capacity(plan.configs.len());
     for cfg in &plan.configs {
         let runs = plan.selected_runs(cfg);
         let share = match req.shard {
@@ -615,6 +621,8 @@ pub fn run_sweep(req: &SweepRequest) -> Result<SweepEnd> {
             None => runs,
         };
         workload = workload.then(cfg.workload(share));
+        let share = u64::try_from(share).unwrap_or(u64::MAX);
+        shares.push((share, share.saturating_mul(cfg.iterations as u64)));
     }
     check_workload(
         &workload,
@@ -634,20 +642,34 @@ pub fn run_sweep(req: &SweepRequest) -> Result<SweepEnd> {
     )?;
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let mut failures = false;
+    let (runs, iterations) = shares.iter().fold((0u64, 0u64), |(r, n), (pr, pn)| {
+        (r.saturating_add(*pr), n.saturating_add(*pn))
+    });
+    let bar = Arc::new(ProgressObserver::for_sweep(
+        iterations,
+        plan.points.len(),
+        runs,
+        &crate::inputs::config_stem(req.sweep),
+        req.quiet,
+        req.verbose,
+    ));
     for (i, (p, cfg)) in plan.points.iter().zip(&plan.configs).enumerate() {
         let dir = out.join(&p.name);
-        if !req.quiet {
-            eprintln!(
-                "point {} ({} of {}): {}",
-                p.name,
-                i + 1,
-                plan.points.len(),
-                if p.overrides.is_empty() {
-                    "the base config".to_string()
-                } else {
-                    point_text(p)
-                }
-            );
+        bar.start_point(i, &p.name);
+        if req.verbose && !req.quiet {
+            let settings = if p.overrides.is_empty() {
+                "the base config".to_string()
+            } else {
+                point_text(p)
+            };
+            bar.suspend(|| {
+                eprintln!(
+                    "point {} ({} of {}): {settings}",
+                    p.name,
+                    i + 1,
+                    plan.points.len()
+                )
+            });
         }
         let run = RunRequest {
             cfg,
@@ -659,21 +681,25 @@ pub fn run_sweep(req: &SweepRequest) -> Result<SweepEnd> {
             restart: req.restart,
             write_results: req.shard.is_none(),
             command: Some(plan.run_command(i, &dir, req.shard)),
+            progress: Some(bar.clone()),
         };
         match run_in_folder(&run).with_context(|| format!("point {}", p.name))? {
             RunEnd::Interrupted(_) => return Ok(SweepEnd::Interrupted(p.name.clone())),
-            RunEnd::AlreadyComplete => {}
+            RunEnd::AlreadyComplete => bar.point_complete(shares[i].0, cfg.iterations as u64),
             RunEnd::Finished { results, .. } => {
                 for f in &results.failures {
                     failures = true;
-                    eprintln!(
-                        "run failed: point {} {} seed {}: {}",
-                        p.name, f.method, f.seed, f.error
-                    );
+                    bar.suspend(|| {
+                        eprintln!(
+                            "run failed: point {} {} seed {}: {}",
+                            p.name, f.method, f.seed, f.error
+                        )
+                    });
                 }
             }
         }
     }
+    bar.finish();
     if req.shard.is_some() {
         return Ok(SweepEnd::Finished {
             files: Vec::new(),

@@ -213,6 +213,7 @@ pub fn run_tradeoff(req: &TradeoffRequest) -> Result<TradeoffEnd> {
             restart: req.restart,
             write_results: true,
             command: None,
+            progress: None,
         };
         match run_in_folder(&run)? {
             RunEnd::Interrupted(_) => return Ok(TradeoffEnd::Interrupted(dir)),

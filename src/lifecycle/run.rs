@@ -45,6 +45,9 @@ pub struct RunRequest<'a> {
     /// process's). A point of `stps sweep` records the `stps run` command that makes the
     /// same folder, with the point's `--set` overrides.
     pub command: Option<Vec<String>>,
+    /// A bar shared with other calls (a sweep's, over all its points); `None`: a bar of this
+    /// call's own, over its runs.
+    pub progress: Option<Arc<ProgressObserver>>,
 }
 
 /// How a [`run_in_folder`] call ended.
@@ -173,7 +176,10 @@ pub fn run_in_folder(req: &RunRequest) -> Result<RunEnd> {
     }
     manifest.invocations.push(this);
     let total = (runs.len() as u64).saturating_mul(cfg.iterations as u64);
-    let progress = Arc::new(ProgressObserver::new(total, &name, req.quiet));
+    let progress = match &req.progress {
+        Some(shared) => shared.clone(),
+        None => Arc::new(ProgressObserver::new(total, &name, req.quiet)),
+    };
     let job = Job {
         req,
         runs: &runs,
@@ -231,7 +237,9 @@ impl Job<'_> {
             .with_observer(observer)
             .with_stop_flag(interrupt_flag());
         let results = pool.install(|| executor.run(self.runs))?;
-        self.progress.finish();
+        if self.req.progress.is_none() {
+            self.progress.finish();
+        }
 
         manifest.record_runs(self.store, self.runs)?;
         let last = manifest.invocations.len() - 1;
