@@ -253,7 +253,8 @@ pub struct SweepSlurmRequest<'a> {
     pub name: String,
 }
 
-/// Write the scripts of a sweep: `OUT/slurm/base.toml` (the base config as it is now) and
+/// Write the scripts of a sweep: `OUT/slurm/base/<its file name>` (the base config as it is
+/// now) and
 /// `OUT/slurm/sweep.toml` (the sweep file naming it), so that the jobs run what was
 /// checked whatever happens to the files later; `run.sbatch`, an array of `stps sweep
 /// --shard I/N` into the sweep folder itself (every shard writes its own runs and manifest
@@ -269,13 +270,25 @@ pub fn write_sweep_scripts(req: &SweepSlurmRequest) -> Result<SlurmScripts> {
     )?;
     let base =
         std::fs::read(req.config).with_context(|| format!("reading {}", req.config.display()))?;
-    write_atomic(&dir.join("base.toml"), &base)?;
+    // Under its own file name, which names the points' experiment when the config names
+    // none (as in the unsharded sweep), in a folder of its own so that it meets no script.
+    let base_name = req
+        .config
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "base.toml".into());
+    std::fs::create_dir_all(dir.join("base"))
+        .with_context(|| format!("creating {}", dir.join("base").display()))?;
+    write_atomic(&dir.join("base").join(&base_name), &base)?;
     let text = std::fs::read_to_string(req.sweep)
         .with_context(|| format!("reading {}", req.sweep.display()))?;
     let mut sweep: toml::Table = text
         .parse()
         .with_context(|| format!("parsing {}", req.sweep.display()))?;
-    sweep.insert("config".into(), toml::Value::String("base.toml".into()));
+    sweep.insert(
+        "config".into(),
+        toml::Value::String(format!("base/{base_name}")),
+    );
     let sweep_path = dir.join("sweep.toml");
     write_atomic(
         &sweep_path,

@@ -1,6 +1,7 @@
 //! `stps slurm` on a real single-node Slurm cluster: the job array of shards and the
 //! dependent merge job give results byte-identical to the unsharded run, and a shard that
-//! is requeued while it runs resumes from its checkpoints.
+//! is requeued while it runs resumes from its checkpoints; a sweep's job array and merge
+//! give every point's results and the table of the unsharded sweep.
 //!
 //! The cluster is Debian's `slurm-wlm` and `munge` on this machine, installed (as root)
 //! by `scripts/slurm/install.sh` and started by `scripts/slurm/start.sh`; the test stops
@@ -129,13 +130,8 @@ fn slurm_array_of_shards_merges_into_the_unsharded_results() {
             .env("GPSTPS_PAUSE_AT", "iteration:13"),
         "stps slurm --submit",
     );
-    let line = text
-        .lines()
-        .find(|l| l.starts_with("submitted"))
-        .unwrap_or_else(|| panic!("no job ids in: {text}"));
-    let words: Vec<&str> = line.split_whitespace().collect();
-    let array = words[4];
-    let merge = words[words.len() - 1];
+    let (array, merge) = job_ids(&text);
+    let (array, merge) = (array.as_str(), merge.as_str());
     let script = std::fs::read_to_string(out.join("slurm/run.sbatch")).unwrap();
     assert!(script.contains("#SBATCH --array=1-3"), "{script}");
     assert!(script.contains("#SBATCH --requeue"), "{script}");
@@ -162,20 +158,60 @@ fn slurm_array_of_shards_merges_into_the_unsharded_results() {
         }
         std::thread::sleep(Duration::from_millis(100));
     }
-    let deadline = Instant::now() + Duration::from_secs(600);
-    while in_queue(&[array, merge]) {
-        assert!(Instant::now() < deadline, "the Slurm jobs did not finish");
-        std::thread::sleep(Duration::from_millis(500));
-    }
+    wait_for(&[array, merge]);
     let merge_log = std::fs::read_to_string(out.join("slurm/logs/merge.out")).unwrap_or_default();
     assert!(
         out.join("manifest.json").exists(),
         "the merge job wrote no results; its log:\n{merge_log}"
     );
+    assert_eq!(assert_same_results(&reference, &out), 6);
+    for i in 1..=3 {
+        let manifest = out.join(format!("slurm/shard-{i}/shards/{i}-of-3.json"));
+        let manifest = std::fs::read_to_string(manifest).unwrap();
+        let invocations = manifest.matches("\"started\"").count();
+        assert!(invocations >= 2, "requeued shard {i} ran once: {manifest}");
+    }
+    let config_done = started.elapsed().as_secs_f64();
+    sweep_on_the_cluster(&dir, &cfg);
+    eprintln!(
+        "slurm test: {config_done:.1} s for the config (3 shards requeued), {:.1} s in all \
+         with the sweep",
+        started.elapsed().as_secs_f64()
+    );
+}
+
+/// The array job's and the merge job's ids from `stps slurm --submit`'s output.
+fn job_ids(text: &str) -> (String, String) {
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("submitted"))
+        .unwrap_or_else(|| panic!("no job ids in: {text}"));
+    let words: Vec<&str> = line.split_whitespace().collect();
+    (words[4].to_string(), words[words.len() - 1].to_string())
+}
+
+/// Wait until Slurm's queue holds none of `ids`.
+fn wait_for(ids: &[&str]) {
+    let deadline = Instant::now() + Duration::from_secs(600);
+    while in_queue(ids) {
+        assert!(Instant::now() < deadline, "the Slurm jobs did not finish");
+        std::thread::sleep(Duration::from_millis(500));
+    }
+}
+
+/// Assert that the results files and saved agents of `out` are those of `reference`, byte
+/// for byte; returns how many agents there are.
+fn assert_same_results(reference: &Path, out: &Path) -> usize {
     for f in ["curves.csv", "eval.csv", "policy.csv", "summary.json"] {
         let a = std::fs::read(reference.join(f)).unwrap();
-        let b = std::fs::read(out.join(f)).unwrap();
-        assert!(a == b, "{f} differs from the unsharded run");
+        let b =
+            std::fs::read(out.join(f)).unwrap_or_else(|e| panic!("{}: {e}", out.join(f).display()));
+        assert!(
+            a == b,
+            "{} differs from {}",
+            out.join(f).display(),
+            reference.join(f).display()
+        );
     }
     let mut agents: Vec<_> = std::fs::read_dir(reference.join("policies"))
         .unwrap()
@@ -183,21 +219,79 @@ fn slurm_array_of_shards_merges_into_the_unsharded_results() {
         .map(|e| e.file_name())
         .collect();
     agents.sort();
-    assert_eq!(agents.len(), 6);
-    for a in agents {
-        let x = std::fs::read(reference.join("policies").join(&a)).unwrap();
-        let y = std::fs::read(out.join("policies").join(&a)).unwrap();
-        assert!(x == y, "{a:?} differs");
+    for a in &agents {
+        let x = std::fs::read(reference.join("policies").join(a)).unwrap();
+        let y = std::fs::read(out.join("policies").join(a)).unwrap();
+        assert!(x == y, "{a:?} of {} differs", out.display());
     }
-    for i in 1..=3 {
-        let manifest = out.join(format!("slurm/shard-{i}/shards/{i}-of-3.json"));
-        let manifest = std::fs::read_to_string(manifest).unwrap();
-        let invocations = manifest.matches("\"started\"").count();
-        assert!(invocations >= 2, "requeued shard {i} ran once: {manifest}");
+    agents.len()
+}
+
+/// `sweep.csv` without its wall-time column (the shards' runs take other times).
+fn sweep_table_without_times(dir: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(dir.join("sweep.csv"))
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.join("sweep.csv").display()));
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
+    let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
+    let wall = header.iter().position(|h| h == "wall_seconds").unwrap();
+    reader
+        .records()
+        .map(|r| {
+            let mut row: Vec<String> = r.unwrap().iter().map(String::from).collect();
+            row.remove(wall);
+            row
+        })
+        .collect()
+}
+
+/// A sweep of 2 points over the base `config` on the cluster (`stps slurm SWEEP.toml`): one
+/// job array over the points' shards, then the merge job that writes every point's results
+/// and the table, all as the unsharded `stps sweep` writes them.
+fn sweep_on_the_cluster(dir: &Path, config: &Path) {
+    let sweep = dir.join("grid.toml");
+    std::fs::write(
+        &sweep,
+        format!(
+            "config = {:?}\nseeds = 2\nset = [\"iterations=3\", \"eval_episodes=10\"]\n\
+             [[axes]]\ntype = \"grid\"\nvalues = {{ \"methods.gpstps.learner.replay_batches\" = [0, 1] }}\n",
+            config.file_name().unwrap().to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let reference = dir.join("sweep-reference");
+    succeeds(
+        stps()
+            .arg("sweep")
+            .arg(&sweep)
+            .args(["--quiet", "--out"])
+            .arg(&reference),
+    );
+    let out = dir.join("sweep-cluster");
+    let text = sh(
+        stps()
+            .arg("slurm")
+            .arg(&sweep)
+            .args(["--shards", "2", "--submit", "--out"])
+            .arg(&out),
+        "stps slurm SWEEP --submit",
+    );
+    let (array, merge) = job_ids(&text);
+    wait_for(&[&array, &merge]);
+    let merge_log = std::fs::read_to_string(out.join("slurm/logs/merge.out")).unwrap_or_default();
+    assert!(
+        out.join("sweep.csv").exists(),
+        "the merge job wrote no sweep table; its log:\n{merge_log}"
+    );
+    for point in ["p00", "p01"] {
+        // 2 seeds of gpstps and of the fixed duration.
+        assert_eq!(
+            assert_same_results(&reference.join(point), &out.join(point)),
+            4
+        );
     }
-    eprintln!(
-        "slurm test: {:.1} s (3 shards requeued)",
-        started.elapsed().as_secs_f64()
+    assert_eq!(
+        sweep_table_without_times(&reference),
+        sweep_table_without_times(&out)
     );
 }
 
