@@ -212,6 +212,13 @@ enum Command {
         /// A results folder, or a study folder holding one results folder per setting.
         dir: PathBuf,
     },
+    /// Say what went wrong in a results folder's runs (fits stopped at max_iters or fallen
+    /// back, hyperparameters at their bounds, return weights concentrated or even, policies
+    /// collapsed to one strategy), each with the setting to change.
+    Diagnose {
+        /// A results folder.
+        dir: PathBuf,
+    },
     /// List every type a config can name (environments, action and duration policies,
     /// learners, kernels, return transforms) with a one-line description and its settings.
     List {
@@ -511,6 +518,11 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                     println!("{}", f.display());
                 }
             }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Diagnose { dir } => {
+            let findings = crate::diagnosis::diagnose(&dir)?;
+            print!("{}", crate::diagnosis::findings_text(&dir, &findings));
             Ok(ExitCode::SUCCESS)
         }
         Command::Report { dir } => {

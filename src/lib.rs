@@ -60,6 +60,7 @@ pub struct ReadmeDoctests;
 
 pub mod ablation;
 pub mod cli;
+pub mod diagnosis;
 pub mod evaluate;
 pub mod exit_codes;
 pub mod inputs;

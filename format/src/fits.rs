@@ -92,6 +92,85 @@ impl FitOutcomes {
     }
 }
 
+/// Fits that ended with a bounded parameter at its lower and at its upper bound (or
+/// beyond, within a small margin).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SideCounts {
+    /// At the lower bound.
+    pub low: u64,
+    /// At the upper bound.
+    pub high: u64,
+}
+
+impl SideCounts {
+    /// Whether neither side is counted.
+    pub fn is_zero(&self) -> bool {
+        self.low == 0 && self.high == 0
+    }
+
+    fn add(&mut self, other: &SideCounts) {
+        self.low += other.low;
+        self.high += other.high;
+    }
+}
+
+/// Which bounded hyperparameters of a GP's fits ended at a bound, and at which side: the
+/// kernel variance, and the lengthscale of each input (an isotropic kernel's one lengthscale
+/// is input 0's). What a fit's `at_bound` count says in one number, per parameter, so that
+/// a diagnosis can name the setting to change.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct BoundHits {
+    /// The kernel variance.
+    #[serde(skip_serializing_if = "SideCounts::is_zero")]
+    pub variance: SideCounts,
+    /// Each input's lengthscale, by input index (empty when none was at a bound).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub lengthscales: Vec<SideCounts>,
+}
+
+impl BoundHits {
+    /// Whether nothing is counted.
+    pub fn is_empty(&self) -> bool {
+        self.variance.is_zero() && self.lengthscales.iter().all(SideCounts::is_zero)
+    }
+
+    /// Count input `input`'s lengthscale at its lower (`high = false`) or upper bound.
+    pub fn lengthscale_at(&mut self, input: usize, high: bool) {
+        if self.lengthscales.len() <= input {
+            self.lengthscales.resize(input + 1, SideCounts::default());
+        }
+        let side = &mut self.lengthscales[input];
+        if high {
+            side.high += 1;
+        } else {
+            side.low += 1;
+        }
+    }
+
+    /// Count the kernel variance at its lower (`high = false`) or upper bound.
+    pub fn variance_at(&mut self, high: bool) {
+        if high {
+            self.variance.high += 1;
+        } else {
+            self.variance.low += 1;
+        }
+    }
+
+    /// Add `other`'s counts to these, input by input.
+    pub fn add(&mut self, other: &BoundHits) {
+        self.variance.add(&other.variance);
+        if self.lengthscales.len() < other.lengthscales.len() {
+            self.lengthscales
+                .resize(other.lengthscales.len(), SideCounts::default());
+        }
+        for (mine, theirs) in self.lengthscales.iter_mut().zip(&other.lengthscales) {
+            mine.add(theirs);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -125,5 +204,30 @@ mod tests {
         assert!(old.is_empty());
         let text = serde_json::to_string(&FitStop::MaxIters).unwrap();
         assert_eq!(text, "\"max_iters\"");
+    }
+
+    #[test]
+    fn bound_hits_add_input_by_input() {
+        let mut a = BoundHits::default();
+        assert!(a.is_empty());
+        assert_eq!(serde_json::to_string(&a).unwrap(), "{}");
+        a.lengthscale_at(2, true);
+        a.variance_at(false);
+        let mut b = BoundHits::default();
+        b.lengthscale_at(0, false);
+        b.lengthscale_at(2, true);
+        a.add(&b);
+        assert_eq!(
+            a.lengthscales,
+            vec![
+                SideCounts { low: 1, high: 0 },
+                SideCounts::default(),
+                SideCounts { low: 0, high: 2 }
+            ]
+        );
+        assert_eq!(a.variance, SideCounts { low: 1, high: 0 });
+        let text = serde_json::to_string(&a).unwrap();
+        assert_eq!(serde_json::from_str::<BoundHits>(&text).unwrap(), a);
+        assert!(serde_json::from_str::<BoundHits>("{}").unwrap().is_empty());
     }
 }

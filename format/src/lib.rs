@@ -30,7 +30,7 @@ pub mod summary;
 pub mod task;
 
 pub use error::FormatError;
-pub use fits::{FitOutcomes, FitStop};
+pub use fits::{BoundHits, FitOutcomes, FitStop, SideCounts};
 pub use manifest::{
     Invocation, Manifest, MethodFacts, MethodRole, RunRecord, Selection, ShardSpec, StoredManifest,
     MANIFEST_FORMAT, OLDEST_MANIFEST_FORMAT,

@@ -225,6 +225,7 @@ impl Policy for GpCategoricalPolicy {
             };
             total.iterations += report.iterations;
             total.outcomes.add(&report.outcomes);
+            total.bounds.add(&report.bounds);
             total.fell_back |= report.fell_back;
             total.points = total.points.max(report.points);
             if !report.note.is_empty() {

@@ -394,6 +394,7 @@ impl GpModel {
                     outcome.evaluations,
                     outcome.at_bound,
                 ),
+                bounds: outcome.bounds,
             };
             Ok((
                 FittedGp {

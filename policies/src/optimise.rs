@@ -32,6 +32,7 @@ use argmin::core::{
 };
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
+use gpstps_core::BoundHits;
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
 
@@ -153,6 +154,8 @@ pub struct FitOutcome {
     /// bounds or beyond (within [`AT_BOUND_MARGIN`] in log space): the data pull it past
     /// the range the bounds allow.
     pub at_bound: bool,
+    /// Which bounded parameters ended at which bound (`at_bound` per parameter).
+    pub bounds: BoundHits,
     /// Whether the penalised objective improved on the starting point.
     pub improved: bool,
 }
@@ -175,6 +178,15 @@ struct Penalty {
     index: usize,
     lo: f64,
     hi: f64,
+    /// What the parameter is: the kernel variance, or input `d`'s lengthscale.
+    parameter: Bounded,
+}
+
+/// A bounded hyperparameter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Bounded {
+    Variance,
+    Lengthscale(usize),
 }
 
 struct Objective<'a> {
@@ -282,11 +294,17 @@ fn layout(gp: &SparseGp, opts: &FitOptions) -> (Vec<usize>, Vec<Penalty>) {
     }
     let mut penalties = Vec::new();
     if let Some([lo, hi]) = opts.lengthscale_bounds {
-        for i in gp.kernel().log_lengthscale_indices() {
+        for (input, i) in gp
+            .kernel()
+            .log_lengthscale_indices()
+            .into_iter()
+            .enumerate()
+        {
             penalties.push(Penalty {
                 index: i,
                 lo: lo.ln(),
                 hi: hi.ln(),
+                parameter: Bounded::Lengthscale(input),
             });
         }
     }
@@ -295,6 +313,7 @@ fn layout(gp: &SparseGp, opts: &FitOptions) -> (Vec<usize>, Vec<Penalty>) {
             index: i,
             lo: lo.ln(),
             hi: hi.ln(),
+            parameter: Bounded::Variance,
         });
     }
     (free, penalties)
@@ -442,10 +461,23 @@ pub fn fit_sparse_gp(
 
     let t = tracker.into_inner();
     gp.set_packed_params(&t.best_full)?;
-    let at_bound = penalties.iter().any(|p| {
+    let mut bounds = BoundHits::default();
+    for p in &penalties {
         let v = t.best_full[p.index];
-        v <= p.lo + AT_BOUND_MARGIN || v >= p.hi - AT_BOUND_MARGIN
-    });
+        let side = if v <= p.lo + AT_BOUND_MARGIN {
+            Some(false)
+        } else if v >= p.hi - AT_BOUND_MARGIN {
+            Some(true)
+        } else {
+            None
+        };
+        match (side, p.parameter) {
+            (Some(high), Bounded::Variance) => bounds.variance_at(high),
+            (Some(high), Bounded::Lengthscale(input)) => bounds.lengthscale_at(input, high),
+            (None, _) => {}
+        }
+    }
+    let at_bound = !bounds.is_empty();
     Ok(FitOutcome {
         initial_bound,
         bound: t.best_bound,
@@ -455,6 +487,7 @@ pub fn fit_sparse_gp(
         stop,
         termination,
         at_bound,
+        bounds,
         improved: t.best_cost < initial_cost,
     })
 }

@@ -1,6 +1,7 @@
 """GPSTPS learning Gymnasium's own Python Pendulum-v1 through `gpstps.run`, against the same
 config on the Rust task, back to back in one process: greedy return per seed, seeds at the
-goal (>= -400) and wall time of each.
+goal (>= -400), and the wall time and CPU time (`time.process_time`: every thread of the
+process, Rust's and Python's) of each.
 
 The shipped config (experiments/pendulum.toml) was tuned on base seed 0; the default base
 seed here is 1000, on which nothing was chosen.
@@ -36,10 +37,10 @@ def main() -> None:
     args = parser.parse_args()
     config = ROOT / "experiments" / "pendulum.toml"
     out = Path(args.out)
-    print(f"{'task':28} {'wall s':>8} {'mean greedy':>12} {'seeds >= -400':>14}  per seed")
+    print(f"{'task':30} {'wall s':>8} {'CPU s':>8} {'mean greedy':>12} {'seeds >= -400':>14}  per seed")
     for label, env in [("Rust Pendulum-v1", None), ("Gymnasium Pendulum-v1 (Python)", "Pendulum-v1")]:
         folder = out / ("rust" if env is None else "python")
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         gpstps.run(
             config,
             env=env,
@@ -50,12 +51,12 @@ def main() -> None:
             method="gpstps",
             restart=True,
         )
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu
         returns = greedy_returns(folder, "gpstps")
         at_goal = sum(r >= GOAL for r in returns)
         mean = sum(returns) / len(returns)
         seeds = " ".join(f"{r:.0f}" for r in returns)
-        print(f"{label:28} {wall:>8.1f} {mean:>12.1f} {at_goal:>9} / {len(returns):<3}  {seeds}")
+        print(f"{label:30} {wall:>8.1f} {cpu:>8.1f} {mean:>12.1f} {at_goal:>9} / {len(returns):<3}  {seeds}")
 
 
 if __name__ == "__main__":

@@ -42,7 +42,7 @@ pub mod store;
 pub mod weights;
 
 pub use gpstps_format as format;
-pub use gpstps_format::{FitOutcomes, FitStop};
+pub use gpstps_format::{BoundHits, FitOutcomes, FitStop, SideCounts};
 
 pub use engine::{run_batch, run_episode, run_episode_from, EpisodeMode};
 pub use env::{default_action_names, Action, ActionSpace, EnvSpec, Environment, Step, TickContext};

@@ -11,7 +11,7 @@ use crate::env::{Action, ActionSpace};
 use crate::error::PolicyError;
 use crate::rng::StpsRng;
 use dyn_clone::DynClone;
-use gpstps_format::FitOutcomes;
+use gpstps_format::{BoundHits, FitOutcomes};
 use ndarray::{Array2, ArrayView1};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -119,6 +119,10 @@ pub struct FitReport {
     /// one that fell back.
     #[serde(default, skip_serializing_if = "FitOutcomes::is_empty")]
     pub outcomes: FitOutcomes,
+    /// Which bounded hyperparameters ended at which bound, over the GPs of this fit (each
+    /// fit that `outcomes.at_bound` counts, per parameter).
+    #[serde(default, skip_serializing_if = "BoundHits::is_empty")]
+    pub bounds: BoundHits,
 }
 
 /// The settings of an action policy: what a config's `action` table deserialises into.

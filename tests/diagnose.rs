@@ -1,0 +1,184 @@
+//! `stps diagnose DIR`: each defect seeded into a run (or into its files) is named, with the
+//! setting to change.
+
+mod common;
+use common::{fails, read, stps, stps_run, succeeds, temp_dir_in};
+
+use std::path::{Path, PathBuf};
+
+/// GPSTPS on the crane, 2 seeds x 4 iterations of 8 episodes, with `action_optimiser`,
+/// `transform` and the action GP's kernel variance as given.
+fn config(action_optimiser: &str, transform: &str) -> String {
+    format!(
+        r#"
+seeds = 2
+iterations = 4
+episodes_per_iteration = 8
+eval_episodes = 5
+tau_max = 6
+
+[env]
+type = "crane"
+setting = 1
+
+[[methods]]
+name = "gpstps"
+[methods.action]
+type = "gp_binary"
+[methods.action.gp]
+inducing_points = 4
+kernel = {{ type = "se_ard", variance = 0.25, lengthscales = [1.0] }}
+optimiser = {action_optimiser}
+[methods.duration]
+type = "gp_duration"
+input = "state_action"
+[methods.duration.gp]
+inducing_points = 4
+noise_floor = 0.3
+optimiser = {{ max_iters = 200 }}
+[methods.learner]
+type = "variational"
+transform = {transform}
+"#
+    )
+}
+
+/// Run `config` into a fresh folder `name` and return the folder.
+fn run(name: &str, config: &str) -> PathBuf {
+    let dir = temp_dir_in("diagnose", name);
+    let path = dir.join("config.toml");
+    std::fs::write(&path, config).unwrap();
+    let out = dir.join("out");
+    succeeds(&mut stps_run(&path, &out));
+    out
+}
+
+fn diagnose(dir: &Path) -> String {
+    let out = succeeds(stps().arg("diagnose").arg(dir));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+const REPS: &str = r#"{ type = "reps", epsilon = 0.8 }"#;
+
+#[test]
+fn fits_out_of_iterations_are_named_with_their_budget() {
+    let out = run(
+        "max-iters",
+        &config("{ max_iters = 2, lengthscale_bounds = [0.05, 20.0] }", REPS),
+    );
+    let text = diagnose(&out);
+    assert!(
+        text.contains("gpstps action GP: ") && text.contains("fits stopped at max_iters"),
+        "{text}"
+    );
+    assert!(
+        text.contains("setting: methods.gpstps.action.gp.optimiser.max_iters (2)"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_lengthscale_held_at_its_bound_is_named_with_the_side() {
+    // A lengthscale range of 1 % around 0.02 of the crane's weight scale: every fit ends at
+    // one end of it.
+    let out = run(
+        "bounds",
+        &config(
+            "{ max_iters = 100, lengthscale_bounds = [0.0198, 0.0202], variance_bounds = [1e-4, 1.01e-4] }",
+            REPS,
+        ),
+    );
+    let text = diagnose(&out);
+    assert!(
+        text.contains("input 0's lengthscale ended at its"),
+        "{text}"
+    );
+    assert!(
+        text.contains(
+            "setting: methods.gpstps.action.gp.optimiser.lengthscale_bounds ([0.0198, 0.0202])"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("the kernel variance ended at its"), "{text}");
+    assert!(
+        text.contains("methods.gpstps.action.gp.optimiser.variance_bounds"),
+        "{text}"
+    );
+}
+
+#[test]
+fn weights_on_few_episodes_or_spread_evenly_are_named() {
+    // Batches of 30 episodes, so that a few of them are under a tenth of a batch.
+    let batches_of_30 = |transform: &str| {
+        config("{ max_iters = 100 }", transform)
+            .replace("episodes_per_iteration = 8", "episodes_per_iteration = 30")
+    };
+    let sharp = run(
+        "ess-low",
+        &batches_of_30(r#"{ type = "reps", epsilon = 50.0 }"#),
+    );
+    let text = diagnose(&sharp);
+    assert!(
+        text.contains("gpstps learner: in ") && text.contains("concentrate on a few episodes"),
+        "{text}"
+    );
+    assert!(
+        text.contains("setting: methods.gpstps.learner.transform"),
+        "{text}"
+    );
+    let flat = run(
+        "ess-high",
+        &batches_of_30(r#"{ type = "reps", epsilon = 1e-6 }"#),
+    );
+    let text = diagnose(&flat);
+    assert!(text.contains("almost even"), "{text}");
+}
+
+#[test]
+fn fallbacks_and_collapsed_policies_written_into_the_files_are_named() {
+    let out = run("files", &config("{ max_iters = 100 }", REPS));
+    // A fit that fell back, as the run would have recorded it.
+    let record = out.join("runs/gpstps-seed0/iter-00002.json");
+    let text = read(&record);
+    let fell_back = text.replacen("\"action\":{", "\"action\":{\"fell_back\":true,", 1);
+    assert_ne!(text, fell_back, "no action report in {text}");
+    std::fs::write(&record, fell_back).unwrap();
+    // A final policy that scatters everywhere in seed 1.
+    let table = read(&out.join("policy.csv"));
+    let mut lines: Vec<String> = table.lines().map(str::to_string).collect();
+    for line in lines.iter_mut().skip(1) {
+        let mut cells: Vec<String> = line.split(',').map(str::to_string).collect();
+        if cells[0] == "gpstps" && cells[1] == "1" {
+            cells[3] = "0.999".into();
+        }
+        *line = cells.join(",");
+    }
+    std::fs::write(out.join("policy.csv"), lines.join("\n") + "\n").unwrap();
+    let text = diagnose(&out);
+    assert!(
+        text.contains("gpstps action GP: 1 fits fell back"),
+        "{text}"
+    );
+    assert!(
+        text.contains("setting: methods.gpstps.action.gp.noise_floor"),
+        "{text}"
+    );
+    assert!(
+        text.contains("gpstps action policy: in 1 of 2 seeds the final policy picks one strategy"),
+        "{text}"
+    );
+    assert!(
+        text.contains("setting: methods.gpstps.action.min_probability"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_folder_without_runs_is_refused_with_what_it_lacks() {
+    let dir = temp_dir_in("diagnose", "empty");
+    let e = fails(stps().arg("diagnose").arg(&dir));
+    assert!(e.contains("no runs folder"), "{e}");
+    std::fs::create_dir_all(dir.join("runs/gpstps-seed0")).unwrap();
+    let e = fails(stps().arg("diagnose").arg(&dir));
+    assert!(e.contains("no iteration records"), "{e}");
+}
