@@ -795,6 +795,26 @@ fn slurm_sweep_command(
     }
     let plan = crate::sweep::plan(sweep)?;
     crate::sweep::check_shard_count(&plan, shards)?;
+    let threads = select.threads.unwrap_or(1);
+    if threads == 0 {
+        bail!("--threads must be at least 1");
+    }
+    // One shard's time on its node, every point's share in turn (its memory is checked
+    // there, when it starts).
+    let (workload, _) = crate::sweep::sweep_share(&plan, Some(shards));
+    crate::workers::check_time(
+        &workload,
+        &crate::sweep::sweep_check(
+            format!(
+                "{}, {} points, {} in each shard",
+                sweep.display(),
+                plan.points.len(),
+                runs_phrase(workload.runs)
+            ),
+            threads,
+            select.yes,
+        ),
+    )?;
     let out = match out {
         Some(dir) => dir,
         None => default_folder(sweep, "")?,

@@ -599,6 +599,36 @@ impl PlannedSweep {
     }
 }
 
+/// One process's share of a sweep (every point's runs, or with `shards` one shard's share
+/// of each point's) as a workload, and each point's share of runs and their iterations.
+pub fn sweep_share(plan: &PlannedSweep, shards: Option<usize>) -> (Workload, Vec<(u64, u64)>) {
+    let mut workload = Workload::default();
+    let mut shares = Vec::with_capacity(plan.configs.len());
+    for cfg in &plan.configs {
+        let runs = plan.selected_runs(cfg);
+        let share = match shards {
+            Some(n) => runs.div_ceil(n as u128),
+            None => runs,
+        };
+        workload = workload.then(cfg.workload(share));
+        let share = u64::try_from(share).unwrap_or(u64::MAX);
+        shares.push((share, share.saturating_mul(cfg.iterations as u64)));
+    }
+    (workload, shares)
+}
+
+/// How a sweep's workload is checked ([`check_workload`]): `what` names it.
+pub fn sweep_check(what: String, threads: usize, yes: bool) -> WorkloadCheck {
+    WorkloadCheck {
+        what,
+        memory_of: "one point's runs' results, held until they are written, and one \
+                    training batch",
+        counts: "seeds, iterations, episodes_per_iteration, eval_episodes or the points",
+        threads,
+        yes,
+    }
+}
+
 /// Run (or resume) every point of a sweep, then write its table.
 pub fn run_sweep(req: &SweepRequest) -> Result<SweepEnd> {
     let plan = plan(req.sweep)?;
@@ -607,38 +637,23 @@ pub fn run_sweep(req: &SweepRequest) -> Result<SweepEnd> {
         None => default_out(req.sweep)?,
     };
     // Everything is checked before the first point runs.
-    let threads = worker_threads(req.threads)?;
-    let mut workload = Workload::default();
     if let Some(s) = req.shard {
         check_shard_count(&plan, s.count).with_context(|| format!("--shard {s}"))?;
     }
-    // Each point's runs (this shard's share) and their iterations, for the bar.
-    let mut shares = Vec::with_capacity(plan.configs.len());
-    for cfg in &plan.configs {
-        let runs = plan.selected_runs(cfg);
-        let share = match req.shard {
-            Some(s) => runs.div_ceil(s.count as u128),
-            None => runs,
-        };
-        workload = workload.then(cfg.workload(share));
-        let share = u64::try_from(share).unwrap_or(u64::MAX);
-        shares.push((share, share.saturating_mul(cfg.iterations as u64)));
-    }
+    let threads = worker_threads(req.threads)?;
+    let (workload, shares) = sweep_share(&plan, req.shard.map(|s| s.count));
     check_workload(
         &workload,
-        &WorkloadCheck {
-            what: format!(
+        &sweep_check(
+            format!(
                 "{}, {} points, {} runs",
                 req.sweep.display(),
                 plan.points.len(),
                 workload.runs
             ),
-            memory_of: "one point's runs' results, held until they are written, and one \
-                        training batch",
-            counts: "seeds, iterations, episodes_per_iteration, eval_episodes or the points",
             threads,
-            yes: req.yes,
-        },
+            req.yes,
+        ),
     )?;
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let mut failures = false;

@@ -563,3 +563,39 @@ fn slurm_scripts_of_a_sweep_run_its_shards_and_table() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `stps slurm SWEEP.toml` checks one shard's time before it writes a script, as for a config:
+/// a sweep whose shards would each run for more than a day is refused unless `--yes`.
+#[test]
+fn slurm_refuses_a_sweep_whose_shards_would_take_days() {
+    let dir = temp_dir("slurm-days");
+    let huge = SWEEP.replace(
+        "goal = 1.0",
+        "goal = 1.0\nseeds = 100000\nset = [\"iterations=10000\"]",
+    );
+    let sweep = write_inputs(&dir, &huge);
+    let out = dir.join("cluster");
+    let e = fails(
+        stps()
+            .arg("slurm")
+            .arg(&sweep)
+            .args(["--shards", "2"])
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(
+        e.contains("4 points, 400000 runs in each shard") && e.contains("pass --yes"),
+        "{e}"
+    );
+    assert!(!out.join("slurm/run.sbatch").exists());
+    succeeds(
+        stps()
+            .arg("slurm")
+            .arg(&sweep)
+            .args(["--shards", "2", "--yes"])
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(read(&out.join("slurm/run.sbatch")).contains("--yes"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
