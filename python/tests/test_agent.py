@@ -116,6 +116,21 @@ def test_results_are_the_csv_files(learned: Path) -> None:
         assert res["summary"] == json.load(f)
 
 
+def test_results_as_dataframes_are_the_arrays(learned: Path) -> None:
+    import pandas as pd  # installed by scripts/python/test.sh
+
+    arrays = gpstps.results(learned)
+    frames = gpstps.results(learned, pandas=True)
+    for key in ("curves", "eval"):
+        frame, table = frames[key], arrays[key]
+        assert isinstance(frame, pd.DataFrame)
+        assert list(frame.columns) == list(table.dtype.names)
+        assert len(frame) == len(table)
+        for column in table.dtype.names:
+            assert frame[column].tolist() == table[column].tolist(), column
+    assert frames["summary"] == arrays["summary"]
+
+
 def test_python_m_gpstps_runs_stps(learned: Path) -> None:
     done = subprocess.run([sys.executable, "-m", "gpstps", "envs"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The Python package's tests from a clean clone: a virtual environment (.venv, or $GPSTPS_VENV),
-# maturin, Gymnasium and pytest from PyPI, `pip install ./python` (the one install command
-# README gives; maturin builds the extension in release mode into the workspace's target
-# folder), then pytest on python/tests. The tests compare with the `stps` binary: target/debug/stps
+# maturin, Gymnasium, pytest and pandas (for `gpstps.results(..., pandas=True)`) from PyPI,
+# `pip install ./python` (the one install command README gives; maturin builds the extension
+# in release mode into the workspace's target folder), then pytest on python/tests. The tests compare with the `stps` binary: target/debug/stps
 # when `cargo test` built it, else one built here (release, without the NN baseline, which
 # reuses the extension's build). Pytest's summary line is the last thing printed.
 set -euo pipefail
@@ -15,7 +15,7 @@ if [ ! -x "$venv/bin/python" ]; then
     "$python" -m venv "$venv"
 fi
 "$venv/bin/python" -m pip install --quiet --upgrade pip
-"$venv/bin/python" -m pip install --quiet 'maturin>=1.8,<2' 'gymnasium>=1.0,<2' 'numpy>=1.21' 'pytest>=7'
+"$venv/bin/python" -m pip install --quiet 'maturin>=1.8,<2' 'gymnasium>=1.0,<2' 'numpy>=1.21' 'pytest>=7' 'pandas>=1.3'
 # Rebuilt and reinstalled each time, so that the tests see this tree's code.
 "$venv/bin/python" -m pip install --quiet --no-deps --force-reinstall ./python
 
