@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # The Python package's tests from a clean clone: a virtual environment (.venv, or $GPSTPS_VENV),
-# maturin, Gymnasium, pytest and pandas (for `gpstps.results(..., pandas=True)`) from PyPI,
-# `pip install ./python` (the one install command README gives; maturin builds the extension
-# in release mode into the workspace's target folder), then pytest on python/tests. The tests compare with the `stps` binary: target/debug/stps
-# when `cargo test` built it, else one built here (release, without the NN baseline, which
-# reuses the extension's build). Pytest's summary line is the last thing printed.
-set -euo pipefail
+# maturin, Gymnasium, pytest and pandas (for `gpstps.results(..., pandas=True)`) from PyPI, `pip
+# install ./python` (the one install command README gives; maturin builds the extension in
+# release mode into the workspace's target folder), then pytest on python/tests. The tests
+# compare with the `stps` binary: target/debug/stps when `cargo test` built it, else one built
+# here (release, without the NN baseline, which reuses the extension's build). Pytest's summary
+# line is the last thing printed. t -euo pipefail
 cd "$(dirname "$0")/../.."
 export CARGO_INCREMENTAL=0
 venv="${GPSTPS_VENV:-$PWD/.venv}"
