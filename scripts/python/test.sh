@@ -5,7 +5,8 @@
 # release mode into the workspace's target folder), then pytest on python/tests. The tests
 # compare with the `stps` binary: target/debug/stps when `cargo test` built it, else one built
 # here (release, without the NN baseline, which reuses the extension's build). Pytest's summary
-# line is the last thing printed. t -euo pipefail
+# line is the last thing printed.
+set -euo pipefail
 cd "$(dirname "$0")/../.."
 export CARGO_INCREMENTAL=0
 venv="${GPSTPS_VENV:-$PWD/.venv}"
