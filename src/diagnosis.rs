@@ -337,9 +337,10 @@ fn fit_findings(method: &str, tally: &Tally, config: &ConfigView, out: &mut Vec<
                 }
                 let advice = if high {
                     format!(
-                        "the policy hardly varies along input {input}: harmless if the input \
-                         does not matter here (`drop_dims` can remove it); if it should, raise \
-                         the upper bound"
+                        "the GP hardly varies along input {input}: harmless if the input does \
+                         not matter here (`drop_dims` can remove it); if it should, the GP may \
+                         have too few pseudo-inputs to follow it (raise `inducing_points`, \
+                         beside this table's `optimiser`), or raise the upper bound"
                     )
                 } else {
                     side_advice(false, &format!("input {input}'s lengthscale"))

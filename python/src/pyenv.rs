@@ -172,7 +172,16 @@ enum PythonAction {
     /// `Discrete(n, start)`: the engine's index plus `start`.
     Discrete { start: i64 },
     /// `Box`: an array of the space's shape and dtype.
-    Box { shape: Vec<usize>, dtype: Py<PyAny> },
+    Box { shape: Vec<usize>, dtype: BoxDtype },
+}
+
+/// The dtype of a `Box` action space: float32 and float64 arrays are made directly, any
+/// other through `astype`.
+#[derive(Debug)]
+enum BoxDtype {
+    F32,
+    F64,
+    Other(Py<PyAny>),
 }
 
 /// Environments whose episode ended, ready for the next one, by [`pool_key`].
@@ -352,7 +361,16 @@ fn layout_of(py: Python<'_>, env: &Bound<'_, PyAny>, what: &str) -> Result<Layou
         let low = bound_of(&action, "low").map_err(space_error)?;
         let high = bound_of(&action, "high").map_err(space_error)?;
         let shape = shape_of(&action).map_err(space_error)?;
-        let dtype = action.getattr("dtype").map_err(space_error)?.unbind();
+        let dtype = action.getattr("dtype").map_err(space_error)?;
+        let name: String = dtype
+            .getattr("name")
+            .and_then(|n| n.extract())
+            .map_err(space_error)?;
+        let dtype = match name.as_str() {
+            "float32" => BoxDtype::F32,
+            "float64" => BoxDtype::F64,
+            _ => BoxDtype::Other(dtype.unbind()),
+        };
         (
             ActionSpace::Continuous { low, high },
             PythonAction::Box { shape, dtype },
@@ -440,12 +458,30 @@ impl PythonEnv {
                 Ok(number.into_any())
             }
             (PythonAction::Box { shape, dtype }, Action::Continuous(values)) => {
-                let array = values.clone().into_pyarray(py);
-                let shaped = array
-                    .call_method1("reshape", (PyTuple::new(py, shape).map_err(failed)?,))
-                    .and_then(|a| a.call_method1("astype", (dtype.bind(py),)))
-                    .map_err(failed)?;
-                Ok(shaped)
+                let array = match dtype {
+                    BoxDtype::F32 => values
+                        .iter()
+                        .map(|&x| x as f32)
+                        .collect::<Vec<f32>>()
+                        .into_pyarray(py)
+                        .into_any(),
+                    BoxDtype::F64 | BoxDtype::Other(_) => {
+                        values.clone().into_pyarray(py).into_any()
+                    }
+                };
+                let array = if shape.len() == 1 {
+                    array
+                } else {
+                    array
+                        .call_method1("reshape", (PyTuple::new(py, shape).map_err(failed)?,))
+                        .map_err(failed)?
+                };
+                match dtype {
+                    BoxDtype::Other(d) => {
+                        array.call_method1("astype", (d.bind(py),)).map_err(failed)
+                    }
+                    BoxDtype::F32 | BoxDtype::F64 => Ok(array),
+                }
             }
             _ => Err(EnvError::BadAction {
                 action: action.to_string(),
