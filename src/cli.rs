@@ -696,6 +696,7 @@ fn run_command(
                 if let Some(summary) = &summary {
                     print!("{}", gpstps_core::results::summary_markdown(summary));
                     println!("\nresults written to {}", dir.display());
+                    print_findings_hint(&dir);
                 } else if let Some(s) = shard {
                     println!(
                         "shard {s}: {} runs done in {}; `stps merge OUT {} ...` joins the shards",
@@ -853,6 +854,29 @@ fn announce_scripts(
         println!("submit with: {}", crate::slurm::submit_command(scripts));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// After a run's results: what `stps diagnose` finds, one line each, with the command that
+/// gives the settings to change.
+fn print_findings_hint(dir: &Path) {
+    match crate::diagnosis::diagnose(dir) {
+        Ok(findings) if findings.is_empty() => {}
+        Ok(findings) => {
+            println!(
+                "\n`stps diagnose {}` finds {} thing{} to look at (and the setting for each):",
+                quoted(dir),
+                findings.len(),
+                if findings.len() == 1 { "" } else { "s" }
+            );
+            for f in &findings {
+                println!("- {} {}: {}", f.method, f.part, f.what);
+            }
+        }
+        Err(e) => eprintln!(
+            "warning: stps diagnose could not read {}: {e:#}",
+            dir.display()
+        ),
+    }
 }
 
 /// ` --set 'KEY=VALUE'` for each override, quoted for a shell.

@@ -182,3 +182,28 @@ fn a_folder_without_runs_is_refused_with_what_it_lacks() {
     let e = fails(stps().arg("diagnose").arg(&dir));
     assert!(e.contains("no iteration records"), "{e}");
 }
+
+/// `stps run` ends its summary with what the diagnosis finds (without `--quiet`).
+#[test]
+fn a_run_ends_with_the_findings() {
+    let dir = temp_dir_in("diagnose", "hint");
+    let path = dir.join("config.toml");
+    std::fs::write(
+        &path,
+        config("{ max_iters = 2, lengthscale_bounds = [0.05, 20.0] }", REPS),
+    )
+    .unwrap();
+    let out = succeeds(
+        stps()
+            .arg("run")
+            .arg(&path)
+            .arg("--out")
+            .arg(dir.join("out")),
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("`stps diagnose "), "{text}");
+    assert!(
+        text.contains("- gpstps action GP: ") && text.contains("fits stopped at max_iters"),
+        "{text}"
+    );
+}
