@@ -13,8 +13,78 @@ use gpstps_kernels::{Kernel, SquaredExponentialArd};
 use ndarray::{Array1, Array2};
 use serde::{Deserialize, Serialize};
 
-fn default_inducing() -> usize {
-    5
+fn default_inducing() -> InducingCount {
+    InducingCount::Fixed(5)
+}
+
+/// How many pseudo-inputs a GP has: a number, or `"auto"`, chosen at the first fit from its
+/// `N` rows and `D` inputs as `min(AUTO_CAP, 5 * 2^D, max(5, ceil(N / 10)))` (docs/method.md,
+/// "Scaling and initial values").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InducingCount {
+    /// This many.
+    Fixed(usize),
+    /// By the rule, at the first fit.
+    Auto,
+}
+
+/// The most pseudo-inputs `"auto"` gives (a fit costs O(N M^2)).
+pub const AUTO_CAP: usize = 50;
+
+impl InducingCount {
+    /// The number for a first fit on `rows` rows of `inputs` inputs.
+    pub fn count(self, rows: usize, inputs: usize) -> usize {
+        match self {
+            InducingCount::Fixed(m) => m,
+            InducingCount::Auto => {
+                // Five per cell of a grid of two cells an input, and one per ten rows.
+                let by_inputs = 5usize.saturating_mul(1usize << inputs.min(16));
+                let by_rows = rows.div_ceil(10).max(5);
+                AUTO_CAP.min(by_inputs).min(by_rows)
+            }
+        }
+    }
+}
+
+impl Serialize for InducingCount {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            InducingCount::Fixed(m) => serializer.serialize_u64(*m as u64),
+            InducingCount::Auto => serializer.serialize_str("auto"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for InducingCount {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct CountVisitor;
+        impl serde::de::Visitor<'_> for CountVisitor {
+            type Value = InducingCount;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number of pseudo-inputs or \"auto\"")
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Self::Value, E> {
+                usize::try_from(v)
+                    .map(InducingCount::Fixed)
+                    .map_err(|_| E::custom(format!("{v} pseudo-inputs is too many")))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Self::Value, E> {
+                u64::try_from(v)
+                    .map_err(|_| E::custom(format!("{v} pseudo-inputs: must be at least 1")))
+                    .and_then(|v| self.visit_u64(v))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                if v == "auto" {
+                    Ok(InducingCount::Auto)
+                } else {
+                    Err(E::custom(format!(
+                        "`{v}`: expected a number of pseudo-inputs or \"auto\""
+                    )))
+                }
+            }
+        }
+        deserializer.deserialize_any(CountVisitor)
+    }
 }
 fn default_jitter() -> f64 {
     1e-6
@@ -38,9 +108,10 @@ pub struct GpSettings {
     /// lengthscale is broadcast to every input dimension); unset: data-driven.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kernel: Option<Box<dyn Kernel>>,
-    /// Number of pseudo-inputs M (paper: 5).
+    /// Number of pseudo-inputs M (paper: 5), or `"auto"`: chosen at the first fit from the
+    /// rows and the inputs ([`InducingCount`]).
     #[serde(default = "default_inducing", alias = "m")]
-    pub inducing_points: usize,
+    pub inducing_points: InducingCount,
     /// Initial likelihood noise variance sigma² (greater than the noise floor); unset: the
     /// targets' variance (data-driven) or 1 (configured).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -145,7 +216,7 @@ impl GpSettings {
                  share in [0, 1), not {target:?}"
             )));
         }
-        if self.inducing_points == 0 {
+        if self.inducing_points == InducingCount::Fixed(0) {
             return Err(bad("inducing_points", "must be at least 1"));
         }
         if let Some(noise) = self.noise_variance {
@@ -350,7 +421,7 @@ impl GpModel {
             None => x,
         };
         let options = fit_options(&s.optimiser, scales.as_ref());
-        let z = initial_inducing(&x, &w, s.inducing_points);
+        let z = initial_inducing(&x, &w, s.inducing_points.count(x.nrows(), x.ncols()));
         let data = WeightedData::new(x, y, w).map_err(fit_error("the weighted data"))?;
         let fresh = || {
             let (kernel, noise, floor): (Box<dyn Kernel>, f64, f64) = match (&s.kernel, &scales) {
@@ -540,6 +611,37 @@ pub fn initial_inducing(x: &Array2<f64>, w: &Array1<f64>, m: usize) -> Array2<f6
 mod tests {
     use super::*;
     use ndarray::array;
+
+    #[test]
+    fn auto_pseudo_inputs_follow_the_rows_and_the_inputs() {
+        let auto = InducingCount::Auto;
+        // min(50, 5 * 2^D, max(5, ceil(N / 10))).
+        assert_eq!(auto.count(62, 1), 7);
+        assert_eq!(auto.count(4_000, 3), 40);
+        assert_eq!(auto.count(11_000, 4), 50);
+        assert_eq!(auto.count(20, 2), 5);
+        assert_eq!(auto.count(1_000_000, 64), AUTO_CAP);
+        assert_eq!(InducingCount::Fixed(9).count(4_000, 3), 9);
+        let parse = |text: &str| {
+            toml::from_str::<GpSettings>(&format!("inducing_points = {text}"))
+                .map(|s| s.inducing_points)
+        };
+        assert_eq!(parse("\"auto\"").unwrap(), InducingCount::Auto);
+        assert_eq!(parse("40").unwrap(), InducingCount::Fixed(40));
+        let e = parse("\"many\"").unwrap_err().to_string();
+        assert!(
+            e.contains("expected a number of pseudo-inputs or \"auto\""),
+            "{e}"
+        );
+        let e = parse("-3").unwrap_err().to_string();
+        assert!(e.contains("must be at least 1"), "{e}");
+        let back = toml::to_string(&GpSettings {
+            inducing_points: InducingCount::Auto,
+            ..GpSettings::data_driven()
+        })
+        .unwrap();
+        assert!(back.contains("inducing_points = \"auto\""), "{back}");
+    }
 
     #[test]
     fn inducing_points_spread_over_the_data() {
