@@ -42,7 +42,7 @@ fn default_gamma() -> f64 {
 /// the returns' variance.
 fn default_baseline() -> GpSettings {
     GpSettings {
-        inducing_points: crate::model::InducingCount::Fixed(20),
+        inducing_points: Some(crate::model::InducingCount::Fixed(20)),
         noise_floor: Some(1e-4),
         ..GpSettings::data_driven()
     }
@@ -456,7 +456,7 @@ mod tests {
         };
         assert!(build_error(&spec, 1).contains("gamma"));
         let mut spec = AdvantageSpec::default();
-        spec.baseline.inducing_points = crate::model::InducingCount::Fixed(0);
+        spec.baseline.inducing_points = Some(crate::model::InducingCount::Fixed(0));
         let err = build_error(&spec, 1);
         assert!(err.contains("baseline.inducing_points"), "{err}");
         // One lengthscale per observation dimension suits that observation length only.

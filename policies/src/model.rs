@@ -13,9 +13,8 @@ use gpstps_kernels::{Kernel, SquaredExponentialArd};
 use ndarray::{Array1, Array2};
 use serde::{Deserialize, Serialize};
 
-fn default_inducing() -> InducingCount {
-    InducingCount::Fixed(5)
-}
+/// The pseudo-inputs of a configured model whose `inducing_points` is unset (the paper's).
+pub const CONFIGURED_INDUCING: usize = 5;
 
 /// How many pseudo-inputs a GP has: a number, or `"auto"`, chosen at the first fit from its
 /// `N` rows and `D` inputs as `min(AUTO_CAP, 5 * 2^D, max(5, ceil(N / 10)))` (docs/method.md,
@@ -108,10 +107,11 @@ pub struct GpSettings {
     /// lengthscale is broadcast to every input dimension); unset: data-driven.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kernel: Option<Box<dyn Kernel>>,
-    /// Number of pseudo-inputs M (paper: 5), or `"auto"`: chosen at the first fit from the
-    /// rows and the inputs ([`InducingCount`]).
-    #[serde(default = "default_inducing", alias = "m")]
-    pub inducing_points: InducingCount,
+    /// Number of pseudo-inputs M, or `"auto"`: chosen at the first fit from the rows and
+    /// the inputs ([`InducingCount`]); unset: `"auto"` (data-driven) or 5, the paper's
+    /// (configured).
+    #[serde(default, skip_serializing_if = "Option::is_none", alias = "m")]
+    pub inducing_points: Option<InducingCount>,
     /// Initial likelihood noise variance sigma² (greater than the noise floor); unset: the
     /// targets' variance (data-driven) or 1 (configured).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -147,7 +147,7 @@ impl GpSettings {
     pub fn data_driven() -> Self {
         GpSettings {
             kernel: None,
-            inducing_points: default_inducing(),
+            inducing_points: None,
             noise_variance: None,
             noise_floor: None,
             jitter: default_jitter(),
@@ -160,6 +160,16 @@ impl GpSettings {
     /// Whether the model takes its scales from the data (its kernel is unset).
     pub fn is_data_driven(&self) -> bool {
         self.kernel.is_none()
+    }
+
+    /// The number of pseudo-inputs in force: as set, else `"auto"` for a data-driven model
+    /// and [`CONFIGURED_INDUCING`] for a configured one.
+    pub fn effective_inducing(&self) -> InducingCount {
+        match (self.inducing_points, self.is_data_driven()) {
+            (Some(count), _) => count,
+            (None, true) => InducingCount::Auto,
+            (None, false) => InducingCount::Fixed(CONFIGURED_INDUCING),
+        }
     }
 
     /// The noise floor in force for targets of scale `target`.
@@ -216,7 +226,7 @@ impl GpSettings {
                  share in [0, 1), not {target:?}"
             )));
         }
-        if self.inducing_points == InducingCount::Fixed(0) {
+        if self.inducing_points == Some(InducingCount::Fixed(0)) {
             return Err(bad("inducing_points", "must be at least 1"));
         }
         if let Some(noise) = self.noise_variance {
@@ -421,7 +431,7 @@ impl GpModel {
             None => x,
         };
         let options = fit_options(&s.optimiser, scales.as_ref());
-        let z = initial_inducing(&x, &w, s.inducing_points.count(x.nrows(), x.ncols()));
+        let z = initial_inducing(&x, &w, s.effective_inducing().count(x.nrows(), x.ncols()));
         let data = WeightedData::new(x, y, w).map_err(fit_error("the weighted data"))?;
         let fresh = || {
             let (kernel, noise, floor): (Box<dyn Kernel>, f64, f64) = match (&s.kernel, &scales) {
@@ -626,8 +636,18 @@ mod tests {
             toml::from_str::<GpSettings>(&format!("inducing_points = {text}"))
                 .map(|s| s.inducing_points)
         };
-        assert_eq!(parse("\"auto\"").unwrap(), InducingCount::Auto);
-        assert_eq!(parse("40").unwrap(), InducingCount::Fixed(40));
+        assert_eq!(parse("\"auto\"").unwrap(), Some(InducingCount::Auto));
+        assert_eq!(parse("40").unwrap(), Some(InducingCount::Fixed(40)));
+        // Unset: the rule for a data-driven model, the paper's 5 for a configured one.
+        let unset: GpSettings = toml::from_str("").unwrap();
+        assert_eq!(unset.effective_inducing(), InducingCount::Auto);
+        let configured: GpSettings =
+            toml::from_str("kernel = { type = \"se_ard\", variance = 1.0, lengthscales = [1.0] }")
+                .unwrap();
+        assert_eq!(
+            configured.effective_inducing(),
+            InducingCount::Fixed(CONFIGURED_INDUCING)
+        );
         let e = parse("\"many\"").unwrap_err().to_string();
         assert!(
             e.contains("expected a number of pseudo-inputs or \"auto\""),
@@ -636,7 +656,7 @@ mod tests {
         let e = parse("-3").unwrap_err().to_string();
         assert!(e.contains("must be at least 1"), "{e}");
         let back = toml::to_string(&GpSettings {
-            inducing_points: InducingCount::Auto,
+            inducing_points: Some(InducingCount::Auto),
             ..GpSettings::data_driven()
         })
         .unwrap();
