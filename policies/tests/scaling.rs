@@ -98,6 +98,10 @@ fn close(a: f64, b: f64, tol: f64, what: &str) {
 /// budget happened to stop two trajectories that differ by rounding.
 fn converged() -> gpstps_policies::GpSettings {
     let mut gp = gpstps_policies::GpSettings::data_driven();
+    // Five pseudo-inputs, not the rule's twelve for these 120 rows in 2 dimensions: the rule
+    // counts rows and inputs, never their units, so it is the same at every scale; with more
+    // free pseudo-inputs the optimum is flatter than the tolerance below.
+    gp.inducing_points = Some(gpstps_policies::model::InducingCount::Fixed(5));
     gp.optimiser.max_iters = 5000;
     gp.optimiser.max_restarts = 20;
     gp
