@@ -172,6 +172,22 @@ struct Tracker {
     evaluations: u64,
 }
 
+impl Tracker {
+    /// Nothing evaluated yet: the best point is the start, `base`, whose bound is
+    /// `initial_bound`.
+    fn new(gp: &SparseGp, base: &[f64], initial_bound: f64) -> Self {
+        Tracker {
+            gp: gp.clone(),
+            ws: Workspace::new(),
+            cache: None,
+            best_cost: f64::INFINITY,
+            best_full: base.to_vec(),
+            best_bound: initial_bound,
+            evaluations: 0,
+        }
+    }
+}
+
 /// A soft box constraint on one packed parameter (log space).
 #[derive(Debug, Clone, Copy)]
 struct Penalty {
@@ -344,15 +360,7 @@ impl FitObjective {
         let (free, penalties) = layout(gp, opts);
         Ok(FitObjective {
             data: data.clone(),
-            tracker: RefCell::new(Tracker {
-                gp: gp.clone(),
-                ws: Workspace::new(),
-                cache: None,
-                best_cost: f64::INFINITY,
-                best_full: base.clone(),
-                best_bound: initial_bound,
-                evaluations: 0,
-            }),
+            tracker: RefCell::new(Tracker::new(gp, &base, initial_bound)),
             free,
             base,
             penalties,
@@ -410,15 +418,7 @@ pub fn fit_sparse_gp(
     let base = gp.packed_params();
     let (free, penalties) = layout(gp, opts);
 
-    let tracker = RefCell::new(Tracker {
-        gp: gp.clone(),
-        ws: Workspace::new(),
-        cache: None,
-        best_cost: f64::INFINITY,
-        best_full: base.clone(),
-        best_bound: initial_bound,
-        evaluations: 0,
-    });
+    let tracker = RefCell::new(Tracker::new(gp, &base, initial_bound));
     let objective = Objective {
         data,
         free: &free,
