@@ -8,7 +8,7 @@ use crate::options::{FigureOptions, MethodGrouping};
 use crate::output::{write_figure, Drawable};
 use crate::stats::mean_std;
 pub use crate::style::{ensure_font, format_tick, palette};
-use crate::style::{title_prefix, titled, FONT};
+use crate::style::{title_prefix, titled, FONT, TAB10, TAB10_RED};
 use crate::task::ResolvedTask;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -17,19 +17,13 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Colour of the reference method (matplotlib's tab:red).
-const REFERENCE_COLOR: RGBColor = RGBColor(0xd6, 0x27, 0x28);
-/// The other nine colours of matplotlib's `tab10`, in its order without red.
-const OTHER_COLORS: [RGBColor; 9] = [
-    RGBColor(0x1f, 0x77, 0xb4),
-    RGBColor(0xff, 0x7f, 0x0e),
-    RGBColor(0x2c, 0xa0, 0x2c),
-    RGBColor(0x94, 0x67, 0xbd),
-    RGBColor(0x8c, 0x56, 0x4b),
-    RGBColor(0xe3, 0x77, 0xc2),
-    RGBColor(0x7f, 0x7f, 0x7f),
-    RGBColor(0xbc, 0xbd, 0x22),
-    RGBColor(0x17, 0xbe, 0xcf),
-];
+const REFERENCE_COLOR: RGBColor = TAB10[TAB10_RED];
+
+/// The `i`-th of the other nine colours of [`TAB10`], in its order without red, cycling.
+fn other_color(i: usize) -> RGBColor {
+    let k = i % (TAB10.len() - 1);
+    TAB10[if k < TAB10_RED { k } else { k + 1 }]
+}
 /// Opacity of the ±1 std bands.
 const BAND_ALPHA: f64 = 0.18;
 
@@ -433,7 +427,7 @@ fn curves_figure(
     let mut others = Vec::new();
     let mut notes = Vec::new();
     for (i, m) in methods.iter().enumerate() {
-        let color = OTHER_COLORS[i % OTHER_COLORS.len()];
+        let color = other_color(i);
         match curve_line(results, m, metric, color, 2) {
             Some(l) => others.push(l),
             None => notes.extend(failed_note(results, m)),
