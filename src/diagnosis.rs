@@ -16,13 +16,11 @@
 use anyhow::{bail, Context, Result};
 use gpstps_core::format::rows::{read_csv, PolicyRow};
 use gpstps_core::store::{read_json, IterationRecord};
-use gpstps_core::{BoundHits, FitReport};
+use gpstps_core::{BoundHits, FitOutcomes, FitReport};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// A part's fits are reported when more than this fraction stopped at `max_iters`.
-pub const MAX_ITERS_SHARE: f64 = 0.5;
 /// A parameter is reported when it ended at one bound in more than this fraction of fits.
 pub const AT_BOUND_SHARE: f64 = 0.5;
 /// Weights whose effective sample size is below this fraction of a batch concentrate on a
@@ -61,18 +59,14 @@ struct Tally {
 
 #[derive(Default)]
 struct PartTally {
-    fits: u64,
-    max_iters: u64,
+    outcomes: FitOutcomes,
     fallbacks: u64,
-    evaluations: u64,
     bounds: BoundHits,
 }
 
 impl PartTally {
     fn add(&mut self, report: &FitReport) {
-        self.fits += report.outcomes.fits();
-        self.max_iters += report.outcomes.max_iters;
-        self.evaluations += report.outcomes.evaluations;
+        self.outcomes.add(&report.outcomes);
         self.fallbacks += u64::from(report.fell_back);
         self.bounds.add(&report.bounds);
     }
@@ -266,15 +260,16 @@ fn fit_findings(method: &str, tally: &Tally, config: &ConfigView, out: &mut Vec<
     for (part, t) in &tally.parts {
         let gp = gp_path(part);
         let name = format!("{part} GP");
-        if t.fits > 0 && share(t.max_iters, t.fits) > MAX_ITERS_SHARE {
+        let fits = t.outcomes.fits();
+        // Reported as summary.md notes it: more than half of the fits.
+        if t.outcomes.mostly_at_max_iters() {
             out.push(Finding {
                 method: method.to_string(),
                 part: name.clone(),
                 what: format!(
-                    "{} of {} fits stopped at max_iters ({:.1} evaluations per fit)",
-                    t.max_iters,
-                    t.fits,
-                    t.evaluations as f64 / t.fits as f64
+                    "{} of {fits} fits stopped at max_iters ({} evaluations per fit)",
+                    t.outcomes.max_iters,
+                    t.outcomes.evaluations_per_fit_text()
                 ),
                 setting: config.setting(method, &with(gp.clone(), &["optimiser", "max_iters"])),
                 advice: "their budget ended them, not convergence: raise it (each fit costs \
@@ -297,7 +292,6 @@ fn fit_findings(method: &str, tally: &Tally, config: &ConfigView, out: &mut Vec<
                     .into(),
             });
         }
-        let fits = t.fits.max(1);
         let side_advice = |high: bool, what: &str| -> String {
             if high {
                 format!(
@@ -322,7 +316,7 @@ fn fit_findings(method: &str, tally: &Tally, config: &ConfigView, out: &mut Vec<
                     what: format!(
                         "the kernel variance ended at its {} bound in {count} of {} fits",
                         if high { "upper" } else { "lower" },
-                        t.fits
+                        fits
                     ),
                     setting: config
                         .setting(method, &with(gp.clone(), &["optimiser", "variance_bounds"])),
@@ -352,7 +346,7 @@ fn fit_findings(method: &str, tally: &Tally, config: &ConfigView, out: &mut Vec<
                     what: format!(
                         "input {input}'s lengthscale ended at its {} bound in {count} of {} fits",
                         if high { "upper" } else { "lower" },
-                        t.fits
+                        fits
                     ),
                     setting: config.setting(
                         method,
