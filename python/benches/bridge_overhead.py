@@ -9,7 +9,6 @@ Run: python python/benches/bridge_overhead.py [EPISODES]"""
 
 from __future__ import annotations
 
-import csv
 import sys
 import tempfile
 import time
@@ -69,10 +68,8 @@ def through_gpstps(env_id: str, episodes: int, scratch: Path) -> Tuple[float, in
     start = time.process_time()
     out = gpstps.run(config, out=scratch / env_id, threads=1, restart=True)
     seconds = time.process_time() - start
-    with open(out / "curves.csv", newline="") as f:
-        ticks = sum(float(r["mean_ticks"]) * int(r["episodes"]) for r in csv.DictReader(f))
-    with open(out / "eval.csv", newline="") as f:
-        ticks += sum(float(r["mean_ticks"]) * int(r["episodes"]) for r in csv.DictReader(f))
+    res = gpstps.results(out)
+    ticks = sum(float((t["mean_ticks"] * t["episodes"]).sum()) for t in (res["curves"], res["eval"]))
     return seconds, int(round(ticks))
 
 

@@ -11,7 +11,6 @@ Run: python python/benches/python_pendulum.py [OUT_DIR] [--seeds N] [--base-seed
 from __future__ import annotations
 
 import argparse
-import csv
 import time
 from pathlib import Path
 from typing import List
@@ -23,9 +22,9 @@ GOAL = -400.0
 
 
 def greedy_returns(out: Path, method: str) -> List[float]:
-    with open(out / "eval.csv", newline="") as f:
-        rows = [r for r in csv.DictReader(f) if r["method"] == method and r["mode"] == "greedy"]
-    return [float(r["mean_return"]) for r in sorted(rows, key=lambda r: int(r["seed"]))]
+    ev = gpstps.results(out)["eval"]
+    rows = ev[(ev["method"] == method) & (ev["mode"] == "greedy")]
+    return [float(r) for r in rows[rows["seed"].argsort()]["mean_return"]]
 
 
 def main() -> None:

@@ -18,7 +18,6 @@ Run: python python/examples/sb3_ppo_durations.py [--seeds 5] [--out results/sb3-
 from __future__ import annotations
 
 import argparse
-import csv
 import time
 from pathlib import Path
 from typing import Dict, List, Tuple
@@ -72,14 +71,10 @@ def gpstps_scores(setting: int, seeds: int, out: Path) -> Tuple[List[float], Lis
         threads=1,
     )
     seconds = time.perf_counter() - start
-    with open(folder / "eval.csv", newline="") as f:
-        rows = [r for r in csv.DictReader(f) if r["method"] == "gpstps" and r["mode"] == "greedy"]
-    rows.sort(key=lambda r: int(r["seed"]))
-    return (
-        [float(r["mean_return"]) for r in rows],
-        [float(r["mean_decisions"]) for r in rows],
-        seconds,
-    )
+    ev = gpstps.results(folder)["eval"]
+    rows = ev[(ev["method"] == "gpstps") & (ev["mode"] == "greedy")]
+    rows = rows[rows["seed"].argsort()]
+    return rows["mean_return"].tolist(), rows["mean_decisions"].tolist(), seconds
 
 
 def main() -> None:

@@ -6,6 +6,7 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+EXIT_INTERRUPTED: int
 
 class GpstpsError(RuntimeError):
     """An error of gpstps's Rust side while it ran (a task that failed or returned a

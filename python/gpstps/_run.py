@@ -18,7 +18,7 @@ from . import _gpstps
 __all__ = ["register_env", "run", "run_command"]
 
 #: The exit code of a command that stopped at a checkpoint on a stop request (Ctrl-C).
-EXIT_INTERRUPTED = 130
+EXIT_INTERRUPTED: int = _gpstps.EXIT_INTERRUPTED
 
 EnvArgument = Union[None, str, Callable[[], gym.Env], Mapping[str, Any]]
 

@@ -716,5 +716,6 @@ fn _gpstps(m: &Bound<'_, PyModule>) -> PyResult<()> {
     gpstps::signals::leave_signals_to_host();
     m.add("GpstpsError", m.py().get_type::<GpstpsError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("EXIT_INTERRUPTED", gpstps::exit_codes::EXIT_INTERRUPTED)?;
     Ok(())
 }

@@ -10,7 +10,8 @@
 //!
 //! Making an environment costs far more than an episode of a fast one, so environments are
 //! kept, per `[env]` table, when their episode ends and handed to the next episode, which
-//! resets them with its own seed. One that raised is dropped.
+//! resets them with its own seed; their spaces are read once, when they are made. One that
+//! raised is dropped.
 
 use gpstps::core::{Action, ActionSpace, EnvError, EnvSpec, Environment, Step, TickContext};
 use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods};
@@ -18,7 +19,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
-use std::sync::{Mutex, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// A Python thread state kept for the life of an engine thread that is not Python's.
 ///
@@ -184,9 +185,13 @@ enum BoxDtype {
     Other(Py<PyAny>),
 }
 
+/// An environment waiting for its next episode, with the layout read from it when it was
+/// made (its spaces are not read again).
+type Idle = (Py<PyAny>, Arc<Layout>);
+
 /// Environments whose episode ended, ready for the next one, by [`pool_key`].
-fn idle() -> &'static Mutex<HashMap<String, Vec<Py<PyAny>>>> {
-    static IDLE: OnceLock<Mutex<HashMap<String, Vec<Py<PyAny>>>>> = OnceLock::new();
+fn idle() -> &'static Mutex<HashMap<String, Vec<Idle>>> {
+    static IDLE: OnceLock<Mutex<HashMap<String, Vec<Idle>>>> = OnceLock::new();
     IDLE.get_or_init(Default::default)
 }
 
@@ -195,7 +200,7 @@ pub struct PythonEnv {
     /// The `gymnasium.Env`; `None` once it raised (it is not handed on).
     env: Option<Py<PyAny>>,
     key: String,
-    layout: Layout,
+    layout: Arc<Layout>,
     /// What `reset` raised, for the next `step` when the caller used the infallible
     /// [`Environment::reset`] (the engine calls [`Environment::try_reset`]).
     reset_failure: Option<String>,
@@ -416,10 +421,6 @@ impl PythonEnv {
     /// An environment of `source`: an idle one if there is one, else a fresh one.
     fn take(source: &Source) -> Result<Box<dyn Environment>, EnvError> {
         let key = pool_key(source);
-        let what = match source {
-            Source::Gymnasium(spec) => format!("gymnasium.make({:?})", spec.id),
-            Source::Factory(name) => format!("the factory {name}"),
-        };
         let kept = idle()
             .lock()
             .unwrap_or_else(|p| p.into_inner())
@@ -427,11 +428,18 @@ impl PythonEnv {
             .and_then(Vec::pop);
         keep_thread_state();
         Python::attach(|py| {
-            let env = match kept {
-                Some(env) => env,
-                None => create(py, source)?,
+            let (env, layout) = match kept {
+                Some(kept) => kept,
+                None => {
+                    let env = create(py, source)?;
+                    let what = match source {
+                        Source::Gymnasium(spec) => format!("gymnasium.make({:?})", spec.id),
+                        Source::Factory(name) => format!("the factory {name}"),
+                    };
+                    let layout = Arc::new(layout_of(py, env.bind(py), &what)?);
+                    (env, layout)
+                }
             };
-            let layout = layout_of(py, env.bind(py), &what)?;
             Ok(Box::new(PythonEnv {
                 env: Some(env),
                 key,
@@ -604,7 +612,7 @@ impl Drop for PythonEnv {
                 .unwrap_or_else(|p| p.into_inner())
                 .entry(std::mem::take(&mut self.key))
                 .or_default()
-                .push(env);
+                .push((env, self.layout.clone()));
         }
     }
 }

@@ -3,7 +3,6 @@ folders; determinism, kill and resume, and the errors a bad environment gets."""
 
 from __future__ import annotations
 
-import csv
 import os
 import signal
 import subprocess
@@ -117,12 +116,9 @@ def config(seeds: int = 2, iterations: int = 4, factory: str = "test_run:Beacon"
 
 
 def greedy(out: Path) -> Dict[str, List[float]]:
-    by_method: Dict[str, List[float]] = {}
-    with open(out / "eval.csv", newline="") as f:
-        for row in csv.DictReader(f):
-            if row["mode"] == "greedy":
-                by_method.setdefault(row["method"], []).append(float(row["mean_return"]))
-    return by_method
+    ev = gpstps.results(out)["eval"]
+    rows = ev[ev["mode"] == "greedy"]
+    return {m: rows[rows["method"] == m]["mean_return"].tolist() for m in dict.fromkeys(rows["method"])}
 
 
 #: The files of a results folder that say what was learned (the manifest and the logs also
