@@ -38,6 +38,11 @@ pub use gpstps_core::register;
 /// task or policy draws from the stream it is given with `gpstps::rand::RngExt`.
 pub use rand;
 
+/// `rand_distr`, at the exact version gpstps pins (its samplers define the random streams):
+/// a task draws a standard normal with
+/// `gpstps::rand_distr::{Distribution, StandardNormal}.sample(&mut rng)`.
+pub use rand_distr;
+
 /// What a crate that adds its own types to gpstps imports: `use gpstps::prelude::*;`.
 pub mod prelude {
     pub use crate::rand::RngExt;
