@@ -528,10 +528,10 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Report { dir } => {
             let folders = results_folders(&dir)?;
             let opts = gpstps_analysis::FigureOptions::default();
+            let names: Vec<String> = folders.iter().map(|f| config_stem(f)).collect();
             let path = if folders.len() == 1 && folders[0] == dir {
                 gpstps_analysis::report_dir(&dir, &opts)
             } else {
-                let names: Vec<String> = folders.iter().map(|f| config_stem(f)).collect();
                 let settings: Vec<(&str, &Path)> = names
                     .iter()
                     .map(|n| n.as_str())
@@ -540,6 +540,9 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                 gpstps_analysis::report_study(&dir, &settings, &opts)
             }
             .with_context(|| format!("writing the report of {}", dir.display()))?;
+            let named: Vec<(String, PathBuf)> = names.into_iter().zip(folders).collect();
+            crate::diagnosis::append_findings(&path, &named)
+                .with_context(|| format!("adding the findings to {}", path.display()))?;
             println!("{}", path.display());
             Ok(ExitCode::SUCCESS)
         }

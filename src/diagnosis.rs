@@ -9,7 +9,8 @@
 //! - a hyperparameter at one of its bounds in most fits, per GP, parameter and side;
 //! - return weights concentrated on a few episodes, or spread almost evenly over all of
 //!   them (the learner hardly moves the policies);
-//! - an action policy whose final probability is the same strategy at every state.
+//! - an action policy whose final probability is the same strategy at every state;
+//! - a learned duration policy whose mean duration stayed where it started.
 //!
 //! Each threshold is a named constant below; docs/method.md ("Diagnosing a run") gives them.
 
@@ -32,6 +33,10 @@ pub const HIGH_ESS_SHARE: f64 = 0.95;
 pub const ESS_WINDOW: usize = 5;
 /// A probability this close to 0 or 1 picks one strategy.
 pub const COLLAPSED: f64 = 0.01;
+/// A learned duration policy whose training batches' mean duration (ticks per decision) over
+/// the last [`ESS_WINDOW`] iterations is within this share of `tau_max - 1` of the first
+/// iteration's has stayed where it started.
+pub const STILL_DURATION_SHARE: f64 = 0.1;
 
 /// One thing that went wrong, and what to change.
 #[derive(Clone, Debug, PartialEq)]
@@ -55,6 +60,8 @@ struct Tally {
     parts: BTreeMap<&'static str, PartTally>,
     /// Each run's mean effective sample size over its last iterations.
     ess: Vec<f64>,
+    /// Each run's mean duration of its first training batch and over its last iterations.
+    durations: Vec<(f64, f64)>,
 }
 
 #[derive(Default)]
@@ -178,6 +185,25 @@ impl ConfigView {
         )
     }
 
+    /// Whether `method` learns its durations: it is one of the config's methods (not a
+    /// `gpps-d<d>` of `fixed_durations`), its duration policy is neither `fixed` nor
+    /// `uniform_duration`, and its learner is not `none`.
+    fn learns_durations(&self, method: &str) -> bool {
+        if self.owner(method) != method {
+            return false;
+        }
+        let duration = self.value(method, &["duration", "type"]);
+        let learner = self.value(method, &["learner", "type"]);
+        !["\"fixed\"", "\"uniform_duration\""].contains(&duration.as_str()) && learner != "\"none\""
+    }
+
+    fn tau_max(&self) -> Option<f64> {
+        self.doc
+            .get("tau_max")
+            .and_then(|v| v.as_integer())
+            .map(|v| v as f64)
+    }
+
     fn episodes_per_iteration(&self) -> Option<f64> {
         self.doc
             .get("episodes_per_iteration")
@@ -248,9 +274,24 @@ pub fn diagnose(dir: &Path) -> Result<Vec<Finding>> {
             if !last.is_empty() {
                 tally.ess.push(last.iter().sum::<f64>() / last.len() as f64);
             }
+            let mean_duration = |r: &IterationRecord| {
+                let p = &r.point;
+                (p.mean_decisions > 0.0).then(|| p.mean_ticks / p.mean_decisions)
+            };
+            let late: Vec<f64> = run
+                .iter()
+                .rev()
+                .take(ESS_WINDOW)
+                .filter_map(mean_duration)
+                .collect();
+            if let (Some(first), false) = (run.first().and_then(mean_duration), late.is_empty()) {
+                let last = late.iter().sum::<f64>() / late.len() as f64;
+                tally.durations.push((first, last));
+            }
         }
         fit_findings(method, &tally, &config, &mut findings);
         ess_findings(method, &tally, &config, &mut findings);
+        duration_findings(method, &tally, &config, &mut findings);
     }
     collapse_findings(dir, &config, &mut findings)?;
     Ok(findings)
@@ -409,6 +450,47 @@ fn ess_findings(method: &str, tally: &Tally, config: &ConfigView, out: &mut Vec<
     }
 }
 
+fn duration_findings(method: &str, tally: &Tally, config: &ConfigView, out: &mut Vec<Finding>) {
+    let (Some(tau_max), false) = (config.tau_max(), tally.durations.is_empty()) else {
+        return;
+    };
+    if tau_max <= 1.0 || !config.learns_durations(method) {
+        return;
+    }
+    let runs = tally.durations.len();
+    let reach = STILL_DURATION_SHARE * (tau_max - 1.0);
+    let still = tally
+        .durations
+        .iter()
+        .filter(|(first, last)| (last - first).abs() <= reach)
+        .count();
+    // Reported when at least half of the runs show it.
+    if 2 * still < runs {
+        return;
+    }
+    let mean = |f: fn(&(f64, f64)) -> f64| tally.durations.iter().map(f).sum::<f64>() / runs as f64;
+    out.push(Finding {
+        method: method.to_string(),
+        part: "duration policy".into(),
+        what: format!(
+            "in {still} of {runs} runs the training batches' mean duration over the last \
+             {ESS_WINDOW} iterations is within {reach:.2} ticks ({:.0}% of tau_max - 1) of the \
+             first batch's (mean over runs {:.2} -> {:.2}): on average the durations stayed \
+             where they started",
+            100.0 * STILL_DURATION_SHARE,
+            mean(|d| d.0),
+            mean(|d| d.1)
+        ),
+        setting: config.setting(method, &["learner", "transform"]),
+        advice: "the weights hardly tell the durations apart, so each fit returns about the \
+                 durations it was given: compare with the fixed durations (`fixed_durations`); \
+                 a higher `epsilon` moves the policies faster, more episodes per iteration \
+                 separate the durations' effect from the noise, and the duration's \
+                 `prior_mean` sets where it starts"
+            .into(),
+    });
+}
+
 fn collapse_findings(dir: &Path, config: &ConfigView, out: &mut Vec<Finding>) -> Result<()> {
     let Some(rows) = read_csv::<PolicyRow>(&dir.join("policy.csv"))? else {
         return Ok(());
@@ -448,6 +530,60 @@ fn collapse_findings(dir: &Path, config: &ConfigView, out: &mut Vec<Finding>) ->
             });
         }
     }
+    Ok(())
+}
+
+/// The heading of the findings section that `stps report` adds to `report.md`.
+pub const REPORT_SECTION: &str = "## Findings of `stps diagnose`";
+
+/// The findings of each named results folder as the last section of a report: one list per
+/// folder (headed by its name when there are several), each finding with its setting and
+/// which way to change it.
+pub fn findings_markdown(folders: &[(String, Result<Vec<Finding>>)]) -> String {
+    let mut text = format!("\n{REPORT_SECTION}\n\n");
+    text.push_str(
+        "What went wrong in the runs, from their iteration records, config and final \
+         policies (docs/method.md, \"Diagnosing a run\"), each with the setting to change.\n",
+    );
+    for (name, findings) in folders {
+        if folders.len() > 1 {
+            let _ = writeln!(text, "\n### {name}");
+        }
+        let findings = match findings {
+            Ok(f) if f.is_empty() => {
+                text.push_str("\nNo findings.\n");
+                continue;
+            }
+            Ok(f) => f,
+            Err(e) => {
+                let _ = writeln!(text, "\nNot diagnosed: {e:#}.");
+                continue;
+            }
+        };
+        text.push('\n');
+        for f in findings {
+            let _ = writeln!(
+                text,
+                "- **{} {}**: {}. Setting `{}`: {}.",
+                f.method, f.part, f.what, f.setting, f.advice
+            );
+        }
+    }
+    text
+}
+
+/// Adds the findings of the results folders `folders` (name, folder) to the report at
+/// `report` as its last section ([`findings_markdown`]); a folder that cannot be diagnosed
+/// (one without iteration records, say) says why there instead.
+pub fn append_findings(report: &Path, folders: &[(String, PathBuf)]) -> Result<()> {
+    let found: Vec<(String, Result<Vec<Finding>>)> = folders
+        .iter()
+        .map(|(name, dir)| (name.clone(), diagnose(dir)))
+        .collect();
+    let mut text =
+        std::fs::read_to_string(report).with_context(|| format!("reading {}", report.display()))?;
+    text.push_str(&findings_markdown(&found));
+    gpstps_core::store::write_atomic(report, text.as_bytes())?;
     Ok(())
 }
 

@@ -75,6 +75,19 @@ fn fits_out_of_iterations_are_named_with_their_budget() {
         text.contains("setting: methods.gpstps.action.gp.optimiser.max_iters (2)"),
         "{text}"
     );
+    // `stps report` ends with the same findings.
+    succeeds(stps().arg("report").arg(&out));
+    let report = read(&out.join("report.md"));
+    let section = report
+        .split("## Findings of `stps diagnose`")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no findings section in\n{report}"));
+    assert!(
+        section.contains("- **gpstps action GP**: ")
+            && section.contains("fits stopped at max_iters")
+            && section.contains("Setting `methods.gpstps.action.gp.optimiser.max_iters (2)`"),
+        "{section}"
+    );
 }
 
 #[test]
@@ -181,6 +194,26 @@ fn a_folder_without_runs_is_refused_with_what_it_lacks() {
     std::fs::create_dir_all(dir.join("runs/gpstps-seed0")).unwrap();
     let e = fails(stps().arg("diagnose").arg(&dir));
     assert!(e.contains("no iteration records"), "{e}");
+}
+
+#[test]
+fn durations_that_stay_where_they_started_are_named() {
+    // A learner that never fits the duration policy: its durations cannot move. The fixed
+    // durations of `gpps-d2` do not move either, by design, and are not named.
+    let frozen = config("{ max_iters = 100 }", REPS)
+        .replace(
+            "[methods.learner]\ntype = \"variational\"",
+            "[methods.learner]\ntype = \"variational\"\nfit_duration = false",
+        )
+        .replace("tau_max = 6", "tau_max = 6\nfixed_durations = [2]");
+    assert!(frozen.contains("fit_duration = false"), "{frozen}");
+    let text = diagnose(&run("frozen-durations", &frozen));
+    assert!(
+        text.contains("gpstps duration policy: in 2 of 2 runs")
+            && text.contains("on average the durations stayed where they started"),
+        "{text}"
+    );
+    assert!(!text.contains("gpps-d2 duration policy"), "{text}");
 }
 
 /// `stps run` ends its summary with what the diagnosis finds (without `--quiet`).
