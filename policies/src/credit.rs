@@ -37,6 +37,10 @@ fn default_gamma() -> f64 {
     0.99
 }
 
+fn default_lambda() -> f64 {
+    1.0
+}
+
 /// The value function's default model: data-driven (standardised observations, initial
 /// values from the standardised returns-to-go), 20 pseudo-inputs, a noise floor of 1e-4 of
 /// the returns' variance.
@@ -115,6 +119,33 @@ impl CreditEpisode {
         }
         out
     }
+
+    /// The lambda-advantages of the segments, given the value `values[j]` of each
+    /// decision's state and `end_value` where the episode stops (0 if it terminated):
+    /// `A_j = delta_j + (gamma lambda)^(ticks_j) A_(j+1)`, with the segment's own surprise
+    /// `delta_j = reward_j + gamma^(ticks_j) V(s_(j+1)) - V(s_j)` (`V(s_n)` = `end_value`).
+    /// At lambda = 1 it is `G_j - V(s_j)` ([`CreditEpisode::returns_to_go`] from
+    /// `end_value`); at lambda = 0 the segment's own surprise alone.
+    pub fn lambda_advantages(
+        &self,
+        gamma: f64,
+        lambda: f64,
+        values: &[f64],
+        end_value: f64,
+    ) -> Vec<f64> {
+        let mut out = vec![0.0; self.segments.len()];
+        let mut next_value = end_value;
+        let mut next_advantage = 0.0;
+        for (j, s) in self.segments.iter().enumerate().rev() {
+            let value = values.get(j).copied().unwrap_or(0.0);
+            let discount = gamma.powi(s.ticks as i32);
+            let delta = s.reward + discount * next_value - value;
+            next_advantage = delta + lambda.powi(s.ticks as i32) * discount * next_advantage;
+            out[j] = next_advantage;
+            next_value = value;
+        }
+        out
+    }
 }
 
 /// The fitted state baseline: a sparse GP on returns-to-go standardised by `offset` and
@@ -158,6 +189,12 @@ pub struct AdvantageSpec {
     /// Subtract the learned value of the decision's state (off: the raw reward-to-go).
     #[serde(default = "yes")]
     pub state_baseline: bool,
+    /// The advantage's lambda per tick, in [0, 1] (see the [module docs](self)): 1 is the
+    /// whole reward-to-go minus the value, `G_j - V(s_j)`; below 1 the later segments'
+    /// surprises count less, bootstrapping from the value function at each decision instead
+    /// (GAE over segments). Needs `state_baseline`.
+    #[serde(default = "default_lambda")]
+    pub lambda: f64,
     /// The value function's sparse GP (it is fitted to standardised returns-to-go, so unit
     /// variance suits any task's scale).
     #[serde(default = "default_baseline")]
@@ -179,6 +216,7 @@ impl Default for AdvantageSpec {
             transform: Box::default(),
             gamma: default_gamma(),
             state_baseline: true,
+            lambda: default_lambda(),
             baseline: default_baseline(),
             replay_batches: 0,
             fit_action: true,
@@ -195,6 +233,15 @@ impl LearnerSpec for AdvantageSpec {
         self.transform.validate()?;
         if !(self.gamma > 0.0 && self.gamma <= 1.0) {
             return Err(bad_config("gamma", "must be in (0, 1]"));
+        }
+        if !(0.0..=1.0).contains(&self.lambda) {
+            return Err(bad_config("lambda", "must be in [0, 1]"));
+        }
+        if self.lambda < 1.0 && !self.state_baseline {
+            return Err(bad_config(
+                "lambda",
+                "below 1 it bootstraps from the value function: needs state_baseline = true",
+            ));
         }
         if self.replay_batches > 1000 {
             return Err(bad_config(
@@ -279,16 +326,35 @@ impl AdvantageLearner {
             offset,
             scale,
         };
-        let advantages = observations
+        let values = observations
             .outer_iter()
-            .zip(&returns)
-            .map(|(row, g)| {
+            .map(|row| {
                 let obs = row.as_slice().ok_or_else(|| {
                     LearnError::BadBatch("the decisions' observations are not contiguous".into())
                 })?;
-                Ok(g - value.value(obs)?)
+                Ok(value.value(obs)?)
             })
             .collect::<Result<Vec<f64>, LearnError>>()?;
+        let lambda = self.settings.lambda;
+        let advantages = if lambda >= 1.0 {
+            returns.iter().zip(&values).map(|(g, v)| g - v).collect()
+        } else {
+            let mut out = Vec::with_capacity(values.len());
+            for episode in self.state.buffer.iter().flatten() {
+                let first = out.len();
+                let own = values
+                    .get(first..first + episode.segments.len())
+                    .ok_or_else(|| {
+                        LearnError::BadBatch("fewer decision rows than segments".into())
+                    })?;
+                let end = match &episode.bootstrap {
+                    Some(obs) => value.value(obs)?,
+                    None => 0.0,
+                };
+                out.extend(episode.lambda_advantages(self.settings.gamma, lambda, own, end));
+            }
+            out
+        };
         self.state.value = Some(value);
         Ok(advantages)
     }
@@ -394,6 +460,47 @@ mod tests {
     }
 
     #[test]
+    fn lambda_advantages_are_the_discounted_sum_of_the_segments_surprises() {
+        let gamma = 0.9;
+        let e = episode(&[3, 1, 4, 2], 9, true);
+        let credit = CreditEpisode::new(&e, gamma).unwrap();
+        let values = [4.0, -1.0, 2.5, 0.5];
+        let end_value = 3.0;
+        // Directly: the decisions' ticks t_j, each segment's surprise delta_j, and
+        // A_j = sum_{k >= j} (gamma lambda)^(t_k - t_j) delta_k.
+        let ticks: Vec<usize> = e.decisions.iter().map(|d| d.tick).collect();
+        let n = ticks.len();
+        let next_tick = |k: usize| ticks.get(k + 1).copied().unwrap_or(e.ticks.len());
+        let delta: Vec<f64> = (0..n)
+            .map(|k| {
+                let own: f64 = (ticks[k]..next_tick(k))
+                    .map(|t| gamma.powi((t - ticks[k]) as i32) * e.ticks[t].reward)
+                    .sum();
+                let next = values.get(k + 1).copied().unwrap_or(end_value);
+                own + gamma.powi((next_tick(k) - ticks[k]) as i32) * next - values[k]
+            })
+            .collect();
+        for lambda in [0.0, 0.3, 0.95] {
+            let got = credit.lambda_advantages(gamma, lambda, &values, end_value);
+            for j in 0..n {
+                let want: f64 = (j..n)
+                    .map(|k| (gamma * lambda).powi((ticks[k] - ticks[j]) as i32) * delta[k])
+                    .sum();
+                assert!(
+                    (got[j] - want).abs() < 1e-12,
+                    "lambda {lambda}, segment {j}"
+                );
+            }
+        }
+        // At lambda = 1 it is the reward-to-go minus the value.
+        let g = credit.returns_to_go(gamma, end_value);
+        let got = credit.lambda_advantages(gamma, 1.0, &values, end_value);
+        for j in 0..n {
+            assert!((got[j] - (g[j] - values[j])).abs() < 1e-12, "segment {j}");
+        }
+    }
+
+    #[test]
     fn returns_to_go_match_the_sum_over_ticks() {
         let gamma = 0.9;
         // Segments of 3, 1 and 4 ticks, the last cut to 2 by the episode's end at 6 ticks.
@@ -455,6 +562,21 @@ mod tests {
             ..AdvantageSpec::default()
         };
         assert!(build_error(&spec, 1).contains("gamma"));
+        let spec = AdvantageSpec {
+            lambda: -0.1,
+            ..AdvantageSpec::default()
+        };
+        assert!(build_error(&spec, 1).contains("lambda"));
+        let spec = AdvantageSpec {
+            lambda: 0.9,
+            state_baseline: false,
+            ..AdvantageSpec::default()
+        };
+        let err = build_error(&spec, 1);
+        assert!(
+            err.contains("lambda") && err.contains("state_baseline"),
+            "{err}"
+        );
         let mut spec = AdvantageSpec::default();
         spec.baseline.inducing_points = Some(crate::model::InducingCount::Fixed(0));
         let err = build_error(&spec, 1);
