@@ -69,6 +69,29 @@ impl DurationSpec for GpDurationSpec {
     }
 }
 
+/// The rows a duration policy with input `input` is fitted on: the decisions'
+/// observations, or each observation followed by its action's features.
+pub(crate) fn duration_inputs(
+    input: DurationInput,
+    data: &DecisionData,
+) -> Result<ndarray::Array2<f64>, PolicyError> {
+    match input {
+        DurationInput::State => Ok(data.observations.clone()),
+        DurationInput::StateAction => {
+            let rows: Vec<Vec<f64>> = (0..data.len())
+                .map(|i| input.input(&data.observation(i).to_vec(), &data.actions[i]))
+                .collect();
+            let d = rows.first().map(|r| r.len()).unwrap_or(0);
+            ndarray::Array2::from_shape_vec((rows.len(), d), rows.concat()).map_err(|e| {
+                PolicyError::Fit {
+                    message: "the duration inputs are ragged".into(),
+                    source: Some(Box::new(e)),
+                }
+            })
+        }
+    }
+}
+
 /// tau = clip(round(g(s) + noise), 1, tau_max), g a sparse GP.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -119,24 +142,7 @@ impl DurationPolicy for GpDurationPolicy {
     }
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {
-        let inputs = match self.input {
-            DurationInput::State => data.observations.clone(),
-            DurationInput::StateAction => {
-                let rows: Vec<Vec<f64>> = (0..data.len())
-                    .map(|i| {
-                        self.input
-                            .input(&data.observation(i).to_vec(), &data.actions[i])
-                    })
-                    .collect();
-                let d = rows.first().map(|r| r.len()).unwrap_or(0);
-                ndarray::Array2::from_shape_vec((rows.len(), d), rows.concat()).map_err(|e| {
-                    PolicyError::Fit {
-                        message: "the duration inputs are ragged".into(),
-                        source: Some(Box::new(e)),
-                    }
-                })?
-            }
-        };
+        let inputs = duration_inputs(self.input, data)?;
         let targets: Vec<f64> = data.durations.iter().map(|&t| t as f64).collect();
         self.model
             .fit(&inputs, &targets, &data.weights, self.prior_mean)

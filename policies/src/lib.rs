@@ -6,8 +6,8 @@
 //!   jitter escalation; [`optimise`]: L-BFGS (argmin) on the bound.
 //! - [`model`]: the GP shared by every GP policy, and [`scaling`]: the input standardisation,
 //!   initial values and relative bounds of its data-driven form; [`binary`], [`duration`],
-//!   [`continuous`], [`categorical`]: the policies (`gp_binary`, `gp_duration`,
-//!   `gp_continuous`, `gp_categorical`).
+//!   [`continuous`], [`categorical`], [`categorical_duration`]: the policies (`gp_binary`,
+//!   `gp_duration`, `gp_continuous`, `gp_categorical`, `gp_categorical_duration`).
 //! - [`learner`]: return-weighted variational policy search (`variational`); [`credit`]:
 //!   per-decision credit (`advantage`).
 //!
@@ -19,6 +19,7 @@
 
 pub mod binary;
 pub mod categorical;
+pub mod categorical_duration;
 pub mod continuous;
 pub mod credit;
 pub mod duration;
@@ -33,6 +34,7 @@ pub mod sgp;
 
 pub use binary::{GpBinaryPolicy, GpBinarySpec};
 pub use categorical::{GpCategoricalPolicy, GpCategoricalSpec};
+pub use categorical_duration::{GpCategoricalDurationPolicy, GpCategoricalDurationSpec};
 pub use continuous::{GpContinuousPolicy, GpContinuousSpec};
 pub use credit::{AdvantageLearner, AdvantageSpec};
 pub use duration::{GpDurationPolicy, GpDurationSpec};
