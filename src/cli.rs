@@ -211,6 +211,10 @@ enum Command {
     Report {
         /// A results folder, or a study folder holding one results folder per setting.
         dir: PathBuf,
+        /// Add the episodes until each method's training batch mean return first reached
+        /// this (median over seeds, from curves.csv); one results folder only.
+        #[arg(long, value_name = "RETURN", allow_negative_numbers = true)]
+        threshold: Option<f64>,
     },
     /// Say what went wrong in a results folder's runs (fits stopped at max_iters or fallen
     /// back, hyperparameters at their bounds, return weights concentrated or even, policies
@@ -525,11 +529,27 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             print!("{}", crate::diagnosis::findings_text(&dir, &findings));
             Ok(ExitCode::SUCCESS)
         }
-        Command::Report { dir } => {
+        Command::Report { dir, threshold } => {
             let folders = results_folders(&dir)?;
-            let opts = gpstps_analysis::FigureOptions::default();
+            if let Some(t) = threshold {
+                if !t.is_finite() {
+                    bail!("--threshold must be a finite return, got {t}");
+                }
+            }
+            let opts = gpstps_analysis::FigureOptions {
+                threshold,
+                ..gpstps_analysis::FigureOptions::default()
+            };
             let names: Vec<String> = folders.iter().map(|f| config_stem(f)).collect();
-            let path = if folders.len() == 1 && folders[0] == dir {
+            let single = folders.len() == 1 && folders[0] == dir;
+            if threshold.is_some() && !single {
+                bail!(
+                    "--threshold needs one results folder; {} holds {} (report each alone)",
+                    dir.display(),
+                    folders.len()
+                );
+            }
+            let path = if single {
                 gpstps_analysis::report_dir(&dir, &opts)
             } else {
                 let settings: Vec<(&str, &Path)> = names

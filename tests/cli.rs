@@ -327,6 +327,8 @@ fn reproduce_quick_writes_study_figures_and_report() {
     assert!(figure.exists());
     succeeds(stps().args(["report", out.to_str().unwrap()]));
     assert!(read(&out.join("report.md")).contains("gpps-d3"));
+    let e = fails(stps().args(["report", out.to_str().unwrap(), "--threshold", "1"]));
+    assert!(e.contains("--threshold needs one results folder"), "{e}");
     fails(stps().args(["plot", dir.join("nothing").to_str().unwrap()]));
 }
 

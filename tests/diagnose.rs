@@ -75,9 +75,20 @@ fn fits_out_of_iterations_are_named_with_their_budget() {
         text.contains("setting: methods.gpstps.action.gp.optimiser.max_iters (2)"),
         "{text}"
     );
-    // `stps report` ends with the same findings.
-    succeeds(stps().arg("report").arg(&out));
+    // `stps report` ends with the same findings; with `--threshold` it also counts the
+    // episodes to that training return (every first batch of 8 is above -1000).
+    succeeds(
+        stps()
+            .arg("report")
+            .arg(&out)
+            .args(["--threshold", "-1000"]),
+    );
     let report = read(&out.join("report.md"));
+    assert!(
+        report.contains("## Episodes to a training return of -1000")
+            && report.contains("| gpstps | 8 | 2 / 2 | 8, 8 |"),
+        "{report}"
+    );
     let section = report
         .split("## Findings of `stps diagnose`")
         .nth(1)

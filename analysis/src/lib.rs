@@ -29,6 +29,7 @@
 pub mod aggregate;
 pub mod data;
 pub mod durations;
+pub mod efficiency;
 pub mod error;
 pub mod finals;
 mod heatmap;
@@ -47,6 +48,7 @@ pub mod tradeoff;
 pub use aggregate::{Bootstrap, Interval};
 pub use data::{load_results, EvalMode, Results, RunCounts};
 pub use durations::{learned_durations, LearnedDurations, StateDurations};
+pub use efficiency::{episodes_to_threshold, EpisodesToThreshold};
 pub use error::AnalysisError;
 pub use finals::{compare_to_reference, final_returns, Comparison, FinalReturns, ReturnStats};
 pub use options::{FigureOptions, MethodGroup};

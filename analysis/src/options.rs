@@ -110,6 +110,9 @@ pub struct FigureOptions {
     /// How the reports' confidence intervals are drawn (default: 10,000 stratified
     /// resamples of seed 0, 95%).
     pub bootstrap: crate::aggregate::Bootstrap,
+    /// A training return: [`report_dir`](crate::report_dir) adds the episodes until each
+    /// method's training batch mean first reached it (default `None`: no such section).
+    pub threshold: Option<f64>,
 }
 
 impl Default for FigureOptions {
@@ -135,6 +138,7 @@ impl Default for FigureOptions {
             alpha: 0.05,
             report_title: None,
             bootstrap: crate::aggregate::Bootstrap::default(),
+            threshold: None,
         }
     }
 }

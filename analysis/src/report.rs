@@ -14,6 +14,7 @@ use crate::stats::TTest;
 use crate::task::ResolvedTask;
 use aggregates::{aggregates_section, study_aggregates_section};
 use durations::{durations_section, study_durations_section};
+use efficiency::efficiency_section;
 use fits::fits_section;
 use gpstps_format::{files, ActionSpace, TaskFacts};
 use std::collections::BTreeMap;
@@ -25,6 +26,7 @@ pub const REPORT_FILE: &str = files::REPORT;
 
 mod aggregates;
 mod durations;
+mod efficiency;
 mod fits;
 
 /// A number in a short form: `n/a` for NaN, `inf` for infinities.
@@ -404,8 +406,9 @@ fn method_cell(m: &str, opts: &FigureOptions) -> String {
 /// Write `dir/report.md` for one results folder: the task, final returns (greedy and
 /// stochastic, mean ± std over seeds) with the decisions and ticks per episode, failed runs,
 /// the reference method tested against every other method (paired and Welch's t-tests over
-/// seeds), the reference's learned durations, the fits (fallbacks and how the GP fits
-/// stopped, when the manifest records them), and the figures (drawn into `dir/figures/`
+/// seeds), the reference's learned durations, the episodes to `opts.threshold` (when it is
+/// set), the fits (fallbacks and how the GP fits stopped, when the manifest records them),
+/// and the figures (drawn into `dir/figures/`
 /// unless `opts.render_figures` is false) as relative image links.
 ///
 /// Needs `eval.csv` and, to draw figures, `curves.csv`; `policy.csv`, `summary.json` and
@@ -464,6 +467,10 @@ pub fn report_dir(dir: &Path, opts: &FigureOptions) -> Result<PathBuf, AnalysisE
 
     let _ = writeln!(out, "\n## Learned durations of {}\n", opts.reference);
     durations_section(&mut out, &results, opts);
+
+    if let Some(threshold) = opts.threshold {
+        efficiency_section(&mut out, &results, threshold);
+    }
 
     fits_section(&mut out, &results);
 

@@ -259,7 +259,7 @@ mod tests {
     #[test]
     fn a_duration_out_of_range_and_a_single_duration_are_refused() {
         let spec = GpCategoricalDurationSpec::default();
-        let err = spec.build(&task(1)).err().expect("refused").to_string();
+        let err = spec.build(&task(1)).expect_err("refused").to_string();
         assert!(err.contains("tau_max >= 2"), "{err}");
         let mut policy = spec.build(&task(3)).unwrap();
         let data = DecisionData {
@@ -268,7 +268,7 @@ mod tests {
             durations: vec![4],
             weights: vec![1.0],
         };
-        let err = policy.fit(&data).err().expect("refused").to_string();
+        let err = policy.fit(&data).expect_err("refused").to_string();
         assert!(err.contains("duration 4"), "{err}");
     }
 }
