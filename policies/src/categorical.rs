@@ -46,6 +46,7 @@ use gpstps_core::{
     TaskInfo,
 };
 use rand::RngExt;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The settings of [`GpCategoricalPolicy`] (`type = "gp_categorical"`).
@@ -213,12 +214,22 @@ impl Policy for GpCategoricalPolicy {
             ..FitReport::default()
         };
         let mut notes = Vec::with_capacity(n);
-        for (k, model) in self.models.iter_mut().enumerate() {
-            let targets: Vec<f64> = labels
-                .iter()
-                .map(|&a| if a == k { 1.0 } else { 0.0 })
-                .collect();
-            let report = model.fit(&data.observations, &targets, &data.weights, prior)?;
+        // The classes' fits are independent: they run side by side, their reports are
+        // summed in class order (the first class's error comes first).
+        let reports: Vec<Result<FitReport, PolicyError>> = self
+            .models
+            .par_iter_mut()
+            .enumerate()
+            .map(|(k, model)| {
+                let targets: Vec<f64> = labels
+                    .iter()
+                    .map(|&a| if a == k { 1.0 } else { 0.0 })
+                    .collect();
+                model.fit(&data.observations, &targets, &data.weights, prior)
+            })
+            .collect();
+        for (k, report) in reports.into_iter().enumerate() {
+            let report = report?;
             total.objective = match (total.objective, report.objective) {
                 (Some(a), Some(b)) => Some(a + b),
                 _ => None,

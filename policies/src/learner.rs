@@ -149,7 +149,9 @@ impl Learner for VariationalLearner {
 }
 
 /// Fits the policies a learner is set to fit (`fit_action`, `fit_duration`) to the weighted
-/// decisions, their reports into `report`.
+/// decisions, their reports into `report`. The two fits are independent (each reads the same
+/// data and changes only its own policy), so they run side by side on rayon's pool; each
+/// gives what it gives alone, whatever the thread count. An action fit's error comes first.
 pub(crate) fn fit_policies(
     agent: &mut Agent,
     data: &DecisionData,
@@ -157,11 +159,16 @@ pub(crate) fn fit_policies(
     fit_duration: bool,
     report: &mut LearnReport,
 ) -> Result<(), LearnError> {
-    if fit_action {
-        report.action = agent.action.fit(data)?;
+    let Agent { action, duration } = agent;
+    let (action_fit, duration_fit) = rayon::join(
+        || fit_action.then(|| action.fit(data)).transpose(),
+        || fit_duration.then(|| duration.fit(data)).transpose(),
+    );
+    if let Some(r) = action_fit? {
+        report.action = r;
     }
-    if fit_duration {
-        report.duration = agent.duration.fit(data)?;
+    if let Some(r) = duration_fit? {
+        report.duration = r;
     }
     Ok(())
 }
