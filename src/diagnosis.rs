@@ -29,12 +29,12 @@ pub const AT_BOUND_SHARE: f64 = 0.5;
 pub const LOW_ESS_SHARE: f64 = 0.1;
 /// Weights whose effective sample size is above this fraction of a batch are almost even.
 pub const HIGH_ESS_SHARE: f64 = 0.95;
-/// The last iterations whose effective sample size is averaged.
-pub const ESS_WINDOW: usize = 5;
+/// The last iterations whose effective sample size and mean duration are averaged.
+pub const LAST_ITERATIONS: usize = 5;
 /// A probability this close to 0 or 1 picks one strategy.
 pub const COLLAPSED: f64 = 0.01;
 /// A learned duration policy whose training batches' mean duration (ticks per decision) over
-/// the last [`ESS_WINDOW`] iterations is within this share of `tau_max - 1` of the first
+/// the last [`LAST_ITERATIONS`] iterations is within this share of `tau_max - 1` of the first
 /// iteration's has stayed where it started.
 pub const STILL_DURATION_SHARE: f64 = 0.1;
 
@@ -267,7 +267,7 @@ pub fn diagnose(dir: &Path) -> Result<Vec<Finding>> {
             let last: Vec<f64> = run
                 .iter()
                 .rev()
-                .take(ESS_WINDOW)
+                .take(LAST_ITERATIONS)
                 .map(|r| r.report.effective_episodes)
                 .filter(|e| e.is_finite() && *e > 0.0)
                 .collect();
@@ -281,7 +281,7 @@ pub fn diagnose(dir: &Path) -> Result<Vec<Finding>> {
             let late: Vec<f64> = run
                 .iter()
                 .rev()
-                .take(ESS_WINDOW)
+                .take(LAST_ITERATIONS)
                 .filter_map(mean_duration)
                 .collect();
             if let (Some(first), false) = (run.first().and_then(mean_duration), late.is_empty()) {
@@ -420,7 +420,7 @@ fn ess_findings(method: &str, tally: &Tally, config: &ConfigView, out: &mut Vec<
     let what = |count: usize, side: &str| {
         format!(
             "in {count} of {runs} runs the return weights' effective sample size over the last \
-             {ESS_WINDOW} iterations is {side} of a batch of {batch:.0} episodes (mean over \
+             {LAST_ITERATIONS} iterations is {side} of a batch of {batch:.0} episodes (mean over \
              runs {:.1})",
             tally.ess.iter().sum::<f64>() / runs as f64
         )
@@ -474,7 +474,7 @@ fn duration_findings(method: &str, tally: &Tally, config: &ConfigView, out: &mut
         part: "duration policy".into(),
         what: format!(
             "in {still} of {runs} runs the training batches' mean duration over the last \
-             {ESS_WINDOW} iterations is within {reach:.2} ticks ({:.0}% of tau_max - 1) of the \
+             {LAST_ITERATIONS} iterations is within {reach:.2} ticks ({:.0}% of tau_max - 1) of the \
              first batch's (mean over runs {:.2} -> {:.2}): on average the durations stayed \
              where they started",
             100.0 * STILL_DURATION_SHARE,
