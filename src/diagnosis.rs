@@ -10,12 +10,14 @@
 //! - return weights concentrated on a few episodes, or spread almost evenly over all of
 //!   them (the learner hardly moves the policies);
 //! - an action policy whose final probability is the same strategy at every state;
-//! - a learned duration policy whose mean duration stayed where it started.
+//! - a learned duration policy whose mean duration stayed where it started;
+//! - a seed whose greedy policy swings from episode to episode far more than the method's
+//!   other seeds.
 //!
 //! Each threshold is a named constant below; docs/method.md ("Diagnosing a run") gives them.
 
 use anyhow::{bail, Context, Result};
-use gpstps_core::format::rows::{read_csv, PolicyRow};
+use gpstps_core::format::rows::{read_csv, EvalMode, EvalRow, PolicyRow};
 use gpstps_core::store::{read_json, IterationRecord};
 use gpstps_core::{BoundHits, FitOutcomes, FitReport};
 use std::collections::BTreeMap;
@@ -33,6 +35,9 @@ pub const HIGH_ESS_SHARE: f64 = 0.95;
 pub const LAST_ITERATIONS: usize = 5;
 /// A probability this close to 0 or 1 picks one strategy.
 pub const COLLAPSED: f64 = 0.01;
+/// A seed whose greedy return varies over its evaluation episodes (standard deviation) by more
+/// than this many times the median over the method's seeds swings from episode to episode.
+pub const SWING_FACTOR: f64 = 3.0;
 /// A learned duration policy whose training batches' mean duration (ticks per decision) over
 /// the last [`LAST_ITERATIONS`] iterations is within this share of `tau_max - 1` of the first
 /// iteration's has stayed where it started.
@@ -294,6 +299,7 @@ pub fn diagnose(dir: &Path) -> Result<Vec<Finding>> {
         duration_findings(method, &tally, &config, &mut findings);
     }
     collapse_findings(dir, &config, &mut findings)?;
+    swing_findings(dir, &config, &mut findings)?;
     Ok(findings)
 }
 
@@ -529,6 +535,61 @@ fn collapse_findings(dir: &Path, config: &ConfigView, out: &mut Vec<Finding>) ->
                     .into(),
             });
         }
+    }
+    Ok(())
+}
+
+fn swing_findings(dir: &Path, config: &ConfigView, out: &mut Vec<Finding>) -> Result<()> {
+    let Some(rows) = read_csv::<EvalRow>(&dir.join("eval.csv"))? else {
+        return Ok(());
+    };
+    // Per method: each seed's greedy standard deviation over its evaluation episodes.
+    let mut spreads: BTreeMap<&str, Vec<(u64, f64)>> = BTreeMap::new();
+    for r in rows.iter().filter(|r| r.mode == EvalMode::Greedy) {
+        if let Some(std) = r.std_return.filter(|s| s.is_finite()) {
+            spreads.entry(&r.method).or_default().push((r.seed, std));
+        }
+    }
+    for (method, seeds) in spreads {
+        // A median of two seeds is their mean, which neither can exceed threefold.
+        if seeds.len() < 3 {
+            continue;
+        }
+        let mut sorted: Vec<f64> = seeds.iter().map(|(_, s)| *s).collect();
+        sorted.sort_by(f64::total_cmp);
+        let n = sorted.len();
+        let median = if n % 2 == 1 {
+            sorted[n / 2]
+        } else {
+            0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+        };
+        if median <= 0.0 {
+            continue;
+        }
+        let swinging: Vec<String> = seeds
+            .iter()
+            .filter(|(_, s)| *s > SWING_FACTOR * median)
+            .map(|(seed, s)| format!("seed {seed}: {s:.3}"))
+            .collect();
+        if swinging.is_empty() {
+            continue;
+        }
+        out.push(Finding {
+            method: method.to_string(),
+            part: "greedy policy".into(),
+            what: format!(
+                "in {} of {n} seeds the greedy return's standard deviation over the evaluation \
+                 episodes is over {SWING_FACTOR} times the median over seeds ({median:.3}): {}",
+                swinging.len(),
+                swinging.join(", ")
+            ),
+            setting: config.setting(method, &["learner", "transform"]),
+            advice: "that seed's final policy acts very differently from episode to episode: a \
+                     boundary between strategies or durations runs where its episodes pass \
+                     (compare its policy slice with the other seeds'); a lower `epsilon`, or \
+                     more episodes per iteration, make the fits steadier"
+                .into(),
+        });
     }
     Ok(())
 }

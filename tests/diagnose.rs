@@ -198,6 +198,38 @@ fn fallbacks_and_collapsed_policies_written_into_the_files_are_named() {
 }
 
 #[test]
+fn a_seed_whose_greedy_policy_swings_is_named() {
+    let out = run(
+        "swing",
+        &config("{ max_iters = 100 }", REPS).replace("seeds = 2", "seeds = 3"),
+    );
+    // Every greedy evaluation's spread over episodes set to 1, but seed 2's to `seed2`.
+    let set_spreads = |seed2: &str| {
+        let table = read(&out.join("eval.csv"));
+        let mut lines: Vec<String> = table.lines().map(str::to_string).collect();
+        for line in lines.iter_mut().skip(1) {
+            let mut cells: Vec<String> = line.split(',').map(str::to_string).collect();
+            if cells[2] == "greedy" {
+                cells[4] = if cells[1] == "2" { seed2 } else { "1.0" }.into();
+            }
+            *line = cells.join(",");
+        }
+        std::fs::write(out.join("eval.csv"), lines.join("\n") + "\n").unwrap();
+    };
+    set_spreads("10.0");
+    let text = diagnose(&out);
+    assert!(
+        text.contains("gpstps greedy policy: in 1 of 3 seeds")
+            && text.contains("seed 2: 10.000")
+            && text.contains("median over seeds (1.000)"),
+        "{text}"
+    );
+    set_spreads("2.9");
+    let text = diagnose(&out);
+    assert!(!text.contains("greedy policy"), "{text}");
+}
+
+#[test]
 fn a_folder_without_runs_is_refused_with_what_it_lacks() {
     let dir = temp_dir_in("diagnose", "empty");
     let e = fails(stps().arg("diagnose").arg(&dir));
