@@ -558,11 +558,7 @@ fn swing_findings(dir: &Path, config: &ConfigView, out: &mut Vec<Finding>) -> Re
         let mut sorted: Vec<f64> = seeds.iter().map(|(_, s)| *s).collect();
         sorted.sort_by(f64::total_cmp);
         let n = sorted.len();
-        let median = if n % 2 == 1 {
-            sorted[n / 2]
-        } else {
-            0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
-        };
+        let median = gpstps_analysis::aggregate::quantile_sorted(&sorted, 0.5);
         if median <= 0.0 {
             continue;
         }
