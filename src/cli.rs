@@ -536,11 +536,6 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                     bail!("--threshold must be a finite return, got {t}");
                 }
             }
-            let opts = gpstps_analysis::FigureOptions {
-                threshold,
-                ..gpstps_analysis::FigureOptions::default()
-            };
-            let names: Vec<String> = folders.iter().map(|f| config_stem(f)).collect();
             let single = folders.len() == 1 && folders[0] == dir;
             if threshold.is_some() && !single {
                 bail!(
@@ -549,20 +544,25 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                     folders.len()
                 );
             }
+            let named: Vec<(String, PathBuf)> = folders
+                .iter()
+                .map(|f| (config_stem(f), f.clone()))
+                .collect();
+            let opts = gpstps_analysis::FigureOptions {
+                threshold,
+                appendix: Some(crate::diagnosis::findings_section(&named)),
+                ..gpstps_analysis::FigureOptions::default()
+            };
             let path = if single {
                 gpstps_analysis::report_dir(&dir, &opts)
             } else {
-                let settings: Vec<(&str, &Path)> = names
+                let settings: Vec<(&str, &Path)> = named
                     .iter()
-                    .map(|n| n.as_str())
-                    .zip(folders.iter().map(|f| f.as_path()))
+                    .map(|(n, f)| (n.as_str(), f.as_path()))
                     .collect();
                 gpstps_analysis::report_study(&dir, &settings, &opts)
             }
             .with_context(|| format!("writing the report of {}", dir.display()))?;
-            let named: Vec<(String, PathBuf)> = names.into_iter().zip(folders).collect();
-            crate::diagnosis::append_findings(&path, &named)
-                .with_context(|| format!("adding the findings to {}", path.display()))?;
             println!("{}", path.display());
             Ok(ExitCode::SUCCESS)
         }

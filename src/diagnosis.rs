@@ -629,19 +629,15 @@ pub fn findings_markdown(folders: &[(String, Result<Vec<Finding>>)]) -> String {
     text
 }
 
-/// Adds the findings of the results folders `folders` (name, folder) to the report at
-/// `report` as its last section ([`findings_markdown`]); a folder that cannot be diagnosed
-/// (one without iteration records, say) says why there instead.
-pub fn append_findings(report: &Path, folders: &[(String, PathBuf)]) -> Result<()> {
+/// The findings section of the results folders `folders` (name, folder) for a report
+/// ([`findings_markdown`]); a folder that cannot be diagnosed (one without iteration
+/// records, say) says why there instead.
+pub fn findings_section(folders: &[(String, PathBuf)]) -> String {
     let found: Vec<(String, Result<Vec<Finding>>)> = folders
         .iter()
         .map(|(name, dir)| (name.clone(), diagnose(dir)))
         .collect();
-    let mut text =
-        std::fs::read_to_string(report).with_context(|| format!("reading {}", report.display()))?;
-    text.push_str(&findings_markdown(&found));
-    gpstps_core::store::write_atomic(report, text.as_bytes())?;
-    Ok(())
+    findings_markdown(&found)
 }
 
 /// The findings as `stps diagnose` prints them.

@@ -113,6 +113,9 @@ pub struct FigureOptions {
     /// A training return: [`report_dir`](crate::report_dir) adds the episodes until each
     /// method's training batch mean first reached it (default `None`: no such section).
     pub threshold: Option<f64>,
+    /// Markdown put at the end of the report, after the figures (default `None`): sections
+    /// the caller computes from the same folders, such as `stps diagnose`'s findings.
+    pub appendix: Option<String>,
 }
 
 impl Default for FigureOptions {
@@ -139,6 +142,7 @@ impl Default for FigureOptions {
             report_title: None,
             bootstrap: crate::aggregate::Bootstrap::default(),
             threshold: None,
+            appendix: None,
         }
     }
 }

@@ -488,6 +488,7 @@ pub fn report_dir(dir: &Path, opts: &FigureOptions) -> Result<PathBuf, AnalysisE
             )
         );
     }
+    out.push_str(opts.appendix.as_deref().unwrap_or_default());
     write_report(&dir.join(REPORT_FILE), &out)
 }
 
@@ -633,5 +634,6 @@ pub fn report_study(
             );
         }
     }
+    out.push_str(opts.appendix.as_deref().unwrap_or_default());
     write_report(&root.join(REPORT_FILE), &out)
 }
