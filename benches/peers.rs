@@ -1,12 +1,15 @@
 //! The gpstps side of `scripts/peers/run.sh`: in-process timings on the harness's data files
 //! (the `stps gp` JSON format), printed as one JSON object per line.
 //!
-//! `cargo bench --bench peers -- [--reps K] [--bound FILE...] [--fit FILE...] [--envs STEPS]`
+//! `cargo bench --bench peers -- [--reps K] [--options JSON] [--bound FILE...] [--fit FILE...]
+//! [--envs STEPS]`
 //!
 //! - `--bound`: the bound plus its full gradient, `K` timed calls after two warm-up calls, in
 //!   rayon pools of 1 and 2 threads;
-//! - `--fit`: a fresh `fit_sparse_gp` (default options) from the file's values, one thread;
-//! - `--serve FILE`: the objective `fit_sparse_gp` minimises (default options) on the file's
+//! - `--options JSON`: the `FitOptions` of the `--fit` and `--serve` files after it (default:
+//!   the defaults), e.g. `'{"positive_transform": "softplus"}'`;
+//! - `--fit`: a fresh `fit_sparse_gp` from the file's values, one thread;
+//! - `--serve FILE`: the objective `fit_sparse_gp` minimises on the file's
 //!   problem, served for another optimiser: the start as `{"start": [...]}`, then for each
 //!   line of stdin (a JSON array of free parameters) `{"cost": c, "grad": [...]}`, and at end
 //!   of input `{"bound": F, "evaluations": n}` of the best point;
@@ -79,14 +82,14 @@ fn bound(path: &str, reps: usize) {
     }
 }
 
-fn fit(path: &str, reps: usize) {
+fn fit(path: &str, reps: usize, options: &FitOptions) {
     let (gp, data) = load(path);
     let (n, m, d) = (data.len(), gp.num_inducing(), gp.input_dim());
     let pool = pool(1);
     let (times, out) = timed(reps, || {
         pool.install(|| {
             let mut g = gp.clone();
-            fit_sparse_gp(&mut g, &data, &FitOptions::default()).unwrap()
+            fit_sparse_gp(&mut g, &data, options).unwrap()
         })
     });
     println!(
@@ -99,11 +102,11 @@ fn fit(path: &str, reps: usize) {
     );
 }
 
-fn serve(path: &str) {
+fn serve(path: &str, options: &FitOptions) {
     let (gp, data) = load(path);
     // One thread, like `--fit`; the objective lives inside the pool (it is not `Sync`).
     pool(1).install(|| {
-        let objective = FitObjective::new(&gp, &data, &FitOptions::default()).unwrap();
+        let objective = FitObjective::new(&gp, &data, options).unwrap();
         println!(r#"{{"start":{}}}"#, times_json(&objective.start()));
         for line in std::io::stdin().lock().lines() {
             let params: Vec<f64> = serde_json::from_str(&line.unwrap()).expect("a JSON array");
@@ -174,6 +177,7 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut reps = 7;
     let mut mode = "";
+    let mut options = FitOptions::default();
     let mut i = 0;
     while i < args.len() {
         let a = args[i].as_str();
@@ -183,6 +187,10 @@ fn main() {
                 reps = args[i].parse().expect("--reps K");
             }
             "--bound" | "--fit" | "--serve" => mode = a,
+            "--options" => {
+                i += 1;
+                options = serde_json::from_str(&args[i]).expect("--options JSON (FitOptions)");
+            }
             "--envs" => {
                 i += 1;
                 envs(args[i].parse().expect("--envs STEPS"), reps);
@@ -191,8 +199,8 @@ fn main() {
             _ if a.starts_with("--") => {} // cargo's own flags, e.g. --bench
             path => match mode {
                 "--bound" => bound(path, reps),
-                "--fit" => fit(path, reps),
-                "--serve" => serve(path),
+                "--fit" => fit(path, reps, &options),
+                "--serve" => serve(path, &options),
                 _ => {}
             },
         }

@@ -42,7 +42,7 @@ pub use error::GpError;
 pub use inspect::evaluate_json;
 pub use learner::{VariationalLearner, VariationalSpec};
 pub use model::{FittedGp, GpModel, GpSettings};
-pub use optimise::{fit_sparse_gp, FitOptions, FitOutcome, FitStop};
+pub use optimise::{fit_sparse_gp, FitOptions, FitOutcome, FitStop, PositiveTransform};
 pub use scaling::{DataScales, InputScaling, TargetScale};
 pub use sgp::{BoundGrad, Posterior, Prediction, SparseGp, WeightedData, Workspace};
 

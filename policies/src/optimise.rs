@@ -16,6 +16,15 @@
 //! transform overflows, a non-finite value) is an infinite cost with a zero gradient; it never
 //! panics.
 //!
+//! # Positive parameters
+//!
+//! The kernel variance, the lengthscales and the noise are stored as logarithms. With
+//! `positive_transform = "log"` (the default) L-BFGS moves those logarithms; with `"softplus"`
+//! it moves `u` with `exp(theta) = softplus(u) = ln(1 + e^u)`, the parametrisation GPflow
+//! uses, so `dJ/du = dJ/dtheta * sigmoid(u) / softplus(u)`. Both describe the same models and
+//! the same bound; only the path of the search (its steps and its curvature) differs. The soft
+//! bounds stay in log space.
+//!
 //! # Stopping rule
 //!
 //! A run stops when `|grad J|_2 < tolerance_grad`, when `|J_k - J_{k-1}| < tolerance_cost`,
@@ -68,6 +77,40 @@ pub struct FitOptions {
     pub optimise_noise: bool,
     /// Restarts of L-BFGS after a line-search failure that still made progress (default 2).
     pub max_restarts: usize,
+    /// The coordinates L-BFGS moves the positive parameters in (default `log`).
+    pub positive_transform: PositiveTransform,
+}
+
+/// The coordinates in which [`fit_sparse_gp`] optimises the positive parameters (kernel
+/// variance, lengthscales, noise); see the module docs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PositiveTransform {
+    /// Their logarithms, as stored.
+    #[default]
+    Log,
+    /// `u` with `exp(theta) = softplus(u)` (GPflow's parametrisation).
+    Softplus,
+}
+
+/// `ln(1 + e^u)` without overflow.
+fn softplus(u: f64) -> f64 {
+    u.max(0.0) + (-u.abs()).exp().ln_1p()
+}
+
+/// The `u` with `softplus(u) = y` for `y > 0`.
+fn softplus_inverse(y: f64) -> f64 {
+    y + (-(-y).exp_m1()).ln()
+}
+
+/// `1 / (1 + e^-u)`.
+fn sigmoid(u: f64) -> f64 {
+    if u >= 0.0 {
+        1.0 / (1.0 + (-u).exp())
+    } else {
+        let e = u.exp();
+        e / (1.0 + e)
+    }
 }
 
 impl Default for FitOptions {
@@ -83,6 +126,7 @@ impl Default for FitOptions {
             optimise_inducing: true,
             optimise_noise: true,
             max_restarts: 2,
+            positive_transform: PositiveTransform::Log,
         }
     }
 }
@@ -207,21 +251,33 @@ enum Bounded {
 
 struct Objective<'a> {
     data: &'a WeightedData,
-    free: &'a [usize],
+    layout: &'a Layout,
     base: &'a [f64],
-    penalties: &'a [Penalty],
     strength: f64,
     scale: f64,
     tracker: &'a RefCell<Tracker>,
 }
 
 impl Objective<'_> {
+    /// The packed parameters (log space) at the optimiser's point.
     fn full(&self, free_params: &[f64]) -> Vec<f64> {
         let mut full = self.base.to_vec();
-        for (&i, &v) in self.free.iter().zip(free_params) {
+        for (&i, &v) in self.layout.free.iter().zip(free_params) {
             full[i] = v;
         }
+        for &k in &self.layout.softplus {
+            full[self.layout.free[k]] = softplus(free_params[k]).ln();
+        }
         full
+    }
+
+    /// The optimiser's point for packed parameters `full` (the inverse of [`Self::full`]).
+    fn point(&self, full: &[f64]) -> Vec<f64> {
+        let mut point: Vec<f64> = self.layout.free.iter().map(|&i| full[i]).collect();
+        for &k in &self.layout.softplus {
+            point[k] = softplus_inverse(point[k].exp());
+        }
+        point
     }
 
     /// `(J, dJ/dtheta_free)`; `(inf, 0)` when the model cannot be evaluated.
@@ -243,8 +299,9 @@ impl Objective<'_> {
             Ok((bound, grad)) => {
                 let packed = t.gp.packed_gradient(&grad);
                 let mut cost = -bound / self.scale;
-                let mut g: Vec<f64> = self.free.iter().map(|&i| -packed[i] / self.scale).collect();
-                for pen in self.penalties {
+                let free = &self.layout.free;
+                let mut g: Vec<f64> = free.iter().map(|&i| -packed[i] / self.scale).collect();
+                for pen in &self.layout.penalties {
                     let th = full[pen.index];
                     let excess = if th < pen.lo {
                         th - pen.lo
@@ -255,10 +312,14 @@ impl Objective<'_> {
                     };
                     if excess != 0.0 {
                         cost += self.strength * excess * excess;
-                        if let Some(k) = self.free.iter().position(|&i| i == pen.index) {
+                        if let Some(k) = free.iter().position(|&i| i == pen.index) {
                             g[k] += 2.0 * self.strength * excess;
                         }
                     }
+                }
+                for &k in &self.layout.softplus {
+                    let u = free_params[k];
+                    g[k] *= sigmoid(u) / softplus(u);
                 }
                 if cost.is_finite() && g.iter().all(|v| v.is_finite()) {
                     (cost, g, bound)
@@ -294,9 +355,19 @@ impl Gradient for Objective<'_> {
     }
 }
 
+/// What L-BFGS moves: the free entries of the packed vector, which of them it moves in
+/// softplus coordinates, and the soft bounds.
+struct Layout {
+    free: Vec<usize>,
+    /// Positions in `free` of log-parameters moved in softplus coordinates.
+    softplus: Vec<usize>,
+    penalties: Vec<Penalty>,
+}
+
 /// The free entries of the packed vector (the kernel's, then the noise, the pseudo-inputs
-/// and the mean as `opts` and the model say) and the soft bounds on them.
-fn layout(gp: &SparseGp, opts: &FitOptions) -> (Vec<usize>, Vec<Penalty>) {
+/// and the mean as `opts` and the model say), the positive ones among them that
+/// `opts.positive_transform` moves in softplus coordinates, and the soft bounds.
+fn layout(gp: &SparseGp, opts: &FitOptions) -> Layout {
     let nk = gp.kernel().n_params();
     let mut free: Vec<usize> = (0..nk).collect();
     if opts.optimise_noise {
@@ -332,7 +403,24 @@ fn layout(gp: &SparseGp, opts: &FitOptions) -> (Vec<usize>, Vec<Penalty>) {
             parameter: Bounded::Variance,
         });
     }
-    (free, penalties)
+    let softplus = match opts.positive_transform {
+        PositiveTransform::Log => Vec::new(),
+        PositiveTransform::Softplus => {
+            let mut positive = gp.kernel().log_lengthscale_indices();
+            positive.extend(gp.kernel().log_variance_index());
+            positive.push(gp.packed_log_noise_index());
+            free.iter()
+                .enumerate()
+                .filter(|(_, i)| positive.contains(i))
+                .map(|(k, _)| k)
+                .collect()
+        }
+    };
+    Layout {
+        free,
+        softplus,
+        penalties,
+    }
 }
 
 /// The objective [`fit_sparse_gp`] minimises, on the scale of `-F` (`N J`: minus the bound
@@ -341,9 +429,8 @@ fn layout(gp: &SparseGp, opts: &FitOptions) -> (Vec<usize>, Vec<Penalty>) {
 /// `scripts/peers/same_objective.py`).
 pub struct FitObjective {
     data: WeightedData,
-    free: Vec<usize>,
+    layout: Layout,
     base: Vec<f64>,
-    penalties: Vec<Penalty>,
     strength: f64,
     scale: f64,
     tracker: RefCell<Tracker>,
@@ -357,36 +444,37 @@ impl FitObjective {
         opts.validate()?;
         let initial_bound = gp.bound(data)?;
         let base = gp.packed_params();
-        let (free, penalties) = layout(gp, opts);
         Ok(FitObjective {
             data: data.clone(),
             tracker: RefCell::new(Tracker::new(gp, &base, initial_bound)),
-            free,
+            layout: layout(gp, opts),
             base,
-            penalties,
             strength: opts.penalty_strength,
             scale: data.len().max(1) as f64,
         })
     }
 
-    /// The free parameters at the start.
+    /// The objective on the scale `fit_sparse_gp` minimises.
+    fn objective(&self) -> Objective<'_> {
+        Objective {
+            data: &self.data,
+            layout: &self.layout,
+            base: &self.base,
+            strength: self.strength,
+            scale: self.scale,
+            tracker: &self.tracker,
+        }
+    }
+
+    /// The free parameters at the start (in the coordinates of `positive_transform`).
     pub fn start(&self) -> Vec<f64> {
-        self.free.iter().map(|&i| self.base[i]).collect()
+        self.objective().point(&self.base)
     }
 
     /// `N J` and its gradient at `free_params` (`(inf, 0)` where the model cannot be
     /// evaluated).
     pub fn evaluate(&self, free_params: &[f64]) -> (f64, Vec<f64>) {
-        let objective = Objective {
-            data: &self.data,
-            free: &self.free,
-            base: &self.base,
-            penalties: &self.penalties,
-            strength: self.strength,
-            scale: self.scale,
-            tracker: &self.tracker,
-        };
-        let (cost, grad) = objective.evaluate(free_params);
+        let (cost, grad) = self.objective().evaluate(free_params);
         (
             cost * self.scale,
             grad.iter().map(|g| g * self.scale).collect(),
@@ -416,19 +504,18 @@ pub fn fit_sparse_gp(
     let initial_bound = gp.bound(data)?;
 
     let base = gp.packed_params();
-    let (free, penalties) = layout(gp, opts);
+    let layout = layout(gp, opts);
 
     let tracker = RefCell::new(Tracker::new(gp, &base, initial_bound));
     let objective = Objective {
         data,
-        free: &free,
+        layout: &layout,
         base: &base,
-        penalties: &penalties,
         strength: opts.penalty_strength,
         scale: data.len().max(1) as f64,
         tracker: &tracker,
     };
-    let start: Vec<f64> = free.iter().map(|&i| base[i]).collect();
+    let start = objective.point(&base);
     let initial_cost = objective.evaluate(&start).0;
     if !initial_cost.is_finite() {
         // Cannot happen after a successful `gp.bound`, unless the penalty overflows.
@@ -439,10 +526,7 @@ pub fn fit_sparse_gp(
     let mut restarts = 0usize;
     let (stop, termination) = loop {
         let before = tracker.borrow().best_cost;
-        let from: Vec<f64> = {
-            let t = tracker.borrow();
-            free.iter().map(|&i| t.best_full[i]).collect()
-        };
+        let from = objective.point(&tracker.borrow().best_full);
         let remaining = opts.max_iters.saturating_sub(iterations);
         let (stop, reason) = run_lbfgs(&objective, from, remaining, opts, &mut iterations);
         let after = tracker.borrow().best_cost;
@@ -462,7 +546,7 @@ pub fn fit_sparse_gp(
     let t = tracker.into_inner();
     gp.set_packed_params(&t.best_full)?;
     let mut bounds = BoundHits::default();
-    for p in &penalties {
+    for p in &layout.penalties {
         let v = t.best_full[p.index];
         let side = if v <= p.lo + AT_BOUND_MARGIN {
             Some(false)
@@ -522,9 +606,8 @@ fn run_lbfgs(
     };
     let problem = Objective {
         data: objective.data,
-        free: objective.free,
+        layout: objective.layout,
         base: objective.base,
-        penalties: objective.penalties,
         strength: objective.strength,
         scale: objective.scale,
         tracker: objective.tracker,
@@ -709,11 +792,15 @@ mod tests {
             best_bound: f64::NAN,
             evaluations: 0,
         });
+        let layout = Layout {
+            free,
+            softplus: Vec::new(),
+            penalties: Vec::new(),
+        };
         let obj = Objective {
             data: &data,
-            free: &free,
+            layout: &layout,
             base: &base,
-            penalties: &[],
             strength: 0.0,
             scale: 20.0,
             tracker: &tracker,
@@ -811,9 +898,77 @@ mod tests {
     }
 
     #[test]
+    fn softplus_coordinates_round_trip_and_their_gradient_matches_finite_differences() {
+        for (y, u) in [(2f64.ln(), 0.0), (1e-12, 1e-12f64.ln()), (40.0, 40.0)] {
+            assert!((softplus(u) - y).abs() <= 1e-12 * y, "{u} {}", softplus(u));
+            assert!((softplus_inverse(y) - u).abs() <= 1e-9 * u.abs().max(1.0));
+        }
+        let data = sine_data(40, 5);
+        let gp = start_gp(0.7, 5);
+        let opts = FitOptions {
+            positive_transform: PositiveTransform::Softplus,
+            lengthscale_bounds: Some([1.0, 3.0]),
+            ..FitOptions::default()
+        };
+        let log = FitObjective::new(&gp, &data, &FitOptions::default()).unwrap();
+        let soft = FitObjective::new(&gp, &data, &opts).unwrap();
+        let u0 = soft.start();
+        // Kernel variance, lengthscale and noise move in softplus coordinates, Z as it is.
+        assert_eq!(soft.layout.softplus, vec![0, 1, 2]);
+        assert_eq!(u0[3..], log.start()[3..]);
+        for (k, (&u, &theta)) in u0.iter().zip(&log.start()).take(3).enumerate() {
+            assert!((softplus(u).ln() - theta).abs() < 1e-12, "{k}");
+        }
+        let (cost, _) = soft.evaluate(&u0);
+        let (log_cost, _) = log.evaluate(&log.start());
+        // The same point; only the softplus objective pays the lengthscale's penalty.
+        assert!(cost > log_cost);
+        assert_gradient_matches_finite_differences(&soft);
+    }
+
+    fn assert_gradient_matches_finite_differences(objective: &FitObjective) {
+        let u0 = objective.start();
+        let (_, grad) = objective.evaluate(&u0);
+        for (k, &g) in grad.iter().enumerate() {
+            let h = 1e-6;
+            let mut up = u0.clone();
+            let mut down = u0.clone();
+            up[k] += h;
+            down[k] -= h;
+            let fd = (objective.evaluate(&up).0 - objective.evaluate(&down).0) / (2.0 * h);
+            assert!((g - fd).abs() <= 1e-5 * fd.abs().max(1.0), "{k}: {g} {fd}");
+        }
+    }
+
+    #[test]
+    fn softplus_and_log_fits_reach_the_same_optimum() {
+        let data = sine_data(120, 1);
+        let mut bounds = Vec::new();
+        for positive_transform in [PositiveTransform::Log, PositiveTransform::Softplus] {
+            let mut gp = start_gp(0.3, 8);
+            let opts = FitOptions {
+                positive_transform,
+                max_iters: 500,
+                ..FitOptions::default()
+            };
+            let out = fit_sparse_gp(&mut gp, &data, &opts).unwrap();
+            assert!(out.improved && out.bound > out.initial_bound, "{out:?}");
+            assert!((gp.bound(&data).unwrap() - out.bound).abs() < 1e-9 * out.bound.abs());
+            bounds.push(out.bound);
+        }
+        for b in &bounds[1..] {
+            assert!((bounds[0] - b).abs() < 1e-3 * bounds[0].abs(), "{bounds:?}");
+        }
+    }
+
+    #[test]
     fn options_serde_and_validation() {
         let o: FitOptions = serde_json::from_str(r#"{"max_iters": 5}"#).unwrap();
         assert_eq!(o.max_iters, 5);
+        assert_eq!(o.positive_transform, PositiveTransform::Log);
+        let o: FitOptions = serde_json::from_str(r#"{"positive_transform": "softplus"}"#).unwrap();
+        assert_eq!(o.positive_transform, PositiveTransform::Softplus);
+        assert!(serde_json::from_str::<FitOptions>(r#"{"positive_transform": "exp"}"#).is_err());
         assert_eq!(o.lbfgs_memory, FitOptions::default().lbfgs_memory);
         assert!(serde_json::from_str::<FitOptions>(r#"{"max_iter": 5}"#).is_err());
         let back: FitOptions =
