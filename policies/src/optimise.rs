@@ -77,7 +77,10 @@ pub struct FitOptions {
     pub optimise_noise: bool,
     /// Restarts of L-BFGS after a line-search failure that still made progress (default 2).
     pub max_restarts: usize,
-    /// The coordinates L-BFGS moves the positive parameters in (default `log`).
+    /// The coordinates L-BFGS moves the positive parameters in (default `log`; left out of
+    /// the written config when it is the default, so that folders written before the option
+    /// existed still resume).
+    #[serde(skip_serializing_if = "PositiveTransform::is_log")]
     pub positive_transform: PositiveTransform,
 }
 
@@ -91,6 +94,13 @@ pub enum PositiveTransform {
     Log,
     /// `u` with `exp(theta) = softplus(u)` (GPflow's parametrisation).
     Softplus,
+}
+
+impl PositiveTransform {
+    /// Whether this is the default, [`PositiveTransform::Log`].
+    pub fn is_log(&self) -> bool {
+        *self == PositiveTransform::Log
+    }
 }
 
 /// `ln(1 + e^u)` without overflow.
@@ -968,6 +978,8 @@ mod tests {
         assert_eq!(o.positive_transform, PositiveTransform::Log);
         let o: FitOptions = serde_json::from_str(r#"{"positive_transform": "softplus"}"#).unwrap();
         assert_eq!(o.positive_transform, PositiveTransform::Softplus);
+        let written = serde_json::to_string(&FitOptions::default()).unwrap();
+        assert!(!written.contains("positive_transform"), "{written}");
         assert!(serde_json::from_str::<FitOptions>(r#"{"positive_transform": "exp"}"#).is_err());
         assert_eq!(o.lbfgs_memory, FitOptions::default().lbfgs_memory);
         assert!(serde_json::from_str::<FitOptions>(r#"{"max_iter": 5}"#).is_err());
