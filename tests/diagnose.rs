@@ -75,6 +75,22 @@ fn fits_out_of_iterations_are_named_with_their_budget() {
         text.contains("setting: methods.gpstps.action.gp.optimiser.max_iters (2)"),
         "{text}"
     );
+    // summary.md carries them after its own text, and a complete folder with them still
+    // verifies: running the same command again finds nothing to redo or rewrite.
+    let summary = read(&out.join("summary.md"));
+    let (own, added) = summary
+        .split_once("## Findings of `stps diagnose`")
+        .unwrap_or_else(|| panic!("no findings in\n{summary}"));
+    assert!(own.contains("| gpstps | 2 |"), "{own}");
+    assert!(
+        added.contains("- **gpstps action GP**: ") && added.contains("fits stopped at max_iters"),
+        "{added}"
+    );
+    let config_path = out.parent().unwrap().join("config.toml");
+    let again = succeeds(&mut stps_run(&config_path, &out));
+    let again = String::from_utf8_lossy(&again.stderr);
+    assert!(!again.contains("summary.md"), "{again}");
+    assert_eq!(read(&out.join("summary.md")), summary);
     // `stps report` ends with the same findings; with `--threshold` it also counts the
     // episodes to that training return (every first batch of 8 is above -1000).
     succeeds(

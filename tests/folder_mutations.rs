@@ -9,9 +9,10 @@
 //! by two finished shards. The cases are fixed (a seeded generator) and take a few seconds
 //! in all.
 //!
-//! A finished run's iteration records are a log that nothing reads (its result holds its
-//! curve): damage to them is not repaired, so they are left out of the comparison for the
-//! runs whose records were damaged.
+//! A finished run's iteration records are a log that only the diagnosis reads (its result
+//! holds its curve): damage to them is not repaired, so they are left out of the comparison
+//! for the runs whose records were damaged, and so are the findings at the end of
+//! `summary.md`, which come from them.
 
 mod common;
 mod folders;

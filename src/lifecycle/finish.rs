@@ -8,10 +8,30 @@ use gpstps_core::config::ExperimentConfig;
 use gpstps_core::experiment::{error_chain, ExperimentResults, RunId};
 use gpstps_core::manifest::{Manifest, ManifestExt, Selection};
 use gpstps_core::results::{
-    read_manifest_file, write_manifest, write_results, ManifestFile, Summary, MANIFEST_FILE,
+    read_manifest_file, write_manifest, write_results, write_summary_addendum, ManifestFile,
+    Summary, MANIFEST_FILE,
 };
 use gpstps_core::store::{RunStore, Stored};
 use std::path::Path;
+
+/// Writes the results files of `results` into `dir` ([`write_results`]) and then adds the
+/// findings of the folder's diagnosis (`stps diagnose`) to `summary.md`, behind its own text
+/// (a folder that cannot be diagnosed says why there).
+pub(crate) fn write_results_and_findings(
+    dir: &Path,
+    cfg: &ExperimentConfig,
+    name: &str,
+    results: &ExperimentResults,
+) -> Result<Summary> {
+    let summary = write_results(dir, cfg, name, results)?;
+    write_summary_addendum(dir, &findings(dir))?;
+    Ok(summary)
+}
+
+/// The findings section that [`write_results_and_findings`] adds to `dir`'s `summary.md`.
+pub(crate) fn findings(dir: &Path) -> String {
+    crate::diagnosis::findings_section(&[(String::new(), dir.to_path_buf())])
+}
 
 /// The finished runs `runs` of `store`, as the loop would return them (done runs, then
 /// failures, each in config order). A run that has not finished, or whose result or failure
@@ -65,7 +85,7 @@ pub fn finalize(
     let results = load_finished(cfg, &with_store, &|_, _| {
         "run the same command again to run it".to_string()
     })?;
-    let summary = write_results(dir, cfg, &name, &results)?;
+    let summary = write_results_and_findings(dir, cfg, &name, &results)?;
     let path = dir.join(MANIFEST_FILE);
     let selection = Selection {
         methods: methods.to_vec(),

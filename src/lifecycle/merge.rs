@@ -1,6 +1,6 @@
 //! `stps merge`: join the folders of shards into one results folder.
 
-use super::finish::load_finished;
+use super::finish::{load_finished, write_results_and_findings};
 use super::lock::FolderLock;
 use super::run::select_runs;
 use crate::provenance::{git_commit, invocation, now};
@@ -9,8 +9,8 @@ use gpstps_core::config::{first_difference, ExperimentConfig};
 use gpstps_core::experiment::{error_chain, RunId};
 use gpstps_core::manifest::{Manifest, ManifestExt, Selection};
 use gpstps_core::results::{
-    open_results_folder, read_folder_config, read_manifest_file, write_manifest, write_results,
-    ManifestFile, Summary, CONFIG_FILE, MANIFEST_FILE, SHARDS_DIR,
+    open_results_folder, read_folder_config, read_manifest_file, write_manifest, ManifestFile,
+    Summary, CONFIG_FILE, MANIFEST_FILE, SHARDS_DIR,
 };
 use gpstps_core::shard::{self, ShardSpec};
 use gpstps_core::store::RunStore;
@@ -131,7 +131,7 @@ pub fn merge(out: &Path, dirs: &[PathBuf]) -> Result<Summary> {
         }
     }
     let name = cfg.name.clone().unwrap_or_default();
-    let summary = write_results(out, &cfg, &name, &results)?;
+    let summary = write_results_and_findings(out, &cfg, &name, &results)?;
     let path = out.join(MANIFEST_FILE);
     let selection = Selection {
         methods: methods.clone(),

@@ -1,6 +1,7 @@
 //! `stps run` (and each pass of `stps reproduce`): run or resume the selected runs of a
 //! config in a results folder.
 
+use super::finish::write_results_and_findings;
 use super::lock::{manifest_path, FolderLock};
 use super::verify;
 use crate::progress::ProgressObserver;
@@ -14,8 +15,7 @@ use gpstps_core::experiment::{
 };
 use gpstps_core::manifest::{Manifest, ManifestExt, Selection};
 use gpstps_core::results::{
-    discard_results, open_results_folder, read_manifest_file, write_manifest, write_results,
-    ManifestFile, Summary,
+    discard_results, open_results_folder, read_manifest_file, write_manifest, ManifestFile, Summary,
 };
 use gpstps_core::shard::{self, ShardSpec};
 use gpstps_core::store::RunStore;
@@ -257,7 +257,12 @@ impl Job<'_> {
             "failed runs".into()
         };
         let summary = if self.req.write_results {
-            Some(write_results(&self.req.dir, cfg, &name, &results)?)
+            Some(write_results_and_findings(
+                &self.req.dir,
+                cfg,
+                &name,
+                &results,
+            )?)
         } else {
             None
         };

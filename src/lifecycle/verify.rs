@@ -1,6 +1,7 @@
 //! Whether a folder whose manifest calls it complete holds what a complete folder must:
 //! every selected run's result, whole (its digest checked), a manifest that matches the
-//! config and the runs, and results files equal to those the runs' results give. The
+//! config and the runs, and results files equal to those the runs' results give (the
+//! findings at the end of `summary.md` equal to a fresh diagnosis of the folder). The
 //! manifest alone is not trusted: a file deleted, truncated or edited since is found here,
 //! and `stps run` then redoes only what is missing.
 
@@ -8,8 +9,9 @@ use anyhow::Result;
 use gpstps_core::config::ExperimentConfig;
 use gpstps_core::experiment::{ExperimentResults, RunId, RunResult, RunStatus};
 use gpstps_core::manifest::{run_record, Manifest};
-use gpstps_core::results::stale_results_files;
+use gpstps_core::results::{split_summary, stale_results_files};
 use gpstps_core::store::{RunStore, Stored};
+use gpstps_core::format::files;
 use std::path::Path;
 
 /// What [`check`] found.
@@ -74,6 +76,18 @@ pub(super) fn check(
                 "{} {what}: the results files are written again from the runs",
                 path.display()
             ));
+        }
+        if complete {
+            let path = dir.join(files::SUMMARY_MARKDOWN);
+            let text = std::fs::read(&path)?;
+            if split_summary(&text).1 != Some(super::finish::findings(dir).as_bytes()) {
+                complete = false;
+                notes.push(format!(
+                    "{}'s findings differ from the runs' records: the results files are \
+                     written again from the runs",
+                    path.display()
+                ));
+            }
         }
     }
     Ok(Verdict { complete, notes })

@@ -571,8 +571,40 @@ pub fn write_results(
     Ok(summary)
 }
 
+/// Where `summary.md`'s own text ends: what follows was added after the runs by a tool (the
+/// command line adds the findings of its diagnosis), is not part of the runs' results and is
+/// not compared by [`stale_results_files`].
+pub const SUMMARY_ADDENDUM_MARKER: &str = "\n<!-- added after the runs, from their records -->\n";
+
+/// `summary.md`'s own text: `text` up to [`SUMMARY_ADDENDUM_MARKER`], if it has one.
+pub fn summary_without_addendum(text: &[u8]) -> &[u8] {
+    split_summary(text).0
+}
+
+/// `summary.md`'s text `text` as its own text and what follows
+/// [`SUMMARY_ADDENDUM_MARKER`] (`None` without the marker).
+pub fn split_summary(text: &[u8]) -> (&[u8], Option<&[u8]>) {
+    let marker = SUMMARY_ADDENDUM_MARKER.as_bytes();
+    match text.windows(marker.len()).position(|w| w == marker) {
+        Some(at) => (&text[..at], Some(&text[at + marker.len()..])),
+        None => (text, None),
+    }
+}
+
+/// Writes `addendum` after the own text of `dir`'s `summary.md` (replacing an earlier
+/// addendum), behind [`SUMMARY_ADDENDUM_MARKER`].
+pub fn write_summary_addendum(dir: &Path, addendum: &str) -> Result<(), ExperimentError> {
+    let path = dir.join(files::SUMMARY_MARKDOWN);
+    let text = fs::read(&path).map_err(|e| ExperimentError::io(&path, e))?;
+    let mut bytes = summary_without_addendum(&text).to_vec();
+    bytes.extend_from_slice(SUMMARY_ADDENDUM_MARKER.as_bytes());
+    bytes.extend_from_slice(addendum.as_bytes());
+    write_atomic(&path, &bytes)
+}
+
 /// The results files of `results` in `dir` that are missing or differ from what
-/// [`results_files`] makes of them, each with what is wrong.
+/// [`results_files`] makes of them, each with what is wrong (`summary.md` without its
+/// addendum, [`SUMMARY_ADDENDUM_MARKER`]).
 pub fn stale_results_files(
     dir: &Path,
     cfg: &ExperimentConfig,
@@ -581,8 +613,10 @@ pub fn stale_results_files(
 ) -> Result<Vec<(PathBuf, &'static str)>, ExperimentError> {
     let (files, _) = results_files(dir, cfg, name, results)?;
     let mut stale = Vec::new();
+    let summary_md = dir.join(files::SUMMARY_MARKDOWN);
     for ResultsFile { path, bytes } in files {
         match fs::read(&path) {
+            Ok(there) if path == summary_md && summary_without_addendum(&there) == bytes => {}
             Ok(there) if there == bytes => {}
             Ok(_) => stale.push((path, "differs from the runs' results")),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => stale.push((path, "is missing")),

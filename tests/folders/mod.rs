@@ -172,7 +172,8 @@ pub fn manifest_facts(dir: &Path) -> serde_json::Value {
 }
 
 /// Fail unless `dir` holds the same outputs as the clean folder `reference` (see
-/// [`run_outputs`]), naming the first file that differs.
+/// [`run_outputs`]), naming the first file that differs. With runs `except`ed, `summary.md`
+/// is compared without the findings at its end, which come from those runs' records.
 pub fn assert_same_outputs(reference: &Path, dir: &Path, except: &[String]) {
     let want = run_outputs(reference, except);
     let got = run_outputs(dir, except);
@@ -183,9 +184,15 @@ pub fn assert_same_outputs(reference: &Path, dir: &Path, except: &[String]) {
         "{} holds other files",
         dir.display()
     );
+    let own = gpstps::core::results::summary_without_addendum;
     for (p, bytes) in &want {
+        let same = if !except.is_empty() && p.as_os_str() == "summary.md" {
+            own(&got[p]) == own(bytes)
+        } else {
+            got[p] == *bytes
+        };
         assert!(
-            got[p] == *bytes,
+            same,
             "{} differs from the clean run's",
             dir.join(p).display()
         );
