@@ -7,11 +7,14 @@ Run through `scripts/peers/run.sh` (which makes the virtual environment first). 
 2. in alternating rounds, times gpstps in-process (`cargo bench --bench peers`) and GPflow
    on the same files: the weighted bound plus its full gradient (pseudo-inputs included),
    1 and 2 threads for gpstps, 2 threads for TensorFlow; and a fresh L-BFGS fit from the same
-   start (GPflow: `gpflow.optimizers.Scipy().minimize`, at most 100 iterations like gpstps);
+   start (GPflow: `gpflow.optimizers.Scipy().minimize`, at most 100 iterations like gpstps;
+   each side on its own default stopping rule, or with `--iterations K` both on the same
+   one: exactly K iterations, every tolerance off, so that the times compare equal work);
 3. times Gymnasium's unwrapped environments on the step loop of `benches/envs.rs`;
 4. checks that the bounds agree, and writes the tables (medians over rounds, with the
    spread) to `target/peers/report.md` and, with `--write`, into BENCHMARKS.md between the
-   `<!-- peers:begin -->` and `<!-- peers:end -->` markers.
+   `<!-- peers:begin -->` and `<!-- peers:end -->` markers (with `--iterations K`, between
+   `<!-- peers-K-iterations:begin -->` and `<!-- peers-K-iterations:end -->`).
 
 Weights enter GPflow as heteroscedastic noise, variance sigma^2 / w_i (a likelihood
 variance function of an extra input column that the kernel does not see); gpstps's bound
@@ -83,6 +86,9 @@ def write_data():
 def run_ours(args):
     """One round of gpstps timings (a separate process: `cargo bench --bench peers`)."""
     cmd = ["cargo", "bench", "--quiet", "--bench", "peers", "--", "--reps", str(args.reps)]
+    if args.iterations:
+        rule = {"max_iters": args.iterations, "tolerance_grad": 0.0, "tolerance_cost": 0.0}
+        cmd += ["--options", json.dumps(rule)]
     cmd += ["--bound"] + [str(data_file("bound", *s)) for s in BOUND_SIZES]
     cmd += ["--fit"] + [str(data_file("fit", *s)) for s in FIT_SIZES]
     cmd += ["--envs", str(ENV_STEPS)]
@@ -180,7 +186,10 @@ def run_gpflow(args):
         def fit():
             for v, s in zip(model.trainable_variables, start):
                 v.assign(s)
-            return opt.minimize(model.training_loss, model.trainable_variables, options={"maxiter": 100})
+            options = {"maxiter": args.iterations or 100}
+            if args.iterations:
+                options.update(ftol=0.0, gtol=0.0)
+            return opt.minimize(model.training_loss, model.trainable_variables, options=options)
 
         t0 = time.perf_counter()
         res = fit()  # traces the compiled loss (cached for the calls below)
@@ -258,7 +267,7 @@ def fmt_time(s):
     return f"{s:.2f} s"
 
 
-def report(rounds_ours, rounds_gpflow, rounds_gym):
+def report(rounds_ours, rounds_gpflow, rounds_gym, iterations=None):
     """Markdown tables: per round the median over repetitions, then the median (and range)
     over rounds of the per-round ratios."""
     lines = []
@@ -288,7 +297,12 @@ def report(rounds_ours, rounds_gpflow, rounds_gym):
             f"**{med(ratios):.1f}x** ({spread(ratios)}) | {bo:.10g} | {bg:.10g} | {rel:.1e} |"
         )
     lines.append("")
-    lines.append("Fresh L-BFGS fits from the same start (at most 100 iterations on both sides; gpstps one thread, GPflow two; GPflow's compiled loss reused between calls, its first call with tracing beside it):")
+    rule = (
+        f"exactly {iterations} iterations on both sides, every tolerance off"
+        if iterations
+        else "at most 100 iterations on both sides, each on its own default stopping rule"
+    )
+    lines.append(f"Fresh L-BFGS fits from the same start ({rule}; gpstps one thread, GPflow two; GPflow's compiled loss reused between calls, its first call with tracing beside it):")
     lines.append("")
     lines.append("| N | M | D | gpstps fit | iterations / evaluations | GPflow `Scipy().minimize` | iterations / evaluations | first call (tracing) | ratio, median (range) | bound gpstps | bound GPflow |")
     lines.append("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
@@ -322,6 +336,10 @@ def main():
     ap.add_argument("--rounds", type=int, default=3, help="alternating rounds of both sides")
     ap.add_argument("--reps", type=int, default=7, help="timed repetitions per round")
     ap.add_argument("--write", action="store_true", help="write the tables into BENCHMARKS.md")
+    ap.add_argument(
+        "--iterations", type=int, default=None,
+        help="fits of exactly K iterations on both sides, tolerances off (default: each side's own rule)",
+    )
     args = ap.parse_args()
 
     write_data()
@@ -333,19 +351,23 @@ def main():
         print(f"round {k + 1}/{args.rounds}: GPflow", file=sys.stderr)
         # A fresh interpreter per round, like the gpstps side.
         out = subprocess.run(
-            [sys.executable, __file__, "--_gpflow", str(args.reps)], check=True, capture_output=True, text=True
+            [sys.executable, __file__, "--_gpflow", str(args.reps), str(args.iterations or 0)],
+            check=True,
+            capture_output=True,
+            text=True,
         ).stdout
         rounds_gpflow.append(json.loads(out.strip().splitlines()[-1]))
         print(f"round {k + 1}/{args.rounds}: Gymnasium", file=sys.stderr)
         rounds_gym.append(run_gymnasium(args))
 
-    table, worst = report(rounds_ours, rounds_gpflow, rounds_gym)
+    table, worst = report(rounds_ours, rounds_gpflow, rounds_gym, args.iterations)
     import gpflow
     import gymnasium
     import tensorflow as tf
 
+    flag = f" --iterations {args.iterations}" if args.iterations else ""
     header = (
-        f"Measured by `scripts/peers/run.sh --write` ({args.rounds} alternating rounds, {args.reps} "
+        f"Measured by `scripts/peers/run.sh --write{flag}` ({args.rounds} alternating rounds, {args.reps} "
         f"repetitions each; {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
         f"GPflow {gpflow.__version__} on TensorFlow {tf.__version__}, Gymnasium {gymnasium.__version__}). "
         f"Largest relative difference of the bounds: {worst:.1e}."
@@ -361,7 +383,9 @@ def main():
     if args.write:
         bench = ROOT / "BENCHMARKS.md"
         s = bench.read_text()
-        begin, end = "<!-- peers:begin -->", "<!-- peers:end -->"
+        # Each stopping rule has its own place.
+        tag = f"peers-{args.iterations}-iterations" if args.iterations else "peers"
+        begin, end = f"<!-- {tag}:begin -->", f"<!-- {tag}:end -->"
         if begin in s and end in s:
             s = s[: s.index(begin) + len(begin)] + "\n" + text + s[s.index(end) :]
         else:
@@ -370,8 +394,8 @@ def main():
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 3 and sys.argv[1] == "--_gpflow":
-        ns = argparse.Namespace(reps=int(sys.argv[2]))
+    if len(sys.argv) == 4 and sys.argv[1] == "--_gpflow":
+        ns = argparse.Namespace(reps=int(sys.argv[2]), iterations=int(sys.argv[3]) or None)
         print(json.dumps(run_gpflow(ns)))
     else:
         main()
