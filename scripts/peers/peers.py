@@ -367,7 +367,7 @@ def main():
 
     flag = f" --iterations {args.iterations}" if args.iterations else ""
     header = (
-        f"Measured by `scripts/peers/run.sh --write{flag}` ({args.rounds} alternating rounds, {args.reps} "
+        f"Measured by `scripts/peers/run.sh --rounds {args.rounds} --reps {args.reps}{flag}` ({args.rounds} alternating rounds, {args.reps} "
         f"repetitions each; {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
         f"GPflow {gpflow.__version__} on TensorFlow {tf.__version__}, Gymnasium {gymnasium.__version__}). "
         f"Largest relative difference of the bounds: {worst:.1e}."
