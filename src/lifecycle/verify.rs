@@ -8,10 +8,10 @@
 use anyhow::Result;
 use gpstps_core::config::ExperimentConfig;
 use gpstps_core::experiment::{ExperimentResults, RunId, RunResult, RunStatus};
+use gpstps_core::format::files;
 use gpstps_core::manifest::{run_record, Manifest};
 use gpstps_core::results::{split_summary, stale_results_files};
 use gpstps_core::store::{RunStore, Stored};
-use gpstps_core::format::files;
 use std::path::Path;
 
 /// What [`check`] found.
