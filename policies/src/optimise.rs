@@ -28,16 +28,18 @@
 //! # Stopping rule
 //!
 //! A run stops when `|grad J|_2 < tolerance_grad`, when `|J_k - J_{k-1}| < tolerance_cost`,
-//! after `max_iters` L-BFGS iterations in total, or when the line search fails. After a
+//! when the best `J` fell by less than `tolerance_progress * max(|J|, 1)` over the last
+//! `progress_window` iterations (off by default), after `max_iters` L-BFGS iterations in
+//! total, or when the line search fails. After a
 //! line-search failure that still improved on the best point, L-BFGS is restarted from the best
 //! point with an empty memory, at most `max_restarts` times (iterations are shared). The best
 //! finite point seen during the whole fit (lowest `J`) is always what the model is left at,
 //! even if argmin reports an error; [`FitOutcome`] says what happened and [`FitStop`] how it
-//! ended: converged (one of the two tolerances held), at `max_iters`, or by the line search.
+//! ended: converged (a tolerance held), at `max_iters`, or by the line search.
 
 use crate::sgp::{GpError, SparseGp, WeightedData, Workspace};
 use argmin::core::{
-    CostFunction, Error as ArgminError, Executor, Gradient, State, TerminationReason,
+    CostFunction, Error as ArgminError, Executor, Gradient, IterState, State, TerminationReason,
 };
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
@@ -82,6 +84,26 @@ pub struct FitOptions {
     /// existed still resume).
     #[serde(skip_serializing_if = "PositiveTransform::is_log")]
     pub positive_transform: PositiveTransform,
+    /// Stop when the best per-point objective fell by less than this times `max(|J|, 1)`
+    /// over the last `progress_window` iterations (default 0: off; left out of the written
+    /// config when off).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub tolerance_progress: f64,
+    /// The iterations over which `tolerance_progress` is checked (default 10; left out of
+    /// the written config at its default).
+    #[serde(skip_serializing_if = "is_default_window")]
+    pub progress_window: u64,
+}
+
+/// The default of [`FitOptions::progress_window`].
+const PROGRESS_WINDOW: u64 = 10;
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+fn is_default_window(w: &u64) -> bool {
+    *w == PROGRESS_WINDOW
 }
 
 /// The coordinates in which [`fit_sparse_gp`] optimises the positive parameters (kernel
@@ -137,6 +159,8 @@ impl Default for FitOptions {
             optimise_noise: true,
             max_restarts: 2,
             positive_transform: PositiveTransform::Log,
+            tolerance_progress: 0.0,
+            progress_window: PROGRESS_WINDOW,
         }
     }
 }
@@ -162,6 +186,7 @@ impl FitOptions {
         for (name, v) in [
             ("tolerance_grad", self.tolerance_grad),
             ("tolerance_cost", self.tolerance_cost),
+            ("tolerance_progress", self.tolerance_progress),
             ("penalty_strength", self.penalty_strength),
         ] {
             if !(v.is_finite() && v >= 0.0) {
@@ -171,6 +196,13 @@ impl FitOptions {
                     reason: "must be finite and >= 0",
                 });
             }
+        }
+        if self.progress_window == 0 {
+            return Err(GpError::InvalidValue {
+                name: "progress_window".into(),
+                value: 0.0,
+                reason: "must be at least 1",
+            });
         }
         if self.lbfgs_memory == 0 {
             return Err(GpError::InvalidValue {
@@ -604,7 +636,7 @@ fn run_lbfgs(
     let solver = LBFGS::new(MoreThuenteLineSearch::new(), opts.lbfgs_memory)
         .with_tolerance_grad(opts.tolerance_grad)
         .and_then(|s| s.with_tolerance_cost(opts.tolerance_cost));
-    let solver = match solver {
+    let mut solver = match solver {
         Ok(s) => s,
         // `FitOptions::validate` refuses the tolerances argmin would refuse.
         Err(e) => {
@@ -614,39 +646,82 @@ fn run_lbfgs(
             )
         }
     };
-    let problem = Objective {
-        data: objective.data,
-        layout: objective.layout,
-        base: objective.base,
-        strength: objective.strength,
-        scale: objective.scale,
-        tracker: objective.tracker,
+    // With `tolerance_progress` the run goes in chunks of `progress_window` iterations of one
+    // solver: its L-BFGS memory carries over, and each chunk starts from the last one's state
+    // (point, cost and the cost before, gradient, iteration count: L-BFGS trims its memory by
+    // the count), so no evaluation is repeated and the path is that of one run. Without it,
+    // in one chunk.
+    let window = if opts.tolerance_progress > 0.0 {
+        opts.progress_window.min(max_iters)
+    } else {
+        max_iters
     };
-    match Executor::new(problem, solver)
-        .configure(|state| state.param(from).max_iters(max_iters))
-        .timer(false)
-        .run()
-    {
-        Ok(res) => {
-            let state = res.state();
-            *iterations += state.get_iter();
-            match state.get_termination_reason() {
-                Some(TerminationReason::SolverConverged) => (
-                    FitStop::Converged,
-                    TerminationReason::SolverConverged.text().into(),
-                ),
-                Some(TerminationReason::MaxItersReached) => (
-                    FitStop::MaxIters,
-                    TerminationReason::MaxItersReached.text().into(),
-                ),
-                // argmin's L-BFGS exits when the line search finds no better point.
-                Some(TerminationReason::SolverExit(msg)) => (FitStop::LineSearch, msg.clone()),
-                Some(reason) => (FitStop::LineSearch, reason.text().to_string()),
-                None => (FitStop::LineSearch, "not terminated".into()),
+    let mut start = IterState::new().param(from);
+    let mut done = 0u64;
+    loop {
+        let chunk = window.min(max_iters - done);
+        let best_before = objective.tracker.borrow().best_cost;
+        let problem = Objective {
+            data: objective.data,
+            layout: objective.layout,
+            base: objective.base,
+            strength: objective.strength,
+            scale: objective.scale,
+            tracker: objective.tracker,
+        };
+        let res = match Executor::new(problem, solver)
+            .configure(|_| start.max_iters(done + chunk))
+            .timer(false)
+            .run()
+        {
+            Ok(res) => res,
+            // A line search that cannot bracket a step ends in an argmin error.
+            Err(e) => return (FitStop::LineSearch, format!("argmin error: {e}")),
+        };
+        let state = res.state();
+        *iterations += state.get_iter() - done;
+        done = state.get_iter();
+        let stop = match state.get_termination_reason() {
+            Some(TerminationReason::SolverConverged) => (
+                FitStop::Converged,
+                TerminationReason::SolverConverged.text().into(),
+            ),
+            Some(TerminationReason::MaxItersReached) if done < max_iters => {
+                let best = objective.tracker.borrow().best_cost;
+                if best_before - best < opts.tolerance_progress * best.abs().max(1.0) {
+                    return (
+                        FitStop::Converged,
+                        format!(
+                            "the objective fell by less than tolerance_progress in {chunk} \
+                             iterations"
+                        ),
+                    );
+                }
+                let mut next = IterState::new();
+                if let Some(p) = state.get_param() {
+                    next = next.param(p.clone());
+                }
+                if let Some(g) = state.get_gradient() {
+                    next = next.gradient(g.clone());
+                }
+                for _ in 0..done {
+                    next.increment_iter();
+                }
+                // `cost` keeps the value it replaces as the previous cost.
+                start = next.cost(state.get_prev_cost()).cost(state.get_cost());
+                solver = res.solver;
+                continue;
             }
-        }
-        // A line search that cannot bracket a step ends in an argmin error.
-        Err(e) => (FitStop::LineSearch, format!("argmin error: {e}")),
+            Some(TerminationReason::MaxItersReached) => (
+                FitStop::MaxIters,
+                TerminationReason::MaxItersReached.text().into(),
+            ),
+            // argmin's L-BFGS exits when the line search finds no better point.
+            Some(TerminationReason::SolverExit(msg)) => (FitStop::LineSearch, msg.clone()),
+            Some(reason) => (FitStop::LineSearch, reason.text().to_string()),
+            None => (FitStop::LineSearch, "not terminated".into()),
+        };
+        return stop;
     }
 }
 
@@ -971,6 +1046,51 @@ mod tests {
         }
     }
 
+    /// The progress rule runs L-BFGS in chunks of one solver: with a tolerance that never
+    /// stops it, the fit is the unchunked one, bit for bit; with a loose one it stops early,
+    /// as converged, once a window gains too little.
+    #[test]
+    fn the_progress_rule_carries_the_solver_over_and_stops_a_stalled_fit() {
+        let data = sine_data(120, 1);
+        let plain = FitOptions {
+            max_iters: 40,
+            tolerance_grad: 0.0,
+            tolerance_cost: 0.0,
+            ..FitOptions::default()
+        };
+        let fit = |opts: &FitOptions| {
+            let mut gp = start_gp(0.3, 12);
+            let out = fit_sparse_gp(&mut gp, &data, opts).unwrap();
+            (out, gp.packed_params())
+        };
+        let (out, params) = fit(&plain);
+        let chunked = FitOptions {
+            tolerance_progress: 1e-300,
+            progress_window: 7,
+            ..plain.clone()
+        };
+        let (chunked_out, chunked_params) = fit(&chunked);
+        assert_eq!(chunked_out, out);
+        assert_eq!(chunked_params, params);
+
+        let loose = FitOptions {
+            tolerance_progress: 1e-2,
+            progress_window: 5,
+            ..plain.clone()
+        };
+        let (early, _) = fit(&loose);
+        assert_eq!(early.stop, FitStop::Converged, "{early:?}");
+        assert!(
+            early.termination.contains("tolerance_progress"),
+            "{early:?}"
+        );
+        assert!(
+            early.iterations < out.iterations && early.iterations % 5 == 0,
+            "{early:?}"
+        );
+        assert!(early.bound > early.initial_bound && early.bound <= out.bound);
+    }
+
     #[test]
     fn options_serde_and_validation() {
         let o: FitOptions = serde_json::from_str(r#"{"max_iters": 5}"#).unwrap();
@@ -979,7 +1099,13 @@ mod tests {
         let o: FitOptions = serde_json::from_str(r#"{"positive_transform": "softplus"}"#).unwrap();
         assert_eq!(o.positive_transform, PositiveTransform::Softplus);
         let written = serde_json::to_string(&FitOptions::default()).unwrap();
-        assert!(!written.contains("positive_transform"), "{written}");
+        for unwritten in [
+            "positive_transform",
+            "tolerance_progress",
+            "progress_window",
+        ] {
+            assert!(!written.contains(unwritten), "{written}");
+        }
         assert!(serde_json::from_str::<FitOptions>(r#"{"positive_transform": "exp"}"#).is_err());
         assert_eq!(o.lbfgs_memory, FitOptions::default().lbfgs_memory);
         assert!(serde_json::from_str::<FitOptions>(r#"{"max_iter": 5}"#).is_err());
@@ -1001,6 +1127,14 @@ mod tests {
             },
             FitOptions {
                 lbfgs_memory: 0,
+                ..FitOptions::default()
+            },
+            FitOptions {
+                progress_window: 0,
+                ..FitOptions::default()
+            },
+            FitOptions {
+                tolerance_progress: -1.0,
                 ..FitOptions::default()
             },
         ] {
