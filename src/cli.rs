@@ -714,12 +714,18 @@ fn run_command(
             );
             Ok(ExitCode::from(EXIT_INTERRUPTED))
         }
-        RunEnd::Finished { results, summary } => {
+        RunEnd::Finished {
+            results,
+            summary,
+            findings,
+        } => {
             if !quiet {
                 if let Some(summary) = &summary {
                     print!("{}", gpstps_core::results::summary_markdown(summary));
                     println!("\nresults written to {}", dir.display());
-                    print_findings_hint(&dir);
+                    if let Some(findings) = findings {
+                        print_findings_hint(&dir, findings);
+                    }
                 } else if let Some(s) = shard {
                     println!(
                         "shard {s}: {} runs done in {}; `stps merge OUT {} ...` joins the shards",
@@ -879,10 +885,10 @@ fn announce_scripts(
     Ok(ExitCode::SUCCESS)
 }
 
-/// After a run's results: what `stps diagnose` finds, one line each, with the command that
-/// gives the settings to change.
-fn print_findings_hint(dir: &Path) {
-    match crate::diagnosis::diagnose(dir) {
+/// After a run's results: what `stps diagnose` found (`findings`), one line each, with the
+/// command that gives the settings to change.
+fn print_findings_hint(dir: &Path, findings: Result<Vec<crate::diagnosis::Finding>>) {
+    match findings {
         Ok(findings) if findings.is_empty() => {}
         Ok(findings) => {
             println!(

@@ -2,6 +2,7 @@
 
 use super::lock::FolderLock;
 use super::run::select_runs;
+use crate::diagnosis::{diagnose, findings_markdown, Finding};
 use crate::provenance::{git_commit, invocation, now};
 use anyhow::{bail, Result};
 use gpstps_core::config::ExperimentConfig;
@@ -16,21 +17,26 @@ use std::path::Path;
 
 /// Writes the results files of `results` into `dir` ([`write_results`]) and then adds the
 /// findings of the folder's diagnosis (`stps diagnose`) to `summary.md`, behind its own text
-/// (a folder that cannot be diagnosed says why there).
+/// (a folder that cannot be diagnosed says why there). Returns the summary and the diagnosis.
 pub(crate) fn write_results_and_findings(
     dir: &Path,
     cfg: &ExperimentConfig,
     name: &str,
     results: &ExperimentResults,
-) -> Result<Summary> {
+) -> Result<(Summary, Result<Vec<Finding>>)> {
     let summary = write_results(dir, cfg, name, results)?;
-    write_summary_addendum(dir, &findings(dir))?;
-    Ok(summary)
+    let (found, section) = findings(dir);
+    write_summary_addendum(dir, &section)?;
+    Ok((summary, found))
 }
 
-/// The findings section that [`write_results_and_findings`] adds to `dir`'s `summary.md`.
-pub(crate) fn findings(dir: &Path) -> String {
-    crate::diagnosis::findings_section(&[(String::new(), dir.to_path_buf())])
+/// The diagnosis of `dir`, and the findings section it gives `summary.md`
+/// ([`write_results_and_findings`]).
+pub(crate) fn findings(dir: &Path) -> (Result<Vec<Finding>>, String) {
+    let folders = [(String::new(), diagnose(dir))];
+    let section = findings_markdown(&folders);
+    let [(_, found)] = folders;
+    (found, section)
 }
 
 /// The finished runs `runs` of `store`, as the loop would return them (done runs, then
@@ -85,7 +91,7 @@ pub fn finalize(
     let results = load_finished(cfg, &with_store, &|_, _| {
         "run the same command again to run it".to_string()
     })?;
-    let summary = write_results_and_findings(dir, cfg, &name, &results)?;
+    let (summary, _) = write_results_and_findings(dir, cfg, &name, &results)?;
     let path = dir.join(MANIFEST_FILE);
     let selection = Selection {
         methods: methods.to_vec(),

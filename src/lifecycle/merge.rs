@@ -131,7 +131,7 @@ pub fn merge(out: &Path, dirs: &[PathBuf]) -> Result<Summary> {
         }
     }
     let name = cfg.name.clone().unwrap_or_default();
-    let summary = write_results_and_findings(out, &cfg, &name, &results)?;
+    let (summary, _) = write_results_and_findings(out, &cfg, &name, &results)?;
     let path = out.join(MANIFEST_FILE);
     let selection = Selection {
         methods: methods.clone(),

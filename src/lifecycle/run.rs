@@ -4,6 +4,7 @@
 use super::finish::write_results_and_findings;
 use super::lock::{manifest_path, FolderLock};
 use super::verify;
+use crate::diagnosis::Finding;
 use crate::progress::ProgressObserver;
 use crate::provenance::{git_commit, invocation, now};
 use crate::signals::interrupt_flag;
@@ -60,6 +61,9 @@ pub enum RunEnd {
         results: ExperimentResults,
         /// The summary, when the results files were written.
         summary: Option<Summary>,
+        /// The folder's diagnosis (`stps diagnose`), whose findings end `summary.md`, when
+        /// the results files were written.
+        findings: Option<Result<Vec<Finding>>>,
     },
     /// The folder already held every selected run, finished, and its results files, as
     /// checked on disk.
@@ -256,20 +260,21 @@ impl Job<'_> {
         } else {
             "failed runs".into()
         };
-        let summary = if self.req.write_results {
-            Some(write_results_and_findings(
-                &self.req.dir,
-                cfg,
-                &name,
-                &results,
-            )?)
+        let (summary, findings) = if self.req.write_results {
+            let (summary, findings) =
+                write_results_and_findings(&self.req.dir, cfg, &name, &results)?;
+            (Some(summary), Some(findings))
         } else {
-            None
+            (None, None)
         };
         manifest.complete = true;
         if self.keep_manifest {
             write_manifest(self.path, manifest)?;
         }
-        Ok(RunEnd::Finished { results, summary })
+        Ok(RunEnd::Finished {
+            results,
+            summary,
+            findings,
+        })
     }
 }

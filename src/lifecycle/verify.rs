@@ -80,7 +80,7 @@ pub(super) fn check(
         if complete {
             let path = dir.join(files::SUMMARY_MARKDOWN);
             let text = std::fs::read(&path)?;
-            if split_summary(&text).1 != Some(super::finish::findings(dir).as_bytes()) {
+            if split_summary(&text).1 != Some(super::finish::findings(dir).1.as_bytes()) {
                 complete = false;
                 notes.push(format!(
                     "{}'s findings differ from the runs' records: the results files are \
