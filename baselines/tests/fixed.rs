@@ -34,6 +34,7 @@ fn always_the_same_duration() {
         actions: vec![Action::Discrete(0), Action::Discrete(1)],
         durations: vec![1, 6],
         weights: vec![1.0, 0.0],
+        duration_draws: Vec::new(),
     };
     let report = p.fit(&data).expect("no-op");
     assert_eq!(report.points, 1);

@@ -41,6 +41,7 @@ fn data(n: usize, seed: u64, weight: impl Fn(f64, usize, u32) -> f64) -> Decisio
         actions,
         durations,
         weights: weights.iter().map(|w| w / mean).collect(),
+        duration_draws: Vec::new(),
     }
 }
 
@@ -201,6 +202,7 @@ fn continuous_action_fit_learns_a_linear_mean() {
             .collect(),
         durations: vec![1; n],
         weights: vec![1.0; n],
+        duration_draws: Vec::new(),
     };
     for _ in 0..5 {
         p.fit(&d).expect("fits");
@@ -305,6 +307,7 @@ fn all_zero_weights() -> DecisionData {
         actions: vec![Action::Discrete(0)],
         durations: vec![3],
         weights: vec![0.0],
+        duration_draws: Vec::new(),
     }
 }
 

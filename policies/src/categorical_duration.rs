@@ -172,6 +172,7 @@ impl DurationPolicy for GpCategoricalDurationPolicy {
             actions: classes,
             durations: data.durations.clone(),
             weights: data.weights.clone(),
+            duration_draws: Vec::new(),
         };
         self.classes.fit(&by_class)
     }
@@ -241,6 +242,7 @@ mod tests {
             actions: vec![a.clone(); rows],
             durations,
             weights,
+            duration_draws: Vec::new(),
         };
         policy.fit(&data).unwrap();
         assert_eq!(policy.mode(&[-0.6], &a).unwrap(), 1);
@@ -267,6 +269,7 @@ mod tests {
             actions: vec![Action::Discrete(0)],
             durations: vec![4],
             weights: vec![1.0],
+            duration_draws: Vec::new(),
         };
         let err = policy.fit(&data).expect_err("refused").to_string();
         assert!(err.contains("duration 4"), "{err}");

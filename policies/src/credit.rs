@@ -433,6 +433,7 @@ mod tests {
                 observation: vec![start as f64],
                 action: Action::Discrete(0),
                 duration: tau,
+                duration_draw: None,
             });
             for k in 0..tau {
                 if ticks.len() == len {

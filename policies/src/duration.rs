@@ -16,6 +16,27 @@ fn yes() -> bool {
     true
 }
 
+/// What `gp_duration` regresses on ([`GpDurationSpec::fit_to`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DurationTarget {
+    /// The durations taken, rounded and clipped to `1..=tau_max` (the paper's data).
+    #[default]
+    Durations,
+    /// The real values the policy drew before rounding and clipping (each decision's
+    /// duration where none was recorded). The weighted likelihood is then that of the
+    /// Gaussian the policy samples from: clipping at 1 and `tau_max` no longer pulls the
+    /// fitted mean towards the middle of the range, and a mean below 1.5 (always 1) or above
+    /// `tau_max - 0.5` can be learned.
+    Draws,
+}
+
+impl DurationTarget {
+    fn is_default(&self) -> bool {
+        *self == DurationTarget::default()
+    }
+}
+
 /// The settings of [`GpDurationPolicy`] (`type = "gp_duration"`).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -35,6 +56,11 @@ pub struct GpDurationSpec {
     /// the marginal under q) or only the likelihood noise (N(mu, sigma²)).
     #[serde(default = "yes")]
     pub sample_latent: bool,
+    /// The regression targets: `durations` (default) or the real `draws` they were rounded
+    /// and clipped from. Left out of a written config at its default, so that folders written
+    /// before it resume.
+    #[serde(default, skip_serializing_if = "DurationTarget::is_default")]
+    pub fit_to: DurationTarget,
 }
 
 impl Default for GpDurationSpec {
@@ -44,6 +70,7 @@ impl Default for GpDurationSpec {
             input: DurationInput::State,
             prior_mean: None,
             sample_latent: true,
+            fit_to: DurationTarget::default(),
         }
     }
 }
@@ -60,6 +87,7 @@ impl DurationSpec for GpDurationSpec {
             input: self.input,
             prior_mean,
             sample_latent: self.sample_latent,
+            fit_to: self.fit_to,
             tau_max,
             model: self
                 .gp
@@ -102,6 +130,9 @@ pub struct GpDurationPolicy {
     pub prior_mean: f64,
     /// Whether samples include the GP's latent uncertainty.
     pub sample_latent: bool,
+    /// The regression targets (absent in agents saved before it: the durations).
+    #[serde(default, skip_serializing_if = "DurationTarget::is_default")]
+    pub fit_to: DurationTarget,
     /// tau_max of the task it was built for.
     pub tau_max: u32,
     /// The GP: its checked settings and learned state.
@@ -124,9 +155,19 @@ impl DurationPolicy for GpDurationPolicy {
     }
 
     fn sample(&self, obs: &[f64], action: &Action, rng: &mut StpsRng) -> Result<u32, PolicyError> {
+        Ok(self.sample_draw(obs, action, rng)?.0)
+    }
+
+    fn sample_draw(
+        &self,
+        obs: &[f64],
+        action: &Action,
+        rng: &mut StpsRng,
+    ) -> Result<(u32, Option<f64>), PolicyError> {
         let (mean, var) = self.moments(obs, action)?;
         let z: f64 = StandardNormal.sample(rng);
-        Ok(round_duration(mean + var.sqrt() * z, self.tau_max))
+        let draw = mean + var.sqrt() * z;
+        Ok((round_duration(draw, self.tau_max), Some(draw)))
     }
 
     fn mean(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError> {
@@ -143,7 +184,10 @@ impl DurationPolicy for GpDurationPolicy {
 
     fn fit(&mut self, data: &DecisionData) -> Result<FitReport, PolicyError> {
         let inputs = duration_inputs(self.input, data)?;
-        let targets: Vec<f64> = data.durations.iter().map(|&t| t as f64).collect();
+        let targets: Vec<f64> = match self.fit_to {
+            DurationTarget::Durations => data.durations.iter().map(|&t| f64::from(t)).collect(),
+            DurationTarget::Draws => (0..data.len()).map(|i| data.duration_draw(i)).collect(),
+        };
         self.model
             .fit(&inputs, &targets, &data.weights, self.prior_mean)
     }

@@ -37,7 +37,7 @@ pub use categorical::{GpCategoricalPolicy, GpCategoricalSpec};
 pub use categorical_duration::{GpCategoricalDurationPolicy, GpCategoricalDurationSpec};
 pub use continuous::{GpContinuousPolicy, GpContinuousSpec};
 pub use credit::{AdvantageLearner, AdvantageSpec};
-pub use duration::{GpDurationPolicy, GpDurationSpec};
+pub use duration::{DurationTarget, GpDurationPolicy, GpDurationSpec};
 pub use error::GpError;
 pub use inspect::evaluate_json;
 pub use learner::{VariationalLearner, VariationalSpec};

@@ -41,6 +41,7 @@ fn data() -> DecisionData {
         actions,
         durations: vec![1; n],
         weights,
+        duration_draws: Vec::new(),
     }
 }
 

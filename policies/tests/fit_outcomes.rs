@@ -37,6 +37,7 @@ fn data(n: usize) -> DecisionData {
         actions,
         durations: vec![1; rows],
         weights,
+        duration_draws: Vec::new(),
     }
 }
 

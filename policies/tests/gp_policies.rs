@@ -48,6 +48,7 @@ fn data() -> DecisionData {
         actions,
         durations,
         weights,
+        duration_draws: Vec::new(),
     }
 }
 
@@ -125,6 +126,7 @@ fn state_action_duration_separates_actions() {
         actions,
         durations,
         weights: vec![1.0; n],
+        duration_draws: Vec::new(),
     };
     d.fit(&data).unwrap();
     assert_eq!(d.mode(&[2.0], &Action::Discrete(0)).unwrap(), 1);
@@ -200,6 +202,7 @@ fn continuous_policy_learns_and_clips() {
         actions,
         durations: vec![1; n],
         weights: vec![1.0; n],
+        duration_draws: Vec::new(),
     };
     p.fit(&data).unwrap();
     match p.mode(&[2.0]).unwrap() {
@@ -246,4 +249,142 @@ fn bad_settings_are_named() {
             .is_err(),
         "gp_binary needs two actions"
     );
+}
+
+/// `sample_draw` makes the same draws as `sample`, and each draw rounds and clips to its
+/// duration.
+#[test]
+fn duration_draws_are_what_sample_rounds() {
+    let d = GpDurationSpec::default().build(&binary_task()).unwrap();
+    let a = Action::Discrete(0);
+    let (mut r1, mut r2) = (stream_rng(4, &[]), stream_rng(4, &[]));
+    let mut clipped = 0;
+    for _ in 0..500 {
+        let tau = d.sample(&[1.0], &a, &mut r1).unwrap();
+        let (tau2, draw) = d.sample_draw(&[1.0], &a, &mut r2).unwrap();
+        let draw = draw.expect("gp_duration draws a real value");
+        assert_eq!(tau, tau2);
+        assert_eq!(gpstps_core::policy::round_duration(draw, 6), tau);
+        clipped += usize::from(!(0.5..6.5).contains(&draw));
+    }
+    assert!(clipped > 0, "some draws fall outside 1..6 and are clipped");
+}
+
+/// Equal weights on draws around 1: fitted to the taken durations (each at least 1) the mean
+/// lands on their average, well above 1; fitted to the draws, on theirs. Each against the
+/// weighted average it should reproduce, computed here directly.
+#[test]
+fn fitting_the_draws_keeps_the_mean_the_policy_drew() {
+    use gpstps_policies::DurationTarget;
+    use rand_distr::{Distribution, StandardNormal};
+    let n = 600;
+    let mut rng = stream_rng(5, &[]);
+    let obs: Vec<f64> = (0..n).map(|i| (i % 60) as f64 * 0.1).collect();
+    let draws: Vec<f64> = (0..n)
+        .map(|_| {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            1.0 + 1.5 * z
+        })
+        .collect();
+    let durations: Vec<u32> = draws
+        .iter()
+        .map(|&y| gpstps_core::policy::round_duration(y, 6))
+        .collect();
+    let data = DecisionData {
+        observations: Array2::from_shape_vec((n, 1), obs).unwrap(),
+        actions: vec![Action::Discrete(0); n],
+        durations: durations.clone(),
+        duration_draws: draws.iter().copied().map(Some).collect(),
+        weights: vec![1.0; n],
+    };
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let taken = mean(&durations.iter().map(|&t| f64::from(t)).collect::<Vec<_>>());
+    let drawn = mean(&draws);
+    assert!(taken - drawn > 0.5, "taken {taken}, drawn {drawn}");
+    for (fit_to, want) in [
+        (DurationTarget::Durations, taken),
+        (DurationTarget::Draws, drawn),
+    ] {
+        let mut d = GpDurationSpec {
+            fit_to,
+            ..GpDurationSpec::default()
+        }
+        .build(&binary_task())
+        .unwrap();
+        d.fit(&data).unwrap();
+        for s in [1.0, 3.0, 5.0] {
+            let got = d.mean(&[s], &Action::Discrete(0)).unwrap();
+            assert!(
+                (got - want).abs() < 0.15,
+                "{fit_to:?} at s = {s}: mean {got}, want about {want}"
+            );
+        }
+    }
+}
+
+/// Decisions without draws (records written before draws were kept) are fitted on their
+/// durations: the same model as `fit_to = "durations"`.
+#[test]
+fn decisions_without_draws_fit_their_durations() {
+    use gpstps_policies::DurationTarget;
+    let mut by_durations = GpDurationSpec::default().build(&binary_task()).unwrap();
+    let mut by_draws = GpDurationSpec {
+        fit_to: DurationTarget::Draws,
+        ..GpDurationSpec::default()
+    }
+    .build(&binary_task())
+    .unwrap();
+    let data = data();
+    by_durations.fit(&data).unwrap();
+    by_draws.fit(&data).unwrap();
+    for s in [0.5, 2.5, 4.5] {
+        let a = Action::Discrete(1);
+        assert_eq!(
+            by_durations.mean(&[s], &a).unwrap().to_bits(),
+            by_draws.mean(&[s], &a).unwrap().to_bits()
+        );
+    }
+}
+
+/// The engine keeps each stochastic decision's draw, and none for greedy decisions.
+#[test]
+fn the_engine_records_duration_draws() {
+    use gpstps_core::engine::{run_episode, EpisodeMode};
+    use gpstps_core::simple::{CounterTask, UniformActionSpec};
+    use gpstps_core::{Agent, EnvSpec};
+    let spec = CounterTask {
+        terminate_after: 0,
+        truncate_after: 0,
+        nan_at: None,
+        fail_reset: false,
+        actions: 3,
+    };
+    let task = TaskInfo {
+        observation_dim: 5,
+        action_space: ActionSpace::Discrete { n: 3 },
+        tau_max: 4,
+        seed: 0,
+    };
+    let agent = Agent {
+        action: UniformActionSpec::default().build(&task).unwrap(),
+        duration: GpDurationSpec::default().build(&task).unwrap(),
+    };
+    for (mode, drawn) in [
+        (EpisodeMode::Stochastic, true),
+        (EpisodeMode::Greedy, false),
+    ] {
+        let mut env = spec.make().unwrap();
+        let mut rng = stream_rng(6, &[]);
+        let episode = run_episode(env.as_mut(), &agent, 4, 60, mode, &mut rng, 0).unwrap();
+        assert!(!episode.decisions.is_empty());
+        for d in &episode.decisions {
+            match d.duration_draw {
+                Some(y) => {
+                    assert!(drawn, "a greedy decision keeps no draw");
+                    assert_eq!(gpstps_core::policy::round_duration(y, 4), d.duration);
+                }
+                None => assert!(!drawn, "a stochastic decision keeps its draw"),
+            }
+        }
+    }
 }

@@ -56,6 +56,7 @@ fn decisions(n: usize, good: impl Fn(&[f64; 3]) -> usize) -> DecisionData {
         actions,
         durations,
         weights,
+        duration_draws: Vec::new(),
     }
 }
 
@@ -173,6 +174,7 @@ fn a_continuous_policy_has_lengthscales_once_fitted() {
         actions: s.iter().map(|x| Action::Continuous(vec![x[2]])).collect(),
         durations: vec![1; s.len()],
         weights: vec![1.0; s.len()],
+        duration_draws: Vec::new(),
     };
     policy.fit(&data).unwrap();
     let ls = policy.input_lengthscales().expect("fitted");

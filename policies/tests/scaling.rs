@@ -61,6 +61,7 @@ fn data(input_scale: f64) -> DecisionData {
         actions,
         durations,
         weights,
+        duration_draws: Vec::new(),
     }
 }
 

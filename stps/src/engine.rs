@@ -101,9 +101,12 @@ pub fn run_episode_from(
                 EpisodeMode::Greedy => agent.action.mode(&observation),
             }
             .map_err(failed("action"))?;
-            let duration = match mode {
-                EpisodeMode::Stochastic => agent.duration.sample(&observation, &action, rng),
-                EpisodeMode::Greedy => agent.duration.mode(&observation, &action),
+            let (duration, duration_draw) = match mode {
+                EpisodeMode::Stochastic => agent.duration.sample_draw(&observation, &action, rng),
+                EpisodeMode::Greedy => agent
+                    .duration
+                    .mode(&observation, &action)
+                    .map(|d| (d, None)),
             }
             .map_err(failed("duration"))?;
             if !(1..=tau_max).contains(&duration) {
@@ -118,6 +121,7 @@ pub fn run_episode_from(
                 observation: observation.clone(),
                 action: action.clone(),
                 duration,
+                duration_draw,
             });
             held = Some(action);
             remaining = duration;

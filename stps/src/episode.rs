@@ -31,6 +31,12 @@ pub struct Decision {
     pub action: Action,
     /// Duration chosen.
     pub duration: u32,
+    /// The real value the duration policy drew and rounded and clipped to `duration`, if it
+    /// draws one ([`DurationPolicy::sample_draw`](crate::DurationPolicy::sample_draw)); `None`
+    /// for a greedy decision, a policy that draws durations directly, and records written
+    /// before draws were kept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration_draw: Option<f64>,
 }
 
 /// A whole episode.
@@ -117,6 +123,7 @@ pub fn weighted_decisions<'a>(
     let mut flat = Vec::new();
     let mut actions = Vec::with_capacity(total);
     let mut durations = Vec::with_capacity(total);
+    let mut duration_draws = Vec::with_capacity(total);
     let mut w = Vec::with_capacity(total);
     let mut dim = None;
     for (d, weight) in decisions {
@@ -127,6 +134,7 @@ pub fn weighted_decisions<'a>(
         flat.extend_from_slice(&d.observation);
         actions.push(d.action.clone());
         durations.push(d.duration);
+        duration_draws.push(d.duration_draw);
         w.push(weight);
     }
     let dim = dim.unwrap_or(0);
@@ -136,6 +144,7 @@ pub fn weighted_decisions<'a>(
         observations,
         actions,
         durations,
+        duration_draws,
         weights: w,
     }
 }

@@ -78,6 +78,10 @@ pub struct DecisionData {
     pub actions: Vec<Action>,
     /// Durations chosen (1..=tau_max).
     pub durations: Vec<u32>,
+    /// The real value each duration was rounded and clipped from, where the duration policy
+    /// drew one (see [`Decision::duration_draw`](crate::episode::Decision::duration_draw));
+    /// one per decision, or empty when none was drawn.
+    pub duration_draws: Vec<Option<f64>>,
     /// Return weights, one per decision.
     pub weights: Vec<f64>,
 }
@@ -96,6 +100,15 @@ impl DecisionData {
     /// Observation of decision `i`.
     pub fn observation(&self, i: usize) -> ArrayView1<'_, f64> {
         self.observations.row(i)
+    }
+
+    /// The real value duration `i` was drawn as, or the duration itself where none was drawn.
+    pub fn duration_draw(&self, i: usize) -> f64 {
+        self.duration_draws
+            .get(i)
+            .copied()
+            .flatten()
+            .unwrap_or(f64::from(self.durations[i]))
     }
 }
 
@@ -187,6 +200,19 @@ pub trait DurationPolicy: Send + Sync + fmt::Debug + DynClone {
     fn input(&self) -> DurationInput;
     /// Sample a duration in `1..=tau_max`.
     fn sample(&self, obs: &[f64], action: &Action, rng: &mut StpsRng) -> Result<u32, PolicyError>;
+    /// Sample a duration as [`DurationPolicy::sample`] does (the same draws from `rng`), with
+    /// the real value it was rounded and clipped from, if the policy draws one. The engine
+    /// records that value with the decision, so that a fit can maximise the likelihood of
+    /// what the policy drew rather than of its rounded and clipped image. By default, no
+    /// value.
+    fn sample_draw(
+        &self,
+        obs: &[f64],
+        action: &Action,
+        rng: &mut StpsRng,
+    ) -> Result<(u32, Option<f64>), PolicyError> {
+        Ok((self.sample(obs, action, rng)?, None))
+    }
     /// Mean of the duration before rounding and clipping.
     fn mean(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError>;
     /// Standard deviation of the sampled duration before rounding and clipping.

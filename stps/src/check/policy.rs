@@ -101,6 +101,7 @@ pub fn synthetic_decisions(
         actions,
         durations,
         weights,
+        duration_draws: Vec::new(),
     }
 }
 
