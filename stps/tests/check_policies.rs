@@ -54,6 +54,8 @@ enum Defect {
     NoLengthCheck,
     /// Durations are drawn from `0..=tau_max`.
     SamplesZero,
+    /// `sample_draw` reports a real draw that does not round to its duration.
+    DrawsElsewhere,
     /// The settings are written under another name than they are read.
     MisnamedSetting,
 }
@@ -221,6 +223,20 @@ impl DurationPolicy for Spread {
         };
         Ok(rng.random_range(low..=t))
     }
+    fn sample_draw(
+        &self,
+        obs: &[f64],
+        a: &Action,
+        rng: &mut StpsRng,
+    ) -> Result<(u32, Option<f64>), PolicyError> {
+        let t = self.sample(obs, a, rng)?;
+        let off = if self.defect == Some(Defect::DrawsElsewhere) {
+            1.0
+        } else {
+            0.2
+        };
+        Ok((t, Some(f64::from(t) + off)))
+    }
     fn mean(&self, obs: &[f64], _a: &Action) -> Result<f64, PolicyError> {
         Ok((1.0 + self.ready(obs)? as f64) / 2.0)
     }
@@ -315,6 +331,35 @@ fn a_duration_of_zero_is_found() {
             .unwrap()
             .detail
             .contains("sampled duration 0"),
+        "{report}"
+    );
+}
+
+#[test]
+fn a_draw_that_does_not_round_to_its_duration_is_found() {
+    let report = check_duration_policy(
+        &SpreadSpec {
+            defect: Some(Defect::DrawsElsewhere),
+        },
+        &task(2, 1),
+        &PolicyCheckOptions::default(),
+    );
+    eprintln!("{report}");
+    assert_eq!(
+        failed(&report),
+        [
+            "settings round trip",
+            "draws round to the samples",
+            "draws round to the samples after fit"
+        ],
+        "{report}"
+    );
+    assert!(
+        report
+            .get("draws round to the samples")
+            .unwrap()
+            .detail
+            .contains("does not round and clip to its duration"),
         "{report}"
     );
 }

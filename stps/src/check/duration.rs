@@ -13,7 +13,9 @@ use crate::rng::stream_rng;
 /// The checks (by name): `settings round trip`, `build` (as for
 /// [`check_action_policy`](super::check_action_policy)), `samples in 1..=tau_max` and `modes in
 /// 1..=tau_max` at the test observations and actions drawn from the task's space, `moments`
-/// (finite mean, finite non-negative std, the mode the mean rounded and clipped), `same
+/// (finite mean, finite non-negative std, the mode the mean rounded and clipped), `draws round
+/// to the samples` (`sample_draw` gives `sample`'s durations from equal streams, and each real
+/// draw rounds and clips to its duration), `same
 /// stream, same samples`, `wrong observation length` (an error, never a panic; allowed only
 /// for a policy that ignores the observation), `JSON round trip` (the saved form, with serde
 /// alone: the same modes, means, stds and samples from equal streams, the same JSON again).
@@ -150,5 +152,69 @@ fn acting_checks(
             .map(|t| format!("{t}: {}", counts[t]))
             .collect();
         r.note(&samples, format!("sampled {}", hist.join(", ")));
+    }
+    draw_checks(r, &n("draws round to the samples"), p, tau_max, o, probes);
+}
+
+/// `sample_draw` against `sample` from equal streams: the same durations, and each real draw
+/// finite and rounding and clipping to its duration (what a fit on the draws relies on).
+fn draw_checks(
+    r: &mut Recorder,
+    name: &str,
+    p: &(dyn DurationPolicy + 'static),
+    tau_max: u32,
+    o: &PolicyCheckOptions,
+    probes: &Probes,
+) {
+    r.start(name);
+    for (i, (obs, a)) in probes.iter().enumerate() {
+        let (mut plain, mut drawn) = (
+            stream_rng(o.seed, &[9, i as u64]),
+            stream_rng(o.seed, &[9, i as u64]),
+        );
+        let pairs = guarded("acting", || {
+            (0..20)
+                .map(|_| {
+                    (
+                        p.sample(obs, a, &mut plain),
+                        p.sample_draw(obs, a, &mut drawn),
+                    )
+                })
+                .collect::<Vec<_>>()
+        });
+        let pairs = match pairs {
+            Ok(pairs) => pairs,
+            Err(msg) => {
+                r.fail(name, format!("at {obs:?}, {a}: {msg}"));
+                continue;
+            }
+        };
+        for pair in pairs {
+            match pair {
+                // A duration outside the range is reported by `samples in 1..=tau_max`.
+                (Ok(t), _) if !(1..=tau_max).contains(&t) => {}
+                (Ok(t), Ok((t2, _))) if t != t2 => r.fail(
+                    name,
+                    format!(
+                        "at {obs:?}, {a}: sample_draw gave duration {t2} where sample gave {t} \
+                         from the same stream"
+                    ),
+                ),
+                (Ok(t), Ok((_, Some(y)))) if !y.is_finite() || round_duration(y, tau_max) != t => r
+                    .fail(
+                        name,
+                        format!(
+                            "at {obs:?}, {a}: draw {y} does not round and clip to its duration \
+                             {t} in 1..={tau_max}"
+                        ),
+                    ),
+                (Ok(_), Err(e)) => r.fail(
+                    name,
+                    format!("at {obs:?}, {a}: sample_draw failed where sample did not: {e}"),
+                ),
+                // A failing `sample` is reported by `samples in 1..=tau_max`.
+                _ => {}
+            }
+        }
     }
 }
