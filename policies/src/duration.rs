@@ -61,6 +61,15 @@ pub struct GpDurationSpec {
     /// before it resume.
     #[serde(default, skip_serializing_if = "DurationTarget::is_default")]
     pub fit_to: DurationTarget,
+    /// The standard deviation, in ticks, of an offset drawn once per stochastic episode and
+    /// added to every duration the episode draws (default 0: none, nothing drawn; left out of
+    /// a written config at 0). Best with `fit_to = "draws"`, which fits the offset draws.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub episode_spread: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for GpDurationSpec {
@@ -71,6 +80,7 @@ impl Default for GpDurationSpec {
             prior_mean: None,
             sample_latent: true,
             fit_to: DurationTarget::default(),
+            episode_spread: 0.0,
         }
     }
 }
@@ -83,11 +93,21 @@ impl DurationSpec for GpDurationSpec {
         let tau_max = task_tau_max(task)?;
         let prior_mean = self.prior_mean.unwrap_or(0.5 * (1.0 + f64::from(tau_max)));
         check_prior_mean(prior_mean)?;
+        if !(self.episode_spread.is_finite() && self.episode_spread >= 0.0) {
+            return Err(PolicyError::BadConfig {
+                field: "episode_spread".into(),
+                message: format!(
+                    "{} is not a finite number >= 0 (ticks)",
+                    self.episode_spread
+                ),
+            });
+        }
         Ok(Box::new(GpDurationPolicy {
             input: self.input,
             prior_mean,
             sample_latent: self.sample_latent,
             fit_to: self.fit_to,
+            episode_spread: self.episode_spread,
             tau_max,
             model: self
                 .gp
@@ -133,6 +153,10 @@ pub struct GpDurationPolicy {
     /// The regression targets (absent in agents saved before it: the durations).
     #[serde(default, skip_serializing_if = "DurationTarget::is_default")]
     pub fit_to: DurationTarget,
+    /// The standard deviation of each stochastic episode's offset, in ticks (absent in agents
+    /// saved before it: 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub episode_spread: f64,
     /// tau_max of the task it was built for.
     pub tau_max: u32,
     /// The GP: its checked settings and learned state.
@@ -155,19 +179,28 @@ impl DurationPolicy for GpDurationPolicy {
     }
 
     fn sample(&self, obs: &[f64], action: &Action, rng: &mut StpsRng) -> Result<u32, PolicyError> {
-        Ok(self.sample_draw(obs, action, rng)?.0)
+        Ok(self.sample_draw(obs, action, 0.0, rng)?.0)
     }
 
     fn sample_draw(
         &self,
         obs: &[f64],
         action: &Action,
+        offset: f64,
         rng: &mut StpsRng,
     ) -> Result<(u32, Option<f64>), PolicyError> {
         let (mean, var) = self.moments(obs, action)?;
         let z: f64 = StandardNormal.sample(rng);
-        let draw = mean + var.sqrt() * z;
+        let draw = mean + offset + var.sqrt() * z;
         Ok((round_duration(draw, self.tau_max), Some(draw)))
+    }
+
+    fn episode_offset(&self, rng: &mut StpsRng) -> Result<f64, PolicyError> {
+        if self.episode_spread == 0.0 {
+            return Ok(0.0);
+        }
+        let z: f64 = StandardNormal.sample(rng);
+        Ok(self.episode_spread * z)
     }
 
     fn mean(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError> {

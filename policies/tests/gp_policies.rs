@@ -261,7 +261,7 @@ fn duration_draws_are_what_sample_rounds() {
     let mut clipped = 0;
     for _ in 0..500 {
         let tau = d.sample(&[1.0], &a, &mut r1).unwrap();
-        let (tau2, draw) = d.sample_draw(&[1.0], &a, &mut r2).unwrap();
+        let (tau2, draw) = d.sample_draw(&[1.0], &a, 0.0, &mut r2).unwrap();
         let draw = draw.expect("gp_duration draws a real value");
         assert_eq!(tau, tau2);
         assert_eq!(gpstps_core::policy::round_duration(draw, 6), tau);
@@ -387,4 +387,82 @@ fn the_engine_records_duration_draws() {
             }
         }
     }
+}
+
+/// `episode_spread`: one offset per stochastic episode, added to every draw of it. The
+/// episodes' mean draws spread by about `episode_spread` around the policy's mean; without
+/// it, by the per-decision noise averaged over an episode's decisions.
+#[test]
+fn episode_offsets_move_a_whole_episode() {
+    use gpstps_core::engine::{run_episode, EpisodeMode};
+    use gpstps_core::simple::{CounterTask, UniformActionSpec};
+    use gpstps_core::{Agent, EnvSpec};
+    let spec = CounterTask {
+        terminate_after: 0,
+        truncate_after: 0,
+        nan_at: None,
+        fail_reset: false,
+        actions: 3,
+    };
+    let task = TaskInfo {
+        observation_dim: 5,
+        action_space: ActionSpace::Discrete { n: 3 },
+        tau_max: 4,
+        seed: 0,
+    };
+    let spread_of_episode_means = |episode_spread: f64| {
+        let duration = GpDurationSpec {
+            episode_spread,
+            ..GpDurationSpec::default()
+        }
+        .build(&task)
+        .unwrap();
+        let agent = Agent {
+            action: UniformActionSpec::default().build(&task).unwrap(),
+            duration,
+        };
+        let means: Vec<f64> = (0..300u64)
+            .map(|i| {
+                let mut env = spec.make().unwrap();
+                let mut rng = stream_rng(7, &[i]);
+                let e = run_episode(
+                    env.as_mut(),
+                    &agent,
+                    4,
+                    80,
+                    EpisodeMode::Stochastic,
+                    &mut rng,
+                    0,
+                )
+                .unwrap();
+                let offsets: Vec<f64> = e
+                    .decisions
+                    .iter()
+                    .map(|d| {
+                        d.duration_draw.unwrap()
+                            - agent.duration.mean(&d.observation, &d.action).unwrap()
+                    })
+                    .collect();
+                offsets.iter().sum::<f64>() / offsets.len() as f64
+            })
+            .collect();
+        let m = means.iter().sum::<f64>() / means.len() as f64;
+        (means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (means.len() - 1) as f64).sqrt()
+    };
+    let with = spread_of_episode_means(3.0);
+    let without = spread_of_episode_means(0.0);
+    assert!((2.5..3.5).contains(&with), "with a spread of 3: {with}");
+    assert!(without < 0.6, "without: {without}");
+}
+
+#[test]
+fn a_negative_episode_spread_is_named() {
+    let err = GpDurationSpec {
+        episode_spread: -1.0,
+        ..GpDurationSpec::default()
+    }
+    .build(&binary_task())
+    .expect_err("refused")
+    .to_string();
+    assert!(err.contains("episode_spread"), "{err}");
 }

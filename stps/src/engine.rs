@@ -85,6 +85,20 @@ pub fn run_episode_from(
     let mut held = None;
     let mut remaining: u32 = 0;
     let mut segment_duration: u32 = 0;
+    let duration_offset = match mode {
+        EpisodeMode::Stochastic => {
+            agent
+                .duration
+                .episode_offset(rng)
+                .map_err(|source| EngineError::PolicyFailed {
+                    episode,
+                    tick: 0,
+                    part: "duration",
+                    source,
+                })?
+        }
+        EpisodeMode::Greedy => 0.0,
+    };
     for tick in 0..max_ticks {
         let decision = remaining <= 1 || held.is_none();
         if decision {
@@ -102,7 +116,11 @@ pub fn run_episode_from(
             }
             .map_err(failed("action"))?;
             let (duration, duration_draw) = match mode {
-                EpisodeMode::Stochastic => agent.duration.sample_draw(&observation, &action, rng),
+                EpisodeMode::Stochastic => {
+                    agent
+                        .duration
+                        .sample_draw(&observation, &action, duration_offset, rng)
+                }
                 EpisodeMode::Greedy => agent
                     .duration
                     .mode(&observation, &action)

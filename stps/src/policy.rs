@@ -200,18 +200,29 @@ pub trait DurationPolicy: Send + Sync + fmt::Debug + DynClone {
     fn input(&self) -> DurationInput;
     /// Sample a duration in `1..=tau_max`.
     fn sample(&self, obs: &[f64], action: &Action, rng: &mut StpsRng) -> Result<u32, PolicyError>;
-    /// Sample a duration as [`DurationPolicy::sample`] does (the same draws from `rng`), with
-    /// the real value it was rounded and clipped from, if the policy draws one. The engine
-    /// records that value with the decision, so that a fit can maximise the likelihood of
-    /// what the policy drew rather than of its rounded and clipped image. By default, no
-    /// value.
+    /// Sample a duration as [`DurationPolicy::sample`] does (the same draws from `rng`), its
+    /// real value shifted by `offset` ticks (the episode's, [`DurationPolicy::episode_offset`];
+    /// at 0 the duration is `sample`'s), with the real value it was rounded and clipped from,
+    /// if the policy draws one. The engine records that value with the decision, so that a fit
+    /// can maximise the likelihood of what the policy drew rather than of its rounded and
+    /// clipped image. By default, `sample`'s duration (the offset ignored) and no value.
     fn sample_draw(
         &self,
         obs: &[f64],
         action: &Action,
+        offset: f64,
         rng: &mut StpsRng,
     ) -> Result<(u32, Option<f64>), PolicyError> {
+        let _ = offset;
         Ok((self.sample(obs, action, rng)?, None))
+    }
+    /// An offset for every duration of one stochastic episode, drawn once at its start from
+    /// the episode's stream and passed to each [`DurationPolicy::sample_draw`]: exploration
+    /// that moves a whole episode's durations together, so that its return tells what longer
+    /// or shorter durations do. By default 0, drawing nothing.
+    fn episode_offset(&self, rng: &mut StpsRng) -> Result<f64, PolicyError> {
+        let _ = rng;
+        Ok(0.0)
     }
     /// Mean of the duration before rounding and clipping.
     fn mean(&self, obs: &[f64], action: &Action) -> Result<f64, PolicyError>;

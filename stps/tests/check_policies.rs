@@ -227,6 +227,7 @@ impl DurationPolicy for Spread {
         &self,
         obs: &[f64],
         a: &Action,
+        _offset: f64,
         rng: &mut StpsRng,
     ) -> Result<(u32, Option<f64>), PolicyError> {
         let t = self.sample(obs, a, rng)?;

@@ -177,7 +177,7 @@ fn draw_checks(
                 .map(|_| {
                     (
                         p.sample(obs, a, &mut plain),
-                        p.sample_draw(obs, a, &mut drawn),
+                        p.sample_draw(obs, a, 0.0, &mut drawn),
                     )
                 })
                 .collect::<Vec<_>>()
