@@ -85,7 +85,7 @@ impl Default for GpDurationSpec {
     }
 }
 
-gpstps_core::register!(Duration GpDurationSpec as "gp_duration": "GP regression on the durations plus Gaussian noise, rounded and clipped to 1..tau_max; input state or state_action"; example = GpDurationSpec::default());
+gpstps_core::register!(Duration GpDurationSpec as "gp_duration": "GP regression on the durations plus Gaussian noise, rounded and clipped to 1..tau_max; input state or state_action; also fit_to = \"draws\" and episode_spread (ticks), off by default (docs/method.md)"; example = GpDurationSpec::default());
 
 #[typetag::serde(name = "gp_duration")]
 impl DurationSpec for GpDurationSpec {
