@@ -346,42 +346,79 @@ fn decisions_without_draws_fit_their_durations() {
     }
 }
 
+/// A uniform action policy and `duration` on a counter task (5 observations, 3 actions,
+/// `tau_max` 4): one episode of 80 ticks from stream `(seed, [i])`.
+struct CounterRun {
+    agent: gpstps_core::Agent,
+}
+
+impl CounterRun {
+    const TAU_MAX: u32 = 4;
+
+    fn new(duration: GpDurationSpec) -> Self {
+        use gpstps_core::simple::UniformActionSpec;
+        let task = TaskInfo {
+            observation_dim: 5,
+            action_space: ActionSpace::Discrete { n: 3 },
+            tau_max: Self::TAU_MAX,
+            seed: 0,
+        };
+        CounterRun {
+            agent: gpstps_core::Agent {
+                action: UniformActionSpec::default().build(&task).unwrap(),
+                duration: duration.build(&task).unwrap(),
+            },
+        }
+    }
+
+    fn episode(
+        &self,
+        mode: gpstps_core::engine::EpisodeMode,
+        seed: u64,
+        i: u64,
+    ) -> gpstps_core::Episode {
+        use gpstps_core::EnvSpec;
+        let spec = gpstps_core::simple::CounterTask {
+            terminate_after: 0,
+            truncate_after: 0,
+            nan_at: None,
+            fail_reset: false,
+            actions: 3,
+        };
+        let mut env = spec.make().unwrap();
+        let mut rng = stream_rng(seed, &[i]);
+        gpstps_core::engine::run_episode(
+            env.as_mut(),
+            &self.agent,
+            Self::TAU_MAX,
+            80,
+            mode,
+            &mut rng,
+            0,
+        )
+        .unwrap()
+    }
+}
+
 /// The engine keeps each stochastic decision's draw, and none for greedy decisions.
 #[test]
 fn the_engine_records_duration_draws() {
-    use gpstps_core::engine::{run_episode, EpisodeMode};
-    use gpstps_core::simple::{CounterTask, UniformActionSpec};
-    use gpstps_core::{Agent, EnvSpec};
-    let spec = CounterTask {
-        terminate_after: 0,
-        truncate_after: 0,
-        nan_at: None,
-        fail_reset: false,
-        actions: 3,
-    };
-    let task = TaskInfo {
-        observation_dim: 5,
-        action_space: ActionSpace::Discrete { n: 3 },
-        tau_max: 4,
-        seed: 0,
-    };
-    let agent = Agent {
-        action: UniformActionSpec::default().build(&task).unwrap(),
-        duration: GpDurationSpec::default().build(&task).unwrap(),
-    };
+    use gpstps_core::engine::EpisodeMode;
+    let run = CounterRun::new(GpDurationSpec::default());
     for (mode, drawn) in [
         (EpisodeMode::Stochastic, true),
         (EpisodeMode::Greedy, false),
     ] {
-        let mut env = spec.make().unwrap();
-        let mut rng = stream_rng(6, &[]);
-        let episode = run_episode(env.as_mut(), &agent, 4, 60, mode, &mut rng, 0).unwrap();
+        let episode = run.episode(mode, 6, 0);
         assert!(!episode.decisions.is_empty());
         for d in &episode.decisions {
             match d.duration_draw {
                 Some(y) => {
                     assert!(drawn, "a greedy decision keeps no draw");
-                    assert_eq!(gpstps_core::policy::round_duration(y, 4), d.duration);
+                    assert_eq!(
+                        gpstps_core::policy::round_duration(y, CounterRun::TAU_MAX),
+                        d.duration
+                    );
                 }
                 None => assert!(!drawn, "a stochastic decision keeps its draw"),
             }
@@ -394,53 +431,21 @@ fn the_engine_records_duration_draws() {
 /// it, by the per-decision noise averaged over an episode's decisions.
 #[test]
 fn episode_offsets_move_a_whole_episode() {
-    use gpstps_core::engine::{run_episode, EpisodeMode};
-    use gpstps_core::simple::{CounterTask, UniformActionSpec};
-    use gpstps_core::{Agent, EnvSpec};
-    let spec = CounterTask {
-        terminate_after: 0,
-        truncate_after: 0,
-        nan_at: None,
-        fail_reset: false,
-        actions: 3,
-    };
-    let task = TaskInfo {
-        observation_dim: 5,
-        action_space: ActionSpace::Discrete { n: 3 },
-        tau_max: 4,
-        seed: 0,
-    };
+    use gpstps_core::engine::EpisodeMode;
     let spread_of_episode_means = |episode_spread: f64| {
-        let duration = GpDurationSpec {
+        let run = CounterRun::new(GpDurationSpec {
             episode_spread,
             ..GpDurationSpec::default()
-        }
-        .build(&task)
-        .unwrap();
-        let agent = Agent {
-            action: UniformActionSpec::default().build(&task).unwrap(),
-            duration,
-        };
+        });
         let means: Vec<f64> = (0..300u64)
             .map(|i| {
-                let mut env = spec.make().unwrap();
-                let mut rng = stream_rng(7, &[i]);
-                let e = run_episode(
-                    env.as_mut(),
-                    &agent,
-                    4,
-                    80,
-                    EpisodeMode::Stochastic,
-                    &mut rng,
-                    0,
-                )
-                .unwrap();
+                let e = run.episode(EpisodeMode::Stochastic, 7, i);
                 let offsets: Vec<f64> = e
                     .decisions
                     .iter()
                     .map(|d| {
                         d.duration_draw.unwrap()
-                            - agent.duration.mean(&d.observation, &d.action).unwrap()
+                            - run.agent.duration.mean(&d.observation, &d.action).unwrap()
                     })
                     .collect();
                 offsets.iter().sum::<f64>() / offsets.len() as f64

@@ -306,62 +306,50 @@ fn a_round_trip_that_loses_the_learned_state_is_found() {
     );
 }
 
-#[test]
-fn a_duration_of_zero_is_found() {
+/// The duration checker on a [`Spread`] with `defect`: the checks that fail (the spec writes
+/// its defect under another name than it reads, so `settings round trip` is among them) are
+/// `failing`, and `check`'s detail says `detail`.
+fn duration_defect_is_found(defect: Defect, failing: [&str; 3], check: &str, detail: &str) {
     let report = check_duration_policy(
         &SpreadSpec {
-            defect: Some(Defect::SamplesZero),
+            defect: Some(defect),
         },
         &task(2, 1),
         &PolicyCheckOptions::default(),
     );
     eprintln!("{report}");
-    // The spec writes its defect under another name than it reads: that is found too.
-    assert_eq!(
-        failed(&report),
-        [
-            "settings round trip",
-            "samples in 1..=tau_max",
-            "samples in 1..=tau_max after fit"
-        ],
-        "{report}"
-    );
+    assert_eq!(failed(&report), failing, "{report}");
     assert!(
-        report
-            .get("samples in 1..=tau_max")
-            .unwrap()
-            .detail
-            .contains("sampled duration 0"),
+        report.get(check).unwrap().detail.contains(detail),
         "{report}"
     );
 }
 
 #[test]
-fn a_draw_that_does_not_round_to_its_duration_is_found() {
-    let report = check_duration_policy(
-        &SpreadSpec {
-            defect: Some(Defect::DrawsElsewhere),
-        },
-        &task(2, 1),
-        &PolicyCheckOptions::default(),
+fn a_duration_of_zero_is_found() {
+    duration_defect_is_found(
+        Defect::SamplesZero,
+        [
+            "settings round trip",
+            "samples in 1..=tau_max",
+            "samples in 1..=tau_max after fit",
+        ],
+        "samples in 1..=tau_max",
+        "sampled duration 0",
     );
-    eprintln!("{report}");
-    assert_eq!(
-        failed(&report),
+}
+
+#[test]
+fn a_draw_that_does_not_round_to_its_duration_is_found() {
+    duration_defect_is_found(
+        Defect::DrawsElsewhere,
         [
             "settings round trip",
             "draws round to the samples",
-            "draws round to the samples after fit"
+            "draws round to the samples after fit",
         ],
-        "{report}"
-    );
-    assert!(
-        report
-            .get("draws round to the samples")
-            .unwrap()
-            .detail
-            .contains("does not round and clip to its duration"),
-        "{report}"
+        "draws round to the samples",
+        "does not round and clip to its duration",
     );
 }
 
